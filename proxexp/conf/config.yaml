@@ -1,0 +1,23 @@
+# The primary config: one simulated run of the paper's task. Every group's options live in
+# the folder of the same name; schemas (dataclasses) are registered by proxexp.config.
+defaults:
+  - proxexp_schema
+  - hand: paper
+  - backend: sim
+  - task: paper
+  - modality: proximity
+  - filter: pf
+  - controller: mppi
+  - _self_
+
+trials: 10
+seed: 0
+
+hydra:
+  run:
+    dir: results/${now:%Y-%m-%d}/${now:%H-%M-%S}_${modality.name}
+  sweep:
+    dir: results/sweeps/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${modality.name}
+  job:
+    chdir: false

@@ -1,0 +1,6 @@
+# The hand of SPEC §1. Sensor numbers are the paper's; geometry and actuation are ours
+# (see proxexp/config.py: HandConfig for every key and its unit).
+defaults:
+  - hand_schema
+  - _self_
+name: paper

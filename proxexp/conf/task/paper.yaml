@@ -1,0 +1,5 @@
+# The paper's task: a 40 mm cylinder moved from 45 mm left of the midline to its mirror image.
+defaults:
+  - task_schema
+  - _self_
+name: paper

@@ -1,0 +1,251 @@
+"""Structured configs: one dataclass per config group, registered in Hydra's ConfigStore.
+
+Configs speak the paper's units (mm, degrees) where the paper does; every field carrying a
+unit says so in its name, and code converts to SI exactly once, where it builds the thing the
+config describes (for example :class:`proxexp.hand.HandDescription`).
+
+The YAML files under ``proxexp/conf`` pick these schemas as their defaults, so a bad override
+(``trials=abc``, ``modality=fiducal``, an unknown key) is rejected by Hydra and OmegaConf
+before any trial starts; :func:`validate` adds the checks a type cannot express.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+class ToFModel(str, Enum):
+    """How a ToF module's detection zone is ray cast."""
+
+    line = "line"  # one ray along the sensor's normal
+    cone = "cone"  # a fan of rays in the hand's plane, nearest return wins
+
+
+class Estimator(str, Enum):
+    """Where the controller's object position comes from."""
+
+    particle_filter = "particle_filter"
+    fiducial = "fiducial"
+
+
+@dataclass
+class HandConfig:
+    """Geometry and actuation of the two-fingered hand (SPEC §1).
+
+    The hand lies in the horizontal x-y plane: x runs across the hand (left negative), y runs
+    from the palm along the fingers. Finger 0 is the left finger, finger 1 the right one; each
+    points along +y at zero joint angles and flexes toward the midline.
+    """
+
+    name: str = "paper"
+    # Geometry (ours; chosen so the paper's task is feasible, see tests/test_hand.py).
+    base_half_spacing_mm: float = 100.0
+    link_lengths_mm: list[float] = field(default_factory=lambda: [70.0, 50.0, 30.0])
+    link_radius_mm: float = 8.0
+    palm_thickness_mm: float = 20.0  # the palm's surface lies on the line y = 0
+    hand_height_mm: float = 40.0  # height of the hand's plane above the support
+    # Fingertip sensors (paper): 4 modules on a 15 mm arc at 25 deg, PDMS 15 mm beyond them.
+    sensors_per_finger: int = 4
+    sensor_arc_radius_mm: float = 15.0
+    sensor_spacing_deg: float = 25.0
+    pdms_thickness_mm: float = 15.0
+    # Angle of the sensor array's centre normal from the distal link's axis, toward flexion.
+    sensor_center_angle_deg: float = 60.0
+    tof_max_range_mm: float = 255.0
+    tof_min_range_mm: float = 10.0
+    tof_rate_hz: float = 30.0
+    # Joints and encoders (paper: 0-90 deg, AEAT-8800 at 30 Hz).
+    joint_min_deg: float = 0.0
+    joint_max_deg: float = 90.0
+    encoder_rate_hz: float = 30.0
+    encoder_bits: int = 12
+    # Actuation (ours): tendon through all three joints of a finger, springs extend them.
+    motor_pulley_radius_mm: float = 10.0
+    motor_max_speed_rad_s: float = 4.8  # XM430-W350 no-load speed, 46 rpm
+    motor_min_rad: float = 0.0
+    motor_max_rad: float = 6.0
+    tendon_moment_arms_mm: list[float] = field(default_factory=lambda: [10.0, 8.0, 6.0])
+    tendon_stiffness_n_per_m: float = 3000.0
+    spring_stiffness_nm_per_rad: list[float] = field(default_factory=lambda: [0.10, 0.08, 0.06])
+    spring_preload_nm: float = 0.01
+    joint_damping_nms_per_rad: float = 0.05
+    brake_holding_torque_nm: float = 0.5
+    # Compliant PDMS contact and friction of the fingertips.
+    fingertip_contact_stiffness_n_per_m: float = 3000.0
+    fingertip_contact_damping_ns_per_m: float = 30.0
+    fingertip_friction: float = 0.8
+
+
+@dataclass
+class ToFNoiseConfig:
+    """Noise of the simulated VL6180X modules."""
+
+    model: ToFModel = ToFModel.cone
+    cone_half_angle_deg: float = 3.0
+    cone_rays: int = 5
+    sigma_mm: float = 1.5
+    outlier_prob: float = 0.01  # a reading replaced by a uniform draw in [min, max]
+    dropout_prob: float = 0.01  # a reading lost: reported as max range
+
+
+@dataclass
+class FiducialConfig:
+    """The external fiducial tracker: true pose plus noise, late by a fixed latency."""
+
+    sigma_mm: float = 0.5
+    latency_s: float = 0.05
+    rate_hz: float = 30.0
+
+
+@dataclass
+class BackendConfig:
+    """Where measurements come from. ``name`` picks the implementation."""
+
+    name: str = MISSING
+
+
+@dataclass
+class SimBackendConfig(BackendConfig):
+    """The PyBullet world (SPEC §2), headless."""
+
+    name: str = "sim"
+    timestep_s: float = 1.0 / 240.0
+    solver_iterations: int = 50
+    tof: ToFNoiseConfig = field(default_factory=ToFNoiseConfig)
+    encoder_noise_deg: float = 0.0
+    fiducial: FiducialConfig = field(default_factory=FiducialConfig)
+
+
+@dataclass
+class TaskConfig:
+    """The object, its start and goal, and what makes a trial succeed (SPEC §5)."""
+
+    name: str = "paper"
+    object_radius_mm: float = 40.0
+    object_height_mm: float = 140.0
+    object_mass_kg: float = 0.15
+    start_mm: list[float] = field(default_factory=lambda: [-45.0, 45.0])
+    # The goal; null mirrors the start across the plane that bisects the hand.
+    goal_mm: Optional[list[float]] = None
+    support_friction: float = 0.3
+    # Trial-to-trial variation (ours): placement error and friction drawn around nominal.
+    placement_sigma_mm: float = 2.0
+    friction_rel_sigma: float = 0.1
+    success_tol_mm: float = 1.0
+    timeout_s: float = 60.0
+    approach_timeout_s: float = 10.0
+
+
+@dataclass
+class ModalityConfig:
+    """How the object's pose is known: the filter on (possibly truncated) ToF, or a tracker."""
+
+    name: str = MISSING
+    estimator: Estimator = Estimator.particle_filter
+    # Tactile mode truncates real and expected readings above this range; null = no truncation.
+    truncate_mm: Optional[float] = None
+
+
+@dataclass
+class FilterConfig:
+    """The particle filter over the object's (x, y) (SPEC §3)."""
+
+    name: str = "pf"
+    particles: int = 1000
+    sigma_mm: float = 5.0
+    w_hit: float = 0.95
+    w_rand: float = 0.05
+    expected_model: ToFModel = ToFModel.line
+    resample_ess_fraction: float = 0.5
+    roughening_mm: float = 0.3
+    init_spread_mm: float = 3.0
+    motion_noise_mm: float = 0.3
+
+
+@dataclass
+class ControllerConfig:
+    """Which controller drives the hand after first contact."""
+
+    name: str = MISSING
+
+
+@dataclass
+class MPPIConfig(ControllerConfig):
+    """Hybrid MPPI (SPEC §4): one braking configuration per rollout."""
+
+    name: str = "mppi"
+    rollouts: int = 297
+    horizon: int = 10
+    lambda_: float = 0.1
+    c_contact: float = 0.1
+    c_goal: float = 200.0
+    switch_threshold: float = 0.25
+    rate_hz: float = 5.0
+    motor_noise_sigma_rad: float = 0.3
+
+
+@dataclass
+class ScriptedStep:
+    """Hold one braking configuration and motor targets for a while."""
+
+    brakes: list[bool] = field(default_factory=lambda: [True] * 6)
+    motor_targets_rad: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    duration_s: float = 1.0
+
+
+@dataclass
+class ScriptedConfig(ControllerConfig):
+    """A fixed sequence of steps, for driving and inspecting the world before MPPI."""
+
+    name: str = "scripted"
+    rate_hz: float = 5.0
+    steps: list[ScriptedStep] = field(default_factory=list)
+
+
+@dataclass
+class ProxexpConfig:
+    """The whole run: one hand, backend, task, modality, filter and controller."""
+
+    defaults: list[Any] = field(
+        default_factory=lambda: [
+            {"hand": "paper"},
+            {"backend": "sim"},
+            {"task": "paper"},
+            {"modality": "proximity"},
+            {"filter": "pf"},
+            {"controller": "mppi"},
+            "_self_",
+        ]
+    )
+    hand: HandConfig = MISSING
+    backend: BackendConfig = MISSING
+    task: TaskConfig = MISSING
+    modality: ModalityConfig = MISSING
+    filter: FilterConfig = MISSING
+    controller: ControllerConfig = MISSING
+    trials: int = 10
+    seed: int = 0
+
+
+SCHEMAS = {
+    "hand": HandConfig,
+    "task": TaskConfig,
+    "modality": ModalityConfig,
+    "filter": FilterConfig,
+}
+
+
+def register_configs() -> None:
+    """Register the schemas the YAML files under ``proxexp/conf`` extend."""
+    cs = ConfigStore.instance()
+    cs.store(name="proxexp_schema", node=ProxexpConfig)
+    for group, schema in SCHEMAS.items():
+        cs.store(group=group, name=f"{group}_schema", node=schema)
+    cs.store(group="backend", name="sim_schema", node=SimBackendConfig)
+    cs.store(group="controller", name="mppi_schema", node=MPPIConfig)
+    cs.store(group="controller", name="scripted_schema", node=ScriptedConfig)

@@ -1,0 +1,194 @@
+"""The one description of the hand that the world, the dynamics model and the filter read.
+
+Everything here is in SI units (metres, radians) in the hand's planar frame: x across the
+hand (left negative), y from the palm along the fingers; the palm's surface is the line
+y = 0 and the finger bases sit on it at x = ±base_half_spacing.
+
+Joint order everywhere is ``[left j0, left j1, left j2, right j0, right j1, right j2]``;
+sensor order is ``[left s0..s3, right s0..s3]``. All kinematics are vectorised over any
+leading batch shape ``...``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from proxexp.config import HandConfig
+
+N_FINGERS = 2
+JOINTS_PER_FINGER = 3
+N_JOINTS = N_FINGERS * JOINTS_PER_FINGER
+
+MM = 1e-3
+
+
+@dataclass(frozen=True)
+class Capsules:
+    """Planar capsules (a segment swept by a disc): the hand's solid shapes in one pose.
+
+    Attributes:
+        start: ``(..., S, 2)`` segment start points [m].
+        end: ``(..., S, 2)`` segment end points [m] (equal to start for a disc).
+        radius: ``(S,)`` radii [m].
+        finger: ``(S,)`` owning finger (0, 1) or -1 for the palm.
+        is_fingertip: ``(S,)`` True for the two fingertip discs (the PDMS surface).
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    radius: np.ndarray
+    finger: np.ndarray
+    is_fingertip: np.ndarray
+
+
+@dataclass(frozen=True)
+class HandDescription:
+    """Geometry and actuation of the hand in SI units, built once from a :class:`HandConfig`.
+
+    Attributes:
+        base_xy: ``(2, 2)`` finger base positions [m].
+        flex_sign: ``(2,)`` sign of flexion rotation per finger (left -1: clockwise).
+        link_lengths: ``(3,)`` [m]; the third link ends at the fingertip's sensor-arc centre.
+        link_radius: capsule radius of the links [m].
+        fingertip_radius: radius of the PDMS contact surface about the arc centre [m].
+        sensor_arc_radius: distance of each ToF module from the arc centre [m].
+        sensor_angles: ``(4,)`` angle of each module's normal from the distal link's axis,
+            measured toward flexion [rad].
+        joint_min, joint_max: joint limits [rad].
+        palm_thickness: the palm is a slab ``-palm_thickness <= y <= 0`` between the bases [m].
+    """
+
+    config: HandConfig
+    base_xy: np.ndarray
+    flex_sign: np.ndarray
+    link_lengths: np.ndarray
+    link_radius: float
+    fingertip_radius: float
+    sensor_arc_radius: float
+    sensor_angles: np.ndarray
+    joint_min: float
+    joint_max: float
+    palm_thickness: float
+    hand_height: float
+    tof_max_range: float
+    tof_min_range: float
+    tendon_moment_arms: np.ndarray
+    spring_stiffness: np.ndarray
+    motor_pulley_radius: float
+
+    @classmethod
+    def from_config(cls, cfg: HandConfig) -> "HandDescription":
+        """Convert the config's mm and degrees to SI once."""
+        b = cfg.base_half_spacing_mm * MM
+        n = cfg.sensors_per_finger
+        spacing = np.radians(cfg.sensor_spacing_deg)
+        offsets = (np.arange(n) - (n - 1) / 2.0) * spacing
+        return cls(
+            config=cfg,
+            base_xy=np.array([[-b, 0.0], [b, 0.0]]),
+            flex_sign=np.array([-1.0, 1.0]),
+            link_lengths=np.asarray(cfg.link_lengths_mm, dtype=float) * MM,
+            link_radius=cfg.link_radius_mm * MM,
+            fingertip_radius=(cfg.sensor_arc_radius_mm + cfg.pdms_thickness_mm) * MM,
+            sensor_arc_radius=cfg.sensor_arc_radius_mm * MM,
+            sensor_angles=np.radians(cfg.sensor_center_angle_deg) + offsets,
+            joint_min=np.radians(cfg.joint_min_deg),
+            joint_max=np.radians(cfg.joint_max_deg),
+            palm_thickness=cfg.palm_thickness_mm * MM,
+            hand_height=cfg.hand_height_mm * MM,
+            tof_max_range=cfg.tof_max_range_mm * MM,
+            tof_min_range=cfg.tof_min_range_mm * MM,
+            tendon_moment_arms=np.asarray(cfg.tendon_moment_arms_mm, dtype=float) * MM,
+            spring_stiffness=np.asarray(cfg.spring_stiffness_nm_per_rad, dtype=float),
+            motor_pulley_radius=cfg.motor_pulley_radius_mm * MM,
+        )
+
+    @property
+    def n_sensors(self) -> int:
+        return N_FINGERS * len(self.sensor_angles)
+
+    def link_angles(self, q: np.ndarray) -> np.ndarray:
+        """Absolute heading of every link.
+
+        Args:
+            q: ``(..., 6)`` joint angles [rad].
+
+        Returns:
+            ``(..., 2, 3)`` heading of each link in the plane [rad].
+        """
+        q = np.asarray(q, dtype=float).reshape(*np.shape(q)[:-1], N_FINGERS, JOINTS_PER_FINGER)
+        return np.pi / 2 + self.flex_sign[:, None] * np.cumsum(q, axis=-1)
+
+    def joint_points(self, q: np.ndarray) -> np.ndarray:
+        """Base, the three joints' successors and the fingertip arc centre of each finger.
+
+        Args:
+            q: ``(..., 6)`` joint angles [rad].
+
+        Returns:
+            ``(..., 2, 4, 2)``: per finger the points base (joint 0), joint 1, joint 2 and
+            the fingertip's sensor-arc centre [m].
+        """
+        phi = self.link_angles(q)
+        steps = self.link_lengths[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        base = np.broadcast_to(self.base_xy[:, None, :], (*phi.shape[:-1], 1, 2))
+        return np.concatenate([base, base + np.cumsum(steps, axis=-2)], axis=-2)
+
+    def fingertip_centers(self, q: np.ndarray) -> np.ndarray:
+        """``(..., 2, 2)`` centre of each fingertip's sensor arc (and PDMS surface) [m]."""
+        return self.joint_points(q)[..., 3, :]
+
+    def sensor_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position and pointing direction of all eight ToF modules.
+
+        Args:
+            q: ``(..., 6)`` joint angles [rad].
+
+        Returns:
+            origins ``(..., 8, 2)`` [m] and unit directions ``(..., 8, 2)``, left finger first.
+        """
+        phi = self.link_angles(q)[..., 2]  # distal link heading, (..., 2)
+        beam = phi[..., None] + self.flex_sign[:, None] * self.sensor_angles  # (..., 2, 4)
+        directions = np.stack([np.cos(beam), np.sin(beam)], axis=-1)
+        centers = self.fingertip_centers(q)[..., None, :]
+        origins = centers + self.sensor_arc_radius * directions
+        shape = (*beam.shape[:-2], self.n_sensors, 2)
+        return origins.reshape(shape), directions.reshape(shape)
+
+    def sensor_finger(self) -> np.ndarray:
+        """``(8,)`` the finger each sensor sits on."""
+        return np.repeat(np.arange(N_FINGERS), len(self.sensor_angles))
+
+    def capsules(self, q: np.ndarray) -> Capsules:
+        """The hand's solid shapes in pose ``q``: 3 links and a fingertip per finger, the palm.
+
+        The palm is a capsule whose upper surface is the line y = 0 between the bases.
+        """
+        pts = self.joint_points(q)  # (..., 2, 4, 2)
+        batch = pts.shape[:-3]
+        starts = [pts[..., f, k, :] for f in range(N_FINGERS) for k in range(3)]
+        ends = [pts[..., f, k + 1, :] for f in range(N_FINGERS) for k in range(3)]
+        tips = [pts[..., f, 3, :] for f in range(N_FINGERS)]
+        r_palm = self.palm_thickness / 2
+        palm_a = np.broadcast_to(self.base_xy[0] + [0.0, -r_palm], (*batch, 2))
+        palm_b = np.broadcast_to(self.base_xy[1] + [0.0, -r_palm], (*batch, 2))
+        start = np.stack(starts + tips + [palm_a], axis=-2)
+        end = np.stack(ends + tips + [palm_b], axis=-2)
+        radius = np.array([self.link_radius] * 6 + [self.fingertip_radius] * 2 + [r_palm])
+        finger = np.array([0, 0, 0, 1, 1, 1, 0, 1, -1])
+        is_tip = np.array([False] * 6 + [True, True, False])
+        return Capsules(start, end, radius, finger, is_tip)
+
+    def clip_joints(self, q: np.ndarray) -> np.ndarray:
+        """Clamp joint angles to the limits."""
+        return np.clip(q, self.joint_min, self.joint_max)
+
+
+def segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` to segments ``a``-``b`` (broadcast over leading axes)."""
+    ab = b - a
+    denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
+    t = np.clip(np.sum((p - a) * ab, axis=-1) / denom, 0.0, 1.0)
+    return np.linalg.norm(a + t[..., None] * ab - p, axis=-1)
