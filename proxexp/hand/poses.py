@@ -1,0 +1,144 @@
+"""Grasp poses found by search over the joint grid: where both fingertips touch the object.
+
+The trial's approach drives the hand to :func:`contact_pose` for the object's *nominal* start
+(the hand, like the real robot, does not know the placement error). The same search proves
+the task feasible for a hand geometry (``tests/test_hand.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from proxexp.hand.description import (
+    JOINTS_PER_FINGER,
+    N_FINGERS,
+    HandDescription,
+    segment_point_distance,
+)
+
+
+@dataclass(frozen=True)
+class FingerContacts:
+    """The joint configurations of one finger whose fingertip touches the object.
+
+    Attributes:
+        q: ``(C, 3)`` joint angles [rad] of the finger.
+        normal: ``(C, 2)`` unit vector from the object's centre to the fingertip centre.
+        clearance: ``(C,)`` smallest gap between the finger's links and the object [m].
+        facing: ``(C,)`` cosine between the sensor array's centre normal and the direction
+            to the object's centre (1 when the sensors look straight at it).
+    """
+
+    q: np.ndarray
+    normal: np.ndarray
+    clearance: np.ndarray
+    facing: np.ndarray
+
+
+@lru_cache(maxsize=4)
+def _joint_grid(step_deg: float, joint_min: float, joint_max: float) -> np.ndarray:
+    axis = np.arange(joint_min, joint_max + 1e-9, np.radians(step_deg))
+    mesh = np.meshgrid(axis, axis, axis, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=-1)
+
+
+def finger_contacts(
+    hand: HandDescription,
+    finger: int,
+    object_xy: np.ndarray,
+    object_radius: float,
+    penetration: float = 1e-3,
+    tolerance: float = 0.75e-3,
+    step_deg: float = 2.0,
+) -> FingerContacts:
+    """All grid configurations of ``finger`` that touch the object with no link inside it.
+
+    Args:
+        hand: the hand description.
+        finger: 0 (left) or 1 (right).
+        object_xy: ``(2,)`` object centre [m].
+        object_radius: [m].
+        penetration: how far the PDMS surface should press into the object [m].
+        tolerance: accepted deviation from that penetration [m].
+        step_deg: grid resolution.
+    """
+    grid = _joint_grid(step_deg, hand.joint_min, hand.joint_max)
+    q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
+    q[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = grid
+    capsules = hand.capsules(q)
+    center = np.asarray(object_xy, dtype=float)
+    tip = hand.fingertip_centers(q)[:, finger, :]
+    offset = tip - center
+    dist = np.linalg.norm(offset, axis=-1)
+    touching = np.abs(hand.fingertip_radius + object_radius - penetration - dist) <= tolerance
+    links = np.flatnonzero((capsules.finger == finger) & ~capsules.is_fingertip)
+    gaps = [
+        segment_point_distance(capsules.start[:, k], capsules.end[:, k], center)
+        - capsules.radius[k]
+        - object_radius
+        for k in links
+    ]
+    clearance = np.min(gaps, axis=0)
+    origins, directions = hand.sensor_poses(q)
+    sensors = hand.sensor_finger() == finger
+    mean_dir = directions[:, sensors].mean(axis=1)
+    mean_dir /= np.linalg.norm(mean_dir, axis=-1, keepdims=True)
+    facing = np.sum(mean_dir * (-offset / np.maximum(dist[:, None], 1e-12)), axis=-1)
+    # Nothing of the finger may dip into the palm, whose surface is the line y = 0.
+    points = hand.joint_points(q)[:, finger]
+    above_palm = (points[:, 1:, 1].min(axis=-1) >= 0.0) & (tip[:, 1] >= hand.fingertip_radius)
+    keep = touching & (clearance >= 0.0) & above_palm
+    return FingerContacts(
+        q=grid[keep],
+        normal=offset[keep] / dist[keep, None],
+        clearance=clearance[keep],
+        facing=facing[keep],
+    )
+
+
+def contact_pose(
+    hand: HandDescription,
+    object_xy: np.ndarray,
+    object_radius: float,
+    penetration: float = 1e-3,
+    step_deg: float = 2.0,
+) -> np.ndarray:
+    """A pose in which both fingertips touch the object: the approach's preset pose.
+
+    Among all grid configurations where both fingertips press ``penetration`` into the object
+    with no link inside it, picks the pair whose contact normals are most nearly opposed
+    (the object is squeezed rather than pushed away), then the one whose sensors face the
+    object best.
+
+    Args:
+        hand: the hand description.
+        object_xy: ``(2,)`` the object's centre [m].
+        object_radius: [m].
+        penetration: how far each PDMS surface presses into the object [m].
+        step_deg: grid resolution.
+
+    Returns:
+        ``(6,)`` joint angles [rad].
+
+    Raises:
+        ValueError: if no such pose exists within the joint limits.
+    """
+    left, right = (
+        finger_contacts(hand, f, object_xy, object_radius, penetration, step_deg=step_deg)
+        for f in range(N_FINGERS)
+    )
+    if len(left.q) == 0 or len(right.q) == 0:
+        which = "left" if len(left.q) == 0 else "right"
+        raise ValueError(
+            f"no pose within the joint limits lets the {which} fingertip touch an object of "
+            f"radius {object_radius * 1e3:.1f} mm at ({object_xy[0] * 1e3:.1f}, "
+            f"{object_xy[1] * 1e3:.1f}) mm without a link inside it"
+        )
+    opposition = -left.normal @ right.normal.T  # (L, R): 1 when the normals are opposed
+    score = opposition + 0.25 * (left.facing[:, None] + right.facing[None, :])
+    i, j = np.unravel_index(np.argmax(score), score.shape)
+    return np.concatenate([left.q[i], right.q[j]])
+

@@ -1,0 +1,98 @@
+"""The hand description: forward kinematics, sensor poses, and feasibility of the paper's task."""
+
+import numpy as np
+import pytest
+
+from proxexp.config import HandConfig, TaskConfig
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose, finger_contacts
+
+
+@pytest.fixture(scope="module")
+def hand() -> HandDescription:
+    return HandDescription.from_config(HandConfig())
+
+
+def test_zero_pose_points_straight_along_y(hand):
+    points = hand.joint_points(np.zeros(6))
+    np.testing.assert_allclose(points[0, :, 0], -0.1)
+    np.testing.assert_allclose(points[1, :, 0], 0.1)
+    np.testing.assert_allclose(points[0, :, 1], [0.0, 0.07, 0.12, 0.15])
+
+
+def test_first_joint_at_90_deg_points_left_finger_at_the_midline(hand):
+    q = np.radians([90, 0, 0, 0, 0, 0])
+    tip = hand.fingertip_centers(q)
+    np.testing.assert_allclose(tip[0], [-0.1 + 0.15, 0.0], atol=1e-12)
+    np.testing.assert_allclose(tip[1], [0.1, 0.15], atol=1e-12)
+
+
+def test_fingers_mirror_each_other(hand):
+    q_left = np.radians([10, 35, 60])
+    tip = hand.fingertip_centers(np.concatenate([q_left, q_left]))
+    np.testing.assert_allclose(tip[0], tip[1] * [-1, 1], atol=1e-12)
+
+
+def test_known_bent_pose(hand):
+    # j1 at 90 deg turns link 2 and 3 toward +x for the left finger.
+    q = np.radians([0, 90, 0, 0, 0, 0])
+    np.testing.assert_allclose(hand.fingertip_centers(q)[0], [-0.1 + 0.08, 0.07], atol=1e-12)
+
+
+def test_sensors_on_15mm_arc_at_25_deg_pointing_outward(hand):
+    q = np.radians([5, 20, 40, 15, 30, 50])
+    origins, directions = hand.sensor_poses(q)
+    centers = hand.fingertip_centers(q)
+    for finger in range(2):
+        rel = origins[4 * finger : 4 * finger + 4] - centers[finger]
+        np.testing.assert_allclose(np.linalg.norm(rel, axis=1), 0.015, atol=1e-12)
+        # outward normal: direction parallel to the radius vector
+        np.testing.assert_allclose(rel / 0.015, directions[4 * finger : 4 * finger + 4], atol=1e-12)
+        angles = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+        np.testing.assert_allclose(np.abs(np.diff(angles)), np.radians(25), atol=1e-12)
+
+
+def test_sensor_arc_faces_the_flexion_side(hand):
+    # At zero pose the left finger's sensors look toward +x (the midline), the right's to -x.
+    _, directions = hand.sensor_poses(np.zeros(6))
+    assert directions[:4, 0].mean() > 0.5
+    assert directions[4:, 0].mean() < -0.5
+
+
+def test_pdms_surface_is_15mm_beyond_each_sensor(hand):
+    assert hand.fingertip_radius - hand.sensor_arc_radius == pytest.approx(0.015)
+
+
+@pytest.mark.parametrize("fraction", np.linspace(0.0, 1.0, 7))
+def test_task_is_feasible_along_the_straight_path(hand, fraction):
+    """For object positions from start to goal both fingertips can touch, no link inside."""
+    task = TaskConfig()
+    start = np.array(task.start_mm) * 1e-3
+    goal = start * [-1, 1]
+    xy = start + fraction * (goal - start)
+    radius = task.object_radius_mm * 1e-3
+    q = contact_pose(hand, xy, radius)
+    assert np.all((q >= hand.joint_min) & (q <= hand.joint_max))
+    tips = hand.fingertip_centers(q)
+    np.testing.assert_allclose(
+        np.linalg.norm(tips - xy, axis=1), hand.fingertip_radius + radius - 1e-3, atol=0.8e-3
+    )
+    caps = hand.capsules(q)
+    links = ~caps.is_fingertip & (caps.finger >= 0)
+    ab = caps.end[links] - caps.start[links]
+    t = np.clip(np.sum((xy - caps.start[links]) * ab, 1) / np.sum(ab * ab, 1), 0, 1)
+    closest = caps.start[links] + t[:, None] * ab
+    gaps = np.linalg.norm(closest - xy, axis=1) - caps.radius[links] - radius
+    assert gaps.min() >= 0.0
+
+
+def test_object_too_big_for_the_hand_has_no_contact_pose(hand):
+    with pytest.raises(ValueError, match="no pose"):
+        contact_pose(hand, np.array([-0.045, 0.045]), 0.12)
+
+
+def test_finger_contacts_report_normals_pointing_to_the_fingertip(hand):
+    xy = np.array([-0.045, 0.045])
+    contacts = finger_contacts(hand, 1, xy, 0.04)
+    assert len(contacts.q) > 0
+    np.testing.assert_allclose(np.linalg.norm(contacts.normal, axis=1), 1.0)
