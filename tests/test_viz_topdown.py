@@ -1,0 +1,150 @@
+"""The top-down drawing shows what the hand description says, one artist per thing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from proxexp.config import HandConfig
+from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.viz import capsule_outline, draw_scene
+
+HAND = HandDescription.from_config(HandConfig())
+# A grasp of the paper's object at its start (found by a grid search over joint angles: both
+# 30 mm fingertip discs touch the 40 mm cylinder at (-45, 45) mm).
+Q_CONTACT = np.radians([0.0, 12.0, 88.0, 6.0, 74.0, 2.0])
+OBJECT = np.array([-0.045, 0.045])
+RADIUS = 0.040
+
+
+def _axes():
+    return Figure(figsize=(5, 4)).add_subplot()
+
+
+def _ranges():
+    """Eight readings: some hits of different lengths, two 'no return'."""
+    return np.array([0.019, 0.0155, 0.0267, 0.030, 0.0176, 0.0151, 0.255, 0.255])
+
+
+def test_draws_one_artist_per_part_of_the_scene():
+    rng = np.random.default_rng(0)
+    particles = OBJECT + rng.normal(0.0, 0.003, size=(500, 2))
+    art = draw_scene(
+        _axes(),
+        HAND,
+        Q_CONTACT,
+        OBJECT,
+        RADIUS,
+        ranges=_ranges(),
+        goal_xy=np.array([0.045, 0.045]),
+        particles=particles,
+        estimate_xy=OBJECT + 0.002,
+    )
+    assert len(art.links) == 6
+    assert art.palm is not None
+    assert len(art.fingertips) == 2
+    assert len(art.joints.get_offsets()) == 6
+    assert len(art.sensors.get_offsets()) == 8
+    assert len(art.beams) == 8
+    assert art.beam_hits == [True] * 6 + [False] * 2
+    assert len(art.objects) == 2  # truth and estimate
+    assert art.goal is not None
+    assert len(art.particles.get_offsets()) == 500
+    assert art.legend is not None
+
+
+def test_optional_parts_are_left_out():
+    art = draw_scene(_axes(), HAND, np.zeros(6), OBJECT, RADIUS, legend=False)
+    assert art.beams == []
+    assert art.goal is None
+    assert art.particles is None
+    assert len(art.objects) == 1
+    assert art.legend is None
+
+
+def test_object_colours_follow_the_paper():
+    art = draw_scene(
+        _axes(),
+        HAND,
+        Q_CONTACT,
+        OBJECT,
+        RADIUS,
+        estimate_xy=OBJECT + 0.003,
+        true_xy=OBJECT - 0.001,
+    )
+    truth, exact, est = art.objects
+    r, g, b, _ = truth.get_facecolor()
+    assert g > r and g > b  # green truth
+    r, g, b, _ = est.get_facecolor()
+    assert b > r and b > g  # blue estimate
+    assert not exact.get_fill()
+    assert truth.center == pytest.approx(tuple(OBJECT * 1e3))
+    assert est.center == pytest.approx(tuple((OBJECT + 0.003) * 1e3))
+    assert exact.center == pytest.approx(tuple((OBJECT - 0.001) * 1e3))
+    assert truth.radius == pytest.approx(RADIUS * 1e3)
+
+
+def test_beam_starts_at_its_sensor_and_is_as_long_as_its_reading():
+    ranges = _ranges()
+    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, RADIUS, ranges=ranges)
+    origins, directions = HAND.sensor_poses(Q_CONTACT)
+    for j, line in enumerate(art.beams):
+        start, end = np.asarray(line.get_xydata())
+        assert start == pytest.approx(origins[j] * 1e3)
+        length = np.linalg.norm(end - start)
+        assert length == pytest.approx(ranges[j] * 1e3)
+        assert (end - start) / length == pytest.approx(directions[j])
+
+
+def test_no_return_beams_run_to_max_range_faint_and_dashed():
+    ranges = _ranges()
+    ranges[6] = 0.2554  # rounding noise around 255 mm still means nothing was seen
+    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, RADIUS, ranges=ranges)
+    hit, miss = art.beams[0], art.beams[6]
+    start, end = np.asarray(miss.get_xydata())
+    assert np.linalg.norm(end - start) == pytest.approx(HAND.tof_max_range * 1e3)
+    assert miss.get_alpha() < hit.get_alpha()
+    assert miss.get_linestyle() != hit.get_linestyle()
+
+
+def test_fingertip_discs_and_links_come_from_the_hand_description():
+    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, RADIUS)
+    tips = HAND.fingertip_centers(Q_CONTACT) * 1e3
+    for disc, centre in zip(art.fingertips, tips, strict=True):
+        assert disc.center == pytest.approx(tuple(centre))
+        assert disc.radius == pytest.approx(HAND.fingertip_radius * 1e3)
+    caps = HAND.capsules(Q_CONTACT)
+    # Every link polygon lies within its capsule: no vertex farther than the radius.
+    for k, poly in enumerate(art.links):
+        xy = poly.get_xy() / 1e3
+        a = np.broadcast_to(caps.start[k], xy.shape)
+        b = np.broadcast_to(caps.end[k], xy.shape)
+        d = segment_point_distance(a, b, xy)
+        assert d == pytest.approx(np.full(len(xy), caps.radius[k]), abs=1e-9)
+
+
+def test_view_is_equal_aspect_in_mm_and_holds_the_hand():
+    ax = _axes()
+    draw_scene(ax, HAND, Q_CONTACT, OBJECT, RADIUS, ranges=_ranges())
+    assert ax.get_aspect() == 1.0
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    bases = HAND.base_xy * 1e3
+    assert x0 < bases[:, 0].min() and x1 > bases[:, 0].max()
+    assert y0 < -HAND.palm_thickness * 1e3 and y1 > HAND.fingertip_centers(Q_CONTACT)[:, 1].max()
+    # No-return beams do not stretch the view to 255 mm.
+    assert y1 - y0 < 250.0
+    assert "mm" in ax.get_xlabel() and "mm" in ax.get_ylabel()
+
+
+def test_bad_shapes_are_refused():
+    with pytest.raises(ValueError, match="q must have shape"):
+        draw_scene(_axes(), HAND, np.zeros(5), OBJECT, RADIUS)
+    with pytest.raises(ValueError, match="ranges must have shape"):
+        draw_scene(_axes(), HAND, np.zeros(6), OBJECT, RADIUS, ranges=np.ones(7))
+
+
+def test_capsule_outline_of_a_disc_is_a_circle():
+    pts = capsule_outline(np.array([1.0, 2.0]), np.array([1.0, 2.0]), 0.5)
+    assert np.linalg.norm(pts - [1.0, 2.0], axis=1) == pytest.approx(np.full(len(pts), 0.5))
