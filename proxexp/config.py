@@ -165,6 +165,10 @@ class FilterConfig:
     roughening_mm: float = 0.3
     init_spread_mm: float = 3.0
     motion_noise_mm: float = 0.3
+    # Hypotheses inside the hand are impossible; the compliant PDMS allows a few mm.
+    # Beyond the tolerance each mm of overlap costs 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
+    overlap_tolerance_mm: float = 3.0
+    overlap_sigma_mm: float = 1.0
 
 
 @dataclass

@@ -1,0 +1,286 @@
+"""Expected ToF readings z* for many object hypotheses: ray-circle and ray-capsule casts in numpy.
+
+The filter's sensor model (SPEC §3, paper eq. 2) compares each real reading with the reading
+the beam would return if the object stood at a hypothesis. A beam returns the nearest of
+
+* the object hypothesis (a circle in the hand's plane),
+* the hand's own shapes at the encoder angles (:meth:`HandDescription.capsules`): every link,
+  the *other* finger's fingertip disc and the palm. A beam never sees its own fingertip's
+  disc: the module sits inside that transparent PDMS,
+
+measured from the module's position and capped at ``hand.tof_max_range`` ("no return").
+The hand's hits do not depend on the hypothesis, so they are cast once per pose and shared by
+all ``P`` hypotheses; only the ``P x rays`` ray-circle part scales with the particle count.
+
+Two beam models, matching the simulated world's ray casts (``backend.tof``):
+
+* ``line``: one ray along the module's normal (the paper's model).
+* ``cone``: a fan of ``cone_rays`` rays in the hand's plane at evenly spaced angles from
+  ``-cone_half_angle`` to ``+cone_half_angle`` inclusive about the normal; the nearest
+  return wins.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from proxexp.config import ToFModel
+from proxexp.hand import HandDescription
+
+# Rays that start inside a robot shape (cannot happen for a valid pose, see
+# robot_ranges) and hits closer than this to the origin count as no hit of that shape.
+_EPS = 1e-12
+
+
+def fan_offsets(model: ToFModel | str, cone_half_angle: float, cone_rays: int) -> np.ndarray:
+    """Angular offsets of the rays that make up one beam.
+
+    Args:
+        model: ``line`` or ``cone``.
+        cone_half_angle: half the cone's opening [rad] (cone only).
+        cone_rays: number of rays in the fan (cone only), at least 1.
+
+    Returns:
+        ``(R,)`` offsets [rad] from the module's normal: ``[0]`` for the line model, else
+        ``linspace(-cone_half_angle, cone_half_angle, cone_rays)``.
+    """
+    model = ToFModel(model)
+    if model is ToFModel.line:
+        return np.zeros(1)
+    if cone_rays < 1:
+        raise ValueError(f"cone_rays must be at least 1, got {cone_rays}")
+    if cone_half_angle < 0:
+        raise ValueError(f"cone_half_angle must be non-negative, got {cone_half_angle}")
+    if cone_rays == 1:
+        return np.zeros(1)
+    return np.linspace(-cone_half_angle, cone_half_angle, cone_rays)
+
+
+def beam_rays(
+    hand: HandDescription, q: np.ndarray, offsets: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Origins and unit directions of every ray of every beam.
+
+    Args:
+        hand: the hand description.
+        q: ``(6,)`` joint angles [rad].
+        offsets: ``(R,)`` angular offsets of the fan [rad] (:func:`fan_offsets`).
+
+    Returns:
+        origins ``(8, R, 2)`` [m] and unit directions ``(8, R, 2)``.
+    """
+    origins, directions = hand.sensor_poses(np.asarray(q, dtype=float))
+    heading = np.arctan2(directions[:, 1], directions[:, 0])[:, None] + offsets[None, :]
+    dirs = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+    return np.broadcast_to(origins[:, None, :], dirs.shape).copy(), dirs
+
+
+def _ray_circle(
+    origins: np.ndarray, dirs: np.ndarray, centers: np.ndarray, radius: np.ndarray | float
+) -> np.ndarray:
+    """Distance along each ray to the first crossing of each circle's boundary.
+
+    A ray that starts inside a circle gets 0 (the surface is already reached). Broadcasts
+    over leading axes of all arguments.
+
+    Args:
+        origins: ``(..., 2)`` ray origins [m].
+        dirs: ``(..., 2)`` unit ray directions.
+        centers: ``(..., 2)`` circle centres [m].
+        radius: circle radii [m], broadcastable to the result.
+
+    Returns:
+        ``(...)`` distance [m], ``inf`` where the ray misses.
+    """
+    m = origins - centers
+    b = np.sum(m * dirs, axis=-1)
+    c = np.sum(m * m, axis=-1) - np.square(radius)
+    disc = b * b - c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t_exit = -b + root
+    t = np.maximum(-b - root, 0.0)
+    return np.where((disc >= 0.0) & (t_exit >= 0.0), t, np.inf)
+
+
+def _ray_capsule(
+    origins: np.ndarray, dirs: np.ndarray, a: np.ndarray, b: np.ndarray, radius: np.ndarray
+) -> np.ndarray:
+    """Distance along each ray to the first entry into each capsule (segment ``a``-``b``).
+
+    The capsule is the union of the discs at both ends and the rectangle between them, so the
+    first entry is the nearest of the two disc hits and the two side-line hits that land
+    beside the segment. A ray starting inside a capsule counts as missing it: the hand's own
+    shapes never contain a module for a valid pose, and the simulated world's rays likewise
+    report nothing for a shape they start in.
+
+    Args:
+        origins: ``(..., 1, 2)`` ray origins [m] (axis -2 broadcasts over capsules).
+        dirs: ``(..., 1, 2)`` unit ray directions.
+        a, b: ``(S, 2)`` segment end points [m].
+        radius: ``(S,)`` capsule radii [m].
+
+    Returns:
+        ``(..., S)`` distance [m], ``inf`` where the ray misses or starts inside.
+    """
+    t_ends = np.minimum(
+        _ray_circle(origins, dirs, a, radius), _ray_circle(origins, dirs, b, radius)
+    )
+    axis = b - a
+    length = np.linalg.norm(axis, axis=-1)
+    u = axis / np.maximum(length, _EPS)[:, None]
+    normal = np.stack([-u[:, 1], u[:, 0]], axis=-1)
+    rel = origins - a
+    h = np.sum(rel * normal, axis=-1)  # signed offset of the origin from the axis line
+    dn = np.sum(dirs * normal, axis=-1)
+    s0 = np.sum(rel * u, axis=-1)
+    du = np.sum(dirs * u, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Enter the slab |h| <= r through the side the origin lies on.
+        t_side = (np.sign(h) * radius - h) / dn
+    s = s0 + t_side * du
+    side_ok = (np.abs(h) > radius) & np.isfinite(t_side) & (t_side >= 0.0)
+    side_ok &= (s >= 0.0) & (s <= length)
+    t_sides = np.where(side_ok, t_side, np.inf)
+    t = np.minimum(t_ends, t_sides)
+    # Inside the capsule: distance from the origin to the segment below the radius.
+    s_clamped = np.clip(s0, 0.0, length)
+    inside = np.hypot(s0 - s_clamped, h) < radius
+    return np.where(inside, np.inf, t)
+
+
+def robot_ranges(
+    hand: HandDescription,
+    q: np.ndarray,
+    model: ToFModel | str = ToFModel.line,
+    cone_half_angle: float = 0.0,
+    cone_rays: int = 1,
+) -> np.ndarray:
+    """Distance along every ray to the hand's own shapes, capped at the sensor's range.
+
+    Args:
+        hand: the hand description.
+        q: ``(6,)`` joint angles [rad] (the encoder readings).
+        model: ``line`` or ``cone``.
+        cone_half_angle: half opening of the cone [rad] (cone only).
+        cone_rays: rays per beam (cone only).
+
+    Returns:
+        ``(8, R)`` distance [m] per beam and ray, ``hand.tof_max_range`` where nothing of the
+        hand is in range.
+    """
+    offsets = fan_offsets(model, cone_half_angle, cone_rays)
+    origins, dirs = beam_rays(hand, q, offsets)
+    caps = hand.capsules(np.asarray(q, dtype=float))
+    t = _ray_capsule(origins[..., None, :], dirs[..., None, :], caps.start, caps.end, caps.radius)
+    # A module sits inside its own fingertip's transparent PDMS: that disc is invisible to it.
+    own_tip = caps.is_fingertip[None, :] & (caps.finger[None, :] == hand.sensor_finger()[:, None])
+    t = np.where(own_tip[:, None, :], np.inf, t)
+    return np.minimum(t.min(axis=-1), hand.tof_max_range)
+
+
+def object_ranges(
+    origins: np.ndarray, dirs: np.ndarray, object_xy: np.ndarray, object_radius: float
+) -> np.ndarray:
+    """Distance along every ray to every object hypothesis.
+
+    Args:
+        origins: ``(B, 2)`` ray origins [m].
+        dirs: ``(B, 2)`` unit ray directions.
+        object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
+        object_radius: [m].
+
+    Returns:
+        ``(P, B)`` distance [m], ``inf`` where the ray misses; 0 where the ray starts inside.
+    """
+    c = np.asarray(object_xy, dtype=float)
+    # Expand |o - c|^2 and (o - c).d with matrix products: avoids a (P, B, 2) temporary.
+    od = np.sum(origins * dirs, axis=-1)  # (B,)
+    b = od[None, :] - c @ dirs.T  # (P, B)
+    cc = (
+        np.sum(origins * origins, axis=-1)[None, :]
+        - 2.0 * (c @ origins.T)
+        + np.sum(c * c, axis=-1)[:, None]
+        - object_radius**2
+    )
+    disc = b * b - cc
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t_near = np.maximum(-b - root, 0.0)
+    hit = (disc >= 0.0) & (root - b >= 0.0)
+    return np.where(hit, t_near, np.inf)
+
+
+class ExpectedRanges:
+    """Expected readings for one encoder pose, reusable across many hypothesis batches.
+
+    Casting the hand's own shapes once per pose is what makes the filter cheap: build this
+    once per update, then call it on the particle set.
+
+    Args:
+        hand: the hand description.
+        q: ``(6,)`` joint angles [rad].
+        object_radius: [m].
+        model: ``line`` or ``cone``.
+        cone_half_angle: half opening of the cone [rad] (cone only).
+        cone_rays: rays per beam (cone only).
+    """
+
+    def __init__(
+        self,
+        hand: HandDescription,
+        q: np.ndarray,
+        object_radius: float,
+        model: ToFModel | str = ToFModel.line,
+        cone_half_angle: float = 0.0,
+        cone_rays: int = 1,
+    ) -> None:
+        self.hand = hand
+        self.object_radius = float(object_radius)
+        offsets = fan_offsets(model, cone_half_angle, cone_rays)
+        origins, dirs = beam_rays(hand, q, offsets)
+        self.n_beams, self.n_rays = origins.shape[:2]
+        self._origins = origins.reshape(-1, 2)
+        self._dirs = dirs.reshape(-1, 2)
+        self.robot = robot_ranges(hand, q, model, cone_half_angle, cone_rays)  # (8, R)
+
+    def __call__(self, object_xy: np.ndarray) -> np.ndarray:
+        """Expected readings for a batch of hypotheses.
+
+        Args:
+            object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
+
+        Returns:
+            ``(P, 8)`` expected readings [m], capped at ``hand.tof_max_range``.
+        """
+        t = object_ranges(self._origins, self._dirs, object_xy, self.object_radius)
+        t = t.reshape(-1, self.n_beams, self.n_rays)
+        t = np.minimum(t, self.robot[None])
+        return t.min(axis=-1)  # robot part is already capped at max range
+
+
+def expected_ranges(
+    hand: HandDescription,
+    q: np.ndarray,
+    object_xy: np.ndarray,
+    object_radius: float,
+    model: ToFModel | str = ToFModel.line,
+    cone_half_angle: float = 0.0,
+    cone_rays: int = 1,
+) -> np.ndarray:
+    """Expected readings z* of all eight beams for ``P`` object hypotheses.
+
+    Args:
+        hand: the hand description.
+        q: ``(6,)`` joint angles [rad] (encoder readings).
+        object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
+        object_radius: [m].
+        model: ``line`` (one ray per beam) or ``cone`` (a fan, nearest return).
+        cone_half_angle: half opening of the cone [rad] (cone only).
+        cone_rays: rays per beam (cone only).
+
+    Returns:
+        ``(P, 8)`` expected readings [m] from each module's position, capped at
+        ``hand.tof_max_range``.
+    """
+    return ExpectedRanges(hand, q, object_radius, model, cone_half_angle, cone_rays)(
+        np.atleast_2d(object_xy)
+    )

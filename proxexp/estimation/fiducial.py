@@ -1,0 +1,60 @@
+"""The fiducial modality's estimate: the tracker's readings smoothed by a Kalman filter.
+
+A constant-velocity Kalman filter (filterpy) over the object's (x, y, vx, vy) takes each
+tracker reading; the estimate is its position. No particle filter runs in this modality.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+
+class FiducialEstimator:
+    """Smooths tracker positions with a constant-velocity Kalman filter.
+
+    Args:
+        dt: time between tracker readings [s].
+        measurement_sigma: the tracker's position noise [m].
+        accel_sigma: the object's assumed acceleration noise [m/s^2].
+    """
+
+    def __init__(self, dt: float, measurement_sigma: float, accel_sigma: float = 0.05):
+        self.dt = dt
+        kf = KalmanFilter(dim_x=4, dim_z=2)
+        kf.F = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], float)
+        kf.H = np.array([[1, 0, 0, 0], [0, 1, 0, 0]], float)
+        kf.R = np.eye(2) * max(measurement_sigma, 1e-5) ** 2
+        kf.Q = Q_discrete_white_noise(dim=2, dt=dt, var=accel_sigma**2, block_size=2)
+        self._kf = kf
+        self._initialized = False
+
+    def initialize(self, xy: np.ndarray) -> None:
+        """Start at a known position with zero velocity."""
+        self._kf.x = np.array([xy[0], xy[1], 0.0, 0.0])
+        self._kf.P = np.diag([1e-6, 1e-6, 1e-4, 1e-4])
+        self._initialized = True
+
+    def update(self, reading_xy: np.ndarray | None) -> None:
+        """Advance one tracker period and fuse a reading (None: predict only)."""
+        if not self._initialized:
+            if reading_xy is None:
+                return
+            self.initialize(reading_xy)
+            return
+        self._kf.predict()
+        if reading_xy is not None:
+            self._kf.update(np.asarray(reading_xy, dtype=float))
+
+    def estimate(self) -> np.ndarray:
+        """``(2,)`` position estimate [m]."""
+        return self._kf.x[:2].copy()
+
+    def velocity(self) -> np.ndarray:
+        """``(2,)`` velocity estimate [m/s]."""
+        return self._kf.x[2:].copy()
+
+    def covariance(self) -> np.ndarray:
+        """``(2, 2)`` position covariance [m^2]."""
+        return self._kf.P[:2, :2].copy()

@@ -1,0 +1,277 @@
+"""The particle filter over the object's planar position (SPEC §3, paper §III-C).
+
+Each particle is a hypothesis ``(x, y)`` of the object's centre. The hand's state is taken
+from the encoders, so a hypothesis' expected readings follow from forward kinematics
+(:mod:`proxexp.estimation.expected_ranges`). Per beam the sensor model is the paper's mixture
+
+    p(z_j | x) = eta * (w1 * N(z_j; z*_j(x), sigma^2) + w2 * U(0, z_max)),
+
+beams independent, accumulated as log weights and normalised with log-sum-exp, so readings
+that make every hypothesis unlikely shift all log weights alike instead of underflowing them
+to zero. ``eta`` is the same for every hypothesis and cancels in the normalisation.
+
+Tactile mode (``truncate``) clips real *and* expected readings at ``d_tact_max`` before the
+comparison (paper §IV-A); the mixture keeps ``U(0, z_max)`` as in the paper.
+
+The motion model is supplied by the caller: the trial runner passes each particle's position
+as predicted by the dynamics model for the executed action, and :meth:`ParticleFilter.predict`
+adds zero-mean Gaussian noise. After each update the filter resamples (systematic, seeded)
+when the effective sample size falls below a fraction of ``N``, then roughens the copies with
+a small Gaussian jitter so they do not collapse onto a few points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import logsumexp
+
+from proxexp.config import FilterConfig, ModalityConfig, TaskConfig, ToFModel, ToFNoiseConfig
+from proxexp.estimation.expected_ranges import ExpectedRanges
+from proxexp.estimation.resampling import systematic_resample
+from proxexp.hand import HandDescription
+
+MM = 1e-3
+
+
+class ParticleFilter:
+    """Particle filter over the object's ``(x, y)`` in the hand's plane. SI units.
+
+    Args:
+        hand: the hand description (geometry, sensor poses, ``tof_max_range`` = z_max).
+        cfg: filter parameters (N, sigma, w1, w2, resampling, noise levels; mm in the config).
+        object_radius: radius of the cylinder [m].
+        rng: the trial's generator; every random draw of the filter comes from it.
+        truncate: tactile truncation range d_tact_max [m], or None for full range.
+        cone_half_angle: half opening of the beam cone [rad]; used when
+            ``cfg.expected_model`` is ``cone`` (pass the world's value so both cast alike).
+        cone_rays: rays per beam of the cone model.
+
+    Attributes:
+        n: number of particles N.
+        sigma, w_hit, w_rand, z_max: sensor model parameters [m].
+        last_log_likelihood: ``(N,)`` log-likelihood of the latest readings per particle
+            (before the hand-overlap penalty), for diagnostics.
+        resampled: whether the latest :meth:`update` resampled.
+    """
+
+    def __init__(
+        self,
+        hand: HandDescription,
+        cfg: FilterConfig,
+        object_radius: float,
+        rng: np.random.Generator,
+        truncate: float | None = None,
+        cone_half_angle: float = 0.0,
+        cone_rays: int = 1,
+    ) -> None:
+        if cfg.particles < 1:
+            raise ValueError(f"filter.particles must be at least 1, got {cfg.particles}")
+        if cfg.sigma_mm <= 0:
+            raise ValueError(f"filter.sigma_mm must be positive, got {cfg.sigma_mm}")
+        if cfg.w_hit < 0 or cfg.w_rand < 0 or cfg.w_hit + cfg.w_rand <= 0:
+            raise ValueError(
+                f"filter.w_hit and filter.w_rand must be non-negative and not both zero, got "
+                f"{cfg.w_hit} and {cfg.w_rand}"
+            )
+        if truncate is not None and truncate <= 0:
+            raise ValueError(f"truncate must be positive or None, got {truncate}")
+        self.hand = hand
+        self.cfg = cfg
+        self.object_radius = float(object_radius)
+        self.rng = rng
+        self.truncate = None if truncate is None else float(truncate)
+        self.model = ToFModel(cfg.expected_model)
+        self.cone_half_angle = float(cone_half_angle)
+        self.cone_rays = int(cone_rays)
+        self.n = int(cfg.particles)
+        self.sigma = cfg.sigma_mm * MM
+        self.w_hit = float(cfg.w_hit)
+        self.w_rand = float(cfg.w_rand)
+        self.z_max = float(hand.tof_max_range)
+        self.motion_noise = cfg.motion_noise_mm * MM
+        self.roughening = cfg.roughening_mm * MM
+        self.overlap_tolerance = cfg.overlap_tolerance_mm * MM
+        self.overlap_sigma = cfg.overlap_sigma_mm * MM
+        # Constant parts of the mixture's log density, per beam [log 1/m].
+        with np.errstate(divide="ignore"):
+            self._log_hit = np.log(self.w_hit) - np.log(self.sigma * np.sqrt(2.0 * np.pi))
+            self._log_rand = np.log(self.w_rand) - np.log(self.z_max)
+        self._particles = np.zeros((self.n, 2))
+        self._log_weights = np.full(self.n, -np.log(self.n))
+        self.last_log_likelihood = np.zeros(self.n)
+        self.resampled = False
+        self._initialized = False
+
+    @classmethod
+    def from_config(
+        cls,
+        hand: HandDescription,
+        cfg: FilterConfig,
+        modality: ModalityConfig,
+        task: TaskConfig,
+        rng: np.random.Generator,
+        tof: ToFNoiseConfig | None = None,
+    ) -> ParticleFilter:
+        """Build the filter a run's configs describe, converting mm and degrees once.
+
+        Args:
+            hand: the hand description.
+            cfg: the ``filter`` group.
+            modality: the ``modality`` group (``truncate_mm``: tactile truncation or null).
+            task: the ``task`` group (object radius).
+            rng: the trial's generator for the filter.
+            tof: the world's ToF model (``backend.tof``); required when the filter's
+                ``expected_model`` is ``cone`` so that its fan matches the world's.
+        """
+        half, rays = 0.0, 1
+        if ToFModel(cfg.expected_model) is ToFModel.cone:
+            if tof is None:
+                raise ValueError("filter.expected_model=cone needs the world's tof cone settings")
+            half, rays = np.radians(tof.cone_half_angle_deg), int(tof.cone_rays)
+        truncate = None if modality.truncate_mm is None else modality.truncate_mm * MM
+        return cls(hand, cfg, task.object_radius_mm * MM, rng, truncate, half, rays)
+
+    # -- state --------------------------------------------------------------------------
+
+    @property
+    def particles(self) -> np.ndarray:
+        """``(N, 2)`` particle positions [m] (a read-only view)."""
+        view = self._particles.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def log_weights(self) -> np.ndarray:
+        """``(N,)`` normalised log weights (log-sum-exp is 0)."""
+        return self._log_weights.copy()
+
+    @property
+    def weights(self) -> np.ndarray:
+        """``(N,)`` normalised weights, summing to 1."""
+        return np.exp(self._log_weights)
+
+    @property
+    def ess(self) -> float:
+        """Effective sample size ``1 / sum(w^2)``: N when uniform, 1 when one particle holds all."""
+        return float(np.exp(-logsumexp(2.0 * self._log_weights)))
+
+    def estimate(self) -> np.ndarray:
+        """``(2,)`` the weighted mean of the particles [m]: the filter's pose estimate."""
+        return self.weights @ self._particles
+
+    def covariance(self) -> np.ndarray:
+        """``(2, 2)`` weighted covariance of the particles [m^2]."""
+        w = self.weights
+        d = self._particles - w @ self._particles
+        return (w[:, None] * d).T @ d
+
+    # -- steps --------------------------------------------------------------------------
+
+    def initialize(self, nominal_xy: np.ndarray, spread: float | None = None) -> None:
+        """Draw the particles around the object's nominal start, with uniform weights.
+
+        Args:
+            nominal_xy: ``(2,)`` where the object is believed to be [m].
+            spread: standard deviation per axis [m]; ``cfg.init_spread_mm`` by default.
+        """
+        spread = self.cfg.init_spread_mm * MM if spread is None else float(spread)
+        nominal = np.asarray(nominal_xy, dtype=float).reshape(2)
+        self._particles = nominal + spread * self.rng.standard_normal((self.n, 2))
+        self._log_weights = np.full(self.n, -np.log(self.n))
+        self._initialized = True
+
+    def predict(self, predicted_xy: np.ndarray, noise: float | None = None) -> None:
+        """Motion model: move each particle to its predicted position plus Gaussian noise.
+
+        Args:
+            predicted_xy: ``(N, 2)`` each particle's position after the executed action as
+                the dynamics model predicts it [m] (``(2,)`` broadcasts one position to all).
+            noise: standard deviation of the added noise per axis [m];
+                ``cfg.motion_noise_mm`` by default.
+        """
+        self._require_initialized()
+        predicted = np.broadcast_to(np.asarray(predicted_xy, dtype=float), (self.n, 2))
+        sd = self.motion_noise if noise is None else float(noise)
+        self._particles = predicted + sd * self.rng.standard_normal((self.n, 2))
+
+    def log_likelihood(self, ranges: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Log-likelihood of the readings under every particle, summed over beams.
+
+        Args:
+            ranges: ``(8,)`` ToF readings [m].
+            q: ``(6,)`` encoder joint angles [rad].
+
+        Returns:
+            ``(N,)`` log p(z | x_i) up to a constant shared by all particles.
+        """
+        z = self._check_ranges(ranges)
+        expected = self._expected(q)(self._particles)  # (N, 8)
+        if self.truncate is not None:
+            z = np.minimum(z, self.truncate)
+            expected = np.minimum(expected, self.truncate)
+        r = (z[None, :] - expected) / self.sigma
+        log_beam = np.logaddexp(self._log_hit - 0.5 * r * r, self._log_rand)
+        return log_beam.sum(axis=1)
+
+    def overlap_penalty(self, q: np.ndarray) -> np.ndarray:
+        """Log-weight penalty for hypotheses that overlap the hand beyond the PDMS tolerance.
+
+        Args:
+            q: ``(6,)`` encoder joint angles [rad].
+
+        Returns:
+            ``(N,)`` non-negative penalty ``0.5 * (excess / overlap_sigma)^2`` where ``excess``
+            is the deepest overlap with any link, fingertip or the palm minus the tolerance.
+        """
+        caps = self.hand.capsules(np.asarray(q, dtype=float))
+        a, b = caps.start, caps.end  # (S, 2)
+        ab = b - a
+        denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
+        p = self._particles[:, None, :]  # (N, 1, 2)
+        t = np.clip(np.sum((p - a) * ab, axis=-1) / denom, 0.0, 1.0)  # (N, S)
+        closest = a + t[..., None] * ab
+        dist = np.linalg.norm(p - closest, axis=-1)
+        overlap = (caps.radius + self.object_radius - dist).max(axis=1)
+        excess = np.maximum(overlap - self.overlap_tolerance, 0.0)
+        return 0.5 * np.square(excess / self.overlap_sigma)
+
+    def update(self, ranges: np.ndarray, q: np.ndarray) -> None:
+        """Weight the particles by the readings, then resample if the weights degenerated.
+
+        Args:
+            ranges: ``(8,)`` ToF readings [m] (``hand.tof_max_range`` = no return).
+            q: ``(6,)`` encoder joint angles [rad] at the time of the readings.
+        """
+        self._require_initialized()
+        self.last_log_likelihood = self.log_likelihood(ranges, q)
+        log_w = self._log_weights + self.last_log_likelihood - self.overlap_penalty(q)
+        self._log_weights = log_w - logsumexp(log_w)
+        self.resampled = self.ess < self.cfg.resample_ess_fraction * self.n
+        if self.resampled:
+            self.resample()
+
+    def resample(self) -> None:
+        """Systematic resampling with roughening; weights become uniform."""
+        idx = systematic_resample(self.weights, self.rng)
+        jitter = self.roughening * self.rng.standard_normal((self.n, 2))
+        self._particles = self._particles[idx] + jitter
+        self._log_weights = np.full(self.n, -np.log(self.n))
+
+    # -- internals ----------------------------------------------------------------------
+
+    def _expected(self, q: np.ndarray) -> ExpectedRanges:
+        return ExpectedRanges(
+            self.hand, q, self.object_radius, self.model, self.cone_half_angle, self.cone_rays
+        )
+
+    def _check_ranges(self, ranges: np.ndarray) -> np.ndarray:
+        z = np.asarray(ranges, dtype=float)
+        if z.shape != (self.hand.n_sensors,):
+            raise ValueError(f"ranges must have shape ({self.hand.n_sensors},), got {z.shape}")
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"ranges must be finite, got {z}")
+        return z
+
+    def _require_initialized(self) -> None:
+        if not self._initialized:
+            raise RuntimeError("call ParticleFilter.initialize(nominal_xy) before predict/update")
