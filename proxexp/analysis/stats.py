@@ -1,0 +1,220 @@
+"""Two-sided Mann–Whitney U tests between modalities, with stars and effect sizes (SPEC §6).
+
+Effect size is the rank-biserial correlation ``r = 1 - 2 U / (n1 n2)``, where ``U`` is the
+statistic of the *first* modality of the pair (the number of pairs in which the first
+modality's value is the larger, ties counting one half). Sign convention: ``r > 0`` means the
+first modality tends to have the *smaller* values (for errors and times: the better one);
+``r = 1`` when every value of the first is below every value of the second.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+import pandas as pd
+from scipy.stats import mannwhitneyu
+
+from proxexp.analysis.loading import Results
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A per-trial metric analysis compares.
+
+    Attributes:
+        key: column of :meth:`Results.frame` holding it (SI units).
+        label: human name, as in Table I.
+        unit: the unit it is shown in.
+        scale: factor from SI to ``unit``.
+        successful_only: use only successful trials (the paper's exec time).
+    """
+
+    key: str
+    label: str
+    unit: str
+    scale: float
+    successful_only: bool = False
+
+
+POSE_ERROR = Metric("avg_pose_err_m", "Avg. pose error", "mm", 1e3)
+GOAL_DIST = Metric("goal_dist_m", "Goal dist", "mm", 1e3)
+EXEC_TIME = Metric("exec_time_s", "Exec. time", "s", 1.0, successful_only=True)
+METRICS = (POSE_ERROR, GOAL_DIST, EXEC_TIME)
+
+STATS_COLUMNS = (
+    "metric",
+    "unit",
+    "modality_1",
+    "modality_2",
+    "n1",
+    "n2",
+    "median_1",
+    "median_2",
+    "U",
+    "p",
+    "stars",
+    "r_rank_biserial",
+    "method",
+)
+
+
+def metric_values(frame: pd.DataFrame, metric: Metric, modality: str) -> np.ndarray:
+    """Finite values of ``metric`` for one modality, in the metric's display unit.
+
+    Args:
+        frame: :meth:`Results.frame`.
+        metric: which metric.
+        modality: which modality's trials.
+
+    Returns:
+        ``(n,)`` values, NaN (not applicable) entries dropped.
+    """
+    rows = frame[frame["modality"] == modality]
+    if metric.successful_only:
+        rows = rows[rows["success"].astype(bool)]
+    values = rows[metric.key].to_numpy(dtype=float) * metric.scale
+    return values[np.isfinite(values)]
+
+
+def stars(p: float) -> str:
+    """``***`` p < 0.001, ``**`` p < 0.01, ``*`` p < 0.05, else ``n.s.`` (NaN: ``n/a``)."""
+    if not math.isfinite(p):
+        return "n/a"
+    if p < 0.001:
+        return "***"
+    if p < 0.01:
+        return "**"
+    if p < 0.05:
+        return "*"
+    return "n.s."
+
+
+@dataclass(frozen=True)
+class UTest:
+    """One two-sided Mann–Whitney U test of sample 1 against sample 2.
+
+    Attributes:
+        n1, n2: sample sizes.
+        u: U statistic of sample 1.
+        p: two-sided p-value.
+        r: rank-biserial correlation ``1 - 2 U / (n1 n2)`` (> 0: sample 1 smaller).
+        method: scipy's method, ``exact`` or ``asymptotic``.
+    """
+
+    n1: int
+    n2: int
+    u: float
+    p: float
+    r: float
+    method: str
+
+    @property
+    def stars(self) -> str:
+        return stars(self.p)
+
+
+def mann_whitney(x: np.ndarray, y: np.ndarray) -> UTest:
+    """Two-sided Mann–Whitney U test of ``x`` against ``y``.
+
+    scipy picks the exact distribution for small samples without ties and the normal
+    approximation with continuity correction otherwise; we report which it used.
+
+    Args:
+        x: ``(n1,)`` first sample, n1 >= 1.
+        y: ``(n2,)`` second sample, n2 >= 1.
+
+    Returns:
+        The test's U (of ``x``), p, effect size and method.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n1, n2 = len(x), len(y)
+    if n1 == 0 or n2 == 0:
+        raise ValueError(f"Mann-Whitney U needs both samples non-empty (got {n1} and {n2})")
+    has_ties = len(np.unique(np.concatenate([x, y]))) < n1 + n2
+    # Mirrors scipy's 'auto' rule so the method we report is the one it used.
+    method = "exact" if min(n1, n2) <= 8 and not has_ties else "asymptotic"
+    res = mannwhitneyu(x, y, alternative="two-sided", method=method)
+    u = float(res.statistic)
+    return UTest(n1, n2, u, float(res.pvalue), 1.0 - 2.0 * u / (n1 * n2), method)
+
+
+def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
+    """Mann–Whitney U between every pair of modalities, for every metric.
+
+    Pairs where either modality has no value of the metric (the fiducial modality has no
+    pose error) are left out.
+
+    Args:
+        results: the loaded trials.
+        metrics: which metrics to compare.
+
+    Returns:
+        One row per (metric, pair), columns :data:`STATS_COLUMNS`; medians in the metric's
+        display unit.
+    """
+    frame = results.frame()
+    modalities = results.modalities()
+    rows = []
+    for metric in metrics:
+        for first, second in combinations(modalities, 2):
+            x = metric_values(frame, metric, first)
+            y = metric_values(frame, metric, second)
+            if len(x) == 0 or len(y) == 0:
+                continue
+            test = mann_whitney(x, y)
+            rows.append(
+                {
+                    "metric": metric.label,
+                    "unit": metric.unit,
+                    "modality_1": first,
+                    "modality_2": second,
+                    "n1": test.n1,
+                    "n2": test.n2,
+                    "median_1": float(np.median(x)),
+                    "median_2": float(np.median(y)),
+                    "U": test.u,
+                    "p": test.p,
+                    "stars": test.stars,
+                    "r_rank_biserial": test.r,
+                    "method": test.method,
+                }
+            )
+    return pd.DataFrame(rows, columns=list(STATS_COLUMNS))
+
+
+def stats_markdown(stats: pd.DataFrame) -> str:
+    """The tests as a Markdown table with a note on the conventions."""
+    lines = [
+        "| metric | modality 1 | modality 2 | n1 | n2 | median 1 | median 2 | U | p | "
+        "sig. | r |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in stats.itertuples(index=False):
+        lines.append(
+            f"| {row.metric} ({row.unit}) | {row.modality_1} | {row.modality_2} | {row.n1} | "
+            f"{row.n2} | {row.median_1:.2f} | {row.median_2:.2f} | {row.U:g} | "
+            f"{_format_p(row.p)} | {row.stars} | {row.r_rank_biserial:+.2f} |"
+        )
+    if stats.empty:
+        lines.append("| (no pair of modalities has values to compare) ||||||||||| ")
+    lines += [
+        "",
+        "Two-sided Mann–Whitney U tests (scipy.stats.mannwhitneyu; exact for small samples "
+        "without ties, else the normal approximation with continuity correction), no "
+        "correction for multiple comparisons. U is the statistic of modality 1. "
+        "Stars: * p < 0.05, ** p < 0.01, *** p < 0.001, n.s. otherwise. "
+        "r is the rank-biserial correlation 1 − 2U/(n1·n2): r > 0 means modality 1 tends to "
+        "have the smaller values (lower error, shorter time), r = ±1 complete separation. "
+        "Exec. time compares successful trials only.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _format_p(p: float) -> str:
+    if not math.isfinite(p):
+        return "–"
+    return f"{p:.2e}" if p < 0.001 else f"{p:.3f}"

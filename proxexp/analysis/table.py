@@ -1,0 +1,164 @@
+"""Table I: per modality, avg. pose error, success k/n, goal distance and execution time.
+
+Means with sample standard deviations (ddof = 1), as the paper reports them; "–" where a
+metric does not apply (the fiducial modality has no estimate) or no trial has a value.
+Execution time is over successful trials only, as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import pandas as pd
+
+from proxexp.analysis.loading import Results
+from proxexp.analysis.stats import EXEC_TIME, GOAL_DIST, METRICS, POSE_ERROR, metric_values
+
+DASH = "–"
+
+
+@dataclass(frozen=True)
+class PaperRow:
+    """One modality's row of the paper's Table I (real robot, SPEC §7); mm and s."""
+
+    pose_err_mm: Optional[tuple[float, float]]
+    success: tuple[int, int]
+    goal_dist_mm: tuple[float, float]
+    exec_time_s: tuple[float, float]
+
+
+PAPER_TABLE1 = {
+    "fiducial": PaperRow(None, (10, 10), (7.3, 3.6), (36.9, 9.1)),
+    "proximity": PaperRow((2.7, 0.4), (10, 10), (7.8, 1.3), (40.0, 10.0)),
+    "tactile": PaperRow((5.5, 1.6), (5, 10), (11.2, 3.6), (48.6, 10.0)),
+}
+
+TABLE1_COLUMNS = (
+    "modality",
+    "n_trials",
+    "n_success",
+    "success",
+    "pose_err_mean_mm",
+    "pose_err_std_mm",
+    "pose_err_n",
+    "goal_dist_mean_mm",
+    "goal_dist_std_mm",
+    "goal_dist_n",
+    "exec_time_mean_s",
+    "exec_time_std_s",
+    "exec_time_n",
+)
+_PREFIX = {POSE_ERROR.key: "pose_err", GOAL_DIST.key: "goal_dist", EXEC_TIME.key: "exec_time"}
+HEADERS = ("Modality", "Avg. Pose Err. (mm)", "Success", "Goal Dist (mm)", "Exec. Time (s)")
+
+
+def mean_std(values: np.ndarray) -> tuple[float, float]:
+    """Mean and sample std (ddof = 1) of ``(n,)`` values; NaN where undefined (n < 1, n < 2)."""
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return math.nan, math.nan
+    std = float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
+    return float(np.mean(values)), std
+
+
+def format_mean_std(mean: float, std: float, digits: int = 1) -> str:
+    """``"7.3 ± 3.6"``; ``"7.3 ± –"`` with a single value; ``"–"`` with none."""
+    if not math.isfinite(mean):
+        return DASH
+    spread = f"{std:.{digits}f}" if math.isfinite(std) else DASH
+    return f"{mean:.{digits}f} ± {spread}"
+
+
+def table1(results: Results) -> pd.DataFrame:
+    """Table I's numbers, one row per modality in the paper's order.
+
+    Returns:
+        Columns :data:`TABLE1_COLUMNS`: counts, ``success`` as ``"k/n"``, and per metric its
+        mean, sample std and number of values (mm for lengths, s for times).
+    """
+    frame = results.frame()
+    rows = []
+    for modality in results.modalities():
+        trials = frame[frame["modality"] == modality]
+        n_success = int(trials["success"].astype(bool).sum())
+        row = {
+            "modality": modality,
+            "n_trials": len(trials),
+            "n_success": n_success,
+            "success": f"{n_success}/{len(trials)}",
+        }
+        for metric in METRICS:
+            values = metric_values(frame, metric, modality)
+            mean, std = mean_std(values)
+            prefix = _PREFIX[metric.key]
+            unit = metric.unit
+            row[f"{prefix}_mean_{unit}"] = mean
+            row[f"{prefix}_std_{unit}"] = std
+            row[f"{prefix}_n"] = len(values)
+        rows.append(row)
+    return pd.DataFrame(rows, columns=list(TABLE1_COLUMNS))
+
+
+def _display_cells(row) -> list[str]:
+    return [
+        str(row.modality).capitalize(),
+        format_mean_std(row.pose_err_mean_mm, row.pose_err_std_mm),
+        row.success,
+        format_mean_std(row.goal_dist_mean_mm, row.goal_dist_std_mm),
+        format_mean_std(row.exec_time_mean_s, row.exec_time_std_s),
+    ]
+
+
+def table1_markdown(table: pd.DataFrame) -> str:
+    """Table I as Markdown, formatted as in the paper (one decimal, mean ± std)."""
+    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
+    for row in table.itertuples(index=False):
+        lines.append("| " + " | ".join(_display_cells(row)) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table1_latex(table: pd.DataFrame) -> str:
+    """Table I as a LaTeX ``table`` (booktabs rules), ready to ``\\input``."""
+
+    def tex(cell: str) -> str:
+        return cell.replace(" ± ", r" $\pm$ ").replace(DASH, "--")
+
+    lines = [
+        r"\begin{table}[t]",
+        r"\centering",
+        r"\caption{The results of the in-hand manipulation trials (mean $\pm$ sample std).}",
+        r"\label{tab:results}",
+        r"\begin{tabular}{lcccc}",
+        r"\toprule",
+        " & ".join(HEADERS[i] if i else "" for i in range(len(HEADERS))) + r" \\",
+        r"\midrule",
+    ]
+    for row in table.itertuples(index=False):
+        lines.append(" & ".join(tex(c) for c in _display_cells(row)) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+    return "\n".join(lines) + "\n"
+
+
+def comparison_markdown(table: pd.DataFrame) -> str:
+    """Our Table I beside the paper's, row by row (the paper's only for its modalities)."""
+    lines = [
+        "| Modality | source | Avg. Pose Err. (mm) | Success | Goal Dist (mm) | Exec. Time (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    ours = {row.modality: row for row in table.itertuples(index=False)}
+    for modality in dict.fromkeys([*PAPER_TABLE1, *ours]):
+        if modality in ours:
+            cells = _display_cells(ours[modality])
+            lines.append(f"| {cells[0]} | ours | " + " | ".join(cells[1:]) + " |")
+        paper = PAPER_TABLE1.get(modality)
+        if paper is not None:
+            pose = format_mean_std(*paper.pose_err_mm) if paper.pose_err_mm else DASH
+            k, n = paper.success
+            lines.append(
+                f"| {modality.capitalize()} | paper (real) | {pose} | {k}/{n} | "
+                f"{format_mean_std(*paper.goal_dist_mm)} | {format_mean_std(*paper.exec_time_s)} |"
+            )
+    return "\n".join(lines) + "\n"
