@@ -142,9 +142,11 @@ def _ray_capsule(
     side_ok &= (s >= 0.0) & (s <= length)
     t_sides = np.where(side_ok, t_side, np.inf)
     t = np.minimum(t_ends, t_sides)
-    # Inside the capsule: distance from the origin to the segment below the radius.
+    # Inside the capsule: distance from the origin to the segment below the radius. (Not
+    # from s0 and h: a disc's zero-length axis has no normal.)
     s_clamped = np.clip(s0, 0.0, length)
-    inside = np.hypot(s0 - s_clamped, h) < radius
+    gap = rel - s_clamped[..., None] * u
+    inside = np.sum(gap * gap, axis=-1) < np.square(radius)
     return np.where(inside, np.inf, t)
 
 
