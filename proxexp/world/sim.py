@@ -1,0 +1,485 @@
+"""The PyBullet world (``backend=sim``): the tendon-driven hand, its sensors and the object.
+
+The hand is built from the one :class:`~proxexp.hand.HandDescription` as a URDF written to a
+temporary file: a fixed palm, two chains of three revolute joints about z in the horizontal
+plane at ``hand.hand_height``, and a fingertip disc fixed to each distal link. The object is an
+upright cylinder standing on a support plane.
+
+Actuation follows the shared physics of the brief (the batched dynamics model implements the
+same equations):
+
+* each finger's motor moves toward its target at most ``motor_max_speed_rad_s``;
+* tendon tension ``T = k_t * max(r_p*theta - sum_j r_j*q_j, 0)``;
+* joint torque ``tau_j = r_j*T - k_j*q_j - preload - damping*qdot_j``, applied every physics
+  step with ``TORQUE_CONTROL``;
+* brakes are PyBullet velocity motors with target velocity 0 whose maximum force is the
+  holding torque (engaged) or 0 (released): a lock that slips when the torque on the joint
+  exceeds the holding torque.
+
+PyBullet keeps a joint's velocity motor alive across steps while ``TORQUE_CONTROL`` only adds
+a torque for the next step, so both act on the same joint (tests/test_world_sim.py checks
+that the brake holds below and slips above its holding torque).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+import pybullet as p
+
+from proxexp.config import SimBackendConfig, TaskConfig, ToFModel
+from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
+from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, beam_fan, cone_angles
+from proxexp.world.base import Action, Observation
+
+MM = 1e-3
+
+# Inertial properties of the hand (ours; not in HandConfig because the quasi-static dynamics
+# model does not use them). The rotational inertia is deliberately generous, like a geared
+# brake's reflected inertia: the joint damping is applied explicitly every physics step, which
+# is only stable while damping * timestep / inertia stays well below 2.
+LINK_MASS_KG = 0.05
+LINK_INERTIA_KG_M2 = 5e-4
+FINGERTIP_MASS_KG = 0.02
+FINGERTIP_HEIGHT_M = 0.03
+# Links and palm are rigid; their friction against the object (ours).
+LINK_FRICTION = 0.3
+# A contact point counts as touching when its signed distance is below this [m]; PyBullet
+# reports manifold points a little before the shapes meet.
+CONTACT_DISTANCE_M = 0.5e-3
+# Collision filter groups: each fingertip its own bit so a module's rays can skip its own
+# PDMS disc (the module sits inside it); everything else shares the third bit.
+GROUP_TIP = (1, 2)
+GROUP_OTHER = 4
+GROUP_ALL = 0xFFFF
+
+
+def _origin(xyz, rpy=(0.0, 0.0, 0.0)) -> str:
+    return '<origin xyz="{} {} {}" rpy="{} {} {}"/>'.format(*xyz, *rpy)
+
+
+def _inertial(mass: float, inertia: float) -> str:
+    return (
+        f'<inertial><mass value="{mass}"/>'
+        f'<inertia ixx="{inertia}" iyy="{inertia}" izz="{inertia}" ixy="0" ixz="0" iyz="0"/>'
+        "</inertial>"
+    )
+
+
+def hand_urdf(hand: HandDescription) -> str:
+    """The hand as a URDF document, in the hand's planar frame (the base sits at the plane).
+
+    Link order (PyBullet link indices): for each finger, its three links then its fingertip:
+    ``[L0, L1, L2, Ltip, R0, R1, R2, Rtip]``; joint ``j`` of finger ``f`` is link ``4*f + j``.
+    Every link frame starts at its joint and is aligned with the world at zero angles, when
+    each finger points along +y. Capsules lie along URDF z, hence the rotations.
+    """
+    r_palm = hand.palm_thickness / 2
+    half = float(hand.base_xy[1, 0])
+    parts = [
+        '<?xml version="1.0"?><robot name="proxexp_hand">',
+        '<link name="palm">',
+        _inertial(1.0, 1e-2),
+        "<collision>",
+        _origin((0.0, -r_palm, 0.0), (0.0, np.pi / 2, 0.0)),
+        f'<geometry><capsule radius="{r_palm}" length="{2 * half}"/></geometry>',
+        "</collision></link>",
+    ]
+    lengths = hand.link_lengths
+    for f, side in enumerate(("left", "right")):
+        parent = "palm"
+        origin = (float(hand.base_xy[f, 0]), float(hand.base_xy[f, 1]), 0.0)
+        for k in range(JOINTS_PER_FINGER):
+            name = f"{side}_link{k}"
+            parts += [
+                f'<link name="{name}">',
+                _inertial(LINK_MASS_KG, LINK_INERTIA_KG_M2),
+                "<collision>",
+                _origin((0.0, lengths[k] / 2, 0.0), (-np.pi / 2, 0.0, 0.0)),
+                f'<geometry><capsule radius="{hand.link_radius}" '
+                f'length="{lengths[k]}"/></geometry>',
+                "</collision></link>",
+                f'<joint name="{side}_j{k}" type="revolute">',
+                f'<parent link="{parent}"/><child link="{name}"/>',
+                _origin(origin),
+                f'<axis xyz="0 0 {hand.flex_sign[f]:.0f}"/>',
+                f'<limit lower="{hand.joint_min}" upper="{hand.joint_max}" '
+                'effort="100" velocity="100"/>',
+                "</joint>",
+            ]
+            parent, origin = name, (0.0, float(lengths[k]), 0.0)
+        parts += [
+            f'<link name="{side}_tip">',
+            _inertial(FINGERTIP_MASS_KG, LINK_INERTIA_KG_M2),
+            "<collision>",
+            _origin((0.0, 0.0, 0.0)),
+            f'<geometry><cylinder radius="{hand.fingertip_radius}" '
+            f'length="{FINGERTIP_HEIGHT_M}"/></geometry>',
+            "</collision></link>",
+            f'<joint name="{side}_tip_mount" type="fixed">',
+            f'<parent link="{parent}"/><child link="{side}_tip"/>',
+            _origin(origin),
+            "</joint>",
+        ]
+    parts.append("</robot>")
+    return "".join(parts)
+
+
+class SimWorld:
+    """The hand and the object in a headless PyBullet world of its own.
+
+    Args:
+        hand: the hand description (geometry, actuation, sensors).
+        task: the object, its nominal start and the per-trial variation.
+        backend: time step, solver and sensor noise.
+        rng: the trial's generator; the placement error, the friction and every sensor's noise
+            come from child generators spawned from it at construction, so a seed fixes the
+            whole trial.
+
+    Attributes:
+        actual_start: ``(2,)`` the object's start in the current trial [m].
+        support_friction: the support's friction coefficient drawn for the current trial.
+        t: simulated time since reset [s].
+    """
+
+    def __init__(
+        self,
+        hand: HandDescription,
+        task: TaskConfig,
+        backend: SimBackendConfig,
+        rng: np.random.Generator,
+    ) -> None:
+        self.hand = hand
+        self.task = task
+        self.backend = backend
+        # Independent streams, so adding a draw to one sensor does not shift the others.
+        (
+            self._rng_trial,
+            self._rng_tof,
+            self._rng_encoders,
+            self._rng_fiducial,
+        ) = rng.spawn(4)
+        self.tof_noise = ToFNoise(
+            backend.tof, hand.tof_min_range, hand.tof_max_range, self._rng_tof
+        )
+        self.encoders = Encoders(
+            hand.config.encoder_bits,
+            np.radians(backend.encoder_noise_deg),
+            hand.config.encoder_rate_hz,
+            self._rng_encoders,
+        )
+        self.fiducial = FiducialTracker(backend.fiducial, self._rng_fiducial)
+
+        cfg = hand.config
+        self._dt = float(backend.timestep_s)
+        self._substeps = max(1, int(round(self.sensor_period / self._dt)))
+        self._r_pulley = hand.motor_pulley_radius
+        self._arms = hand.tendon_moment_arms
+        self._k_tendon = cfg.tendon_stiffness_n_per_m
+        self._k_spring = np.tile(hand.spring_stiffness, N_FINGERS)
+        self._preload = cfg.spring_preload_nm
+        self._damping = cfg.joint_damping_nms_per_rad
+        self._holding = cfg.brake_holding_torque_nm
+        self._motor_lo, self._motor_hi = cfg.motor_min_rad, cfg.motor_max_rad
+        self._motor_step = cfg.motor_max_speed_rad_s * self._dt
+
+        self._client = p.connect(p.DIRECT)
+        self._build()
+
+        self.t = 0.0
+        self.actual_start = np.asarray(task.start_mm, dtype=float) * MM
+        self.support_friction = float(task.support_friction)
+        self._motor = np.zeros(N_FINGERS)
+        self._motor_target = np.zeros(N_FINGERS)
+        self._brakes = np.ones(N_JOINTS, dtype=bool)
+        self._extra_torque = np.zeros(N_JOINTS)
+
+    # ------------------------------------------------------------------ construction
+    def _build(self) -> None:
+        c = self._client
+        hand, task = self.hand, self.task
+        p.setGravity(0.0, 0.0, -9.81, physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self._dt,
+            numSolverIterations=self.backend.solver_iterations,
+            physicsClientId=c,
+        )
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self._support = p.createMultiBody(0.0, plane, physicsClientId=c)
+
+        fd, path = tempfile.mkstemp(suffix=".urdf", prefix="proxexp_hand_")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(hand_urdf(hand))
+            self._hand_id = p.loadURDF(
+                path,
+                basePosition=[0.0, 0.0, hand.hand_height],
+                useFixedBase=True,
+                flags=(
+                    p.URDF_USE_INERTIA_FROM_FILE
+                    | p.URDF_USE_SELF_COLLISION
+                    | p.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
+                ),
+                physicsClientId=c,
+            )
+        finally:
+            os.unlink(path)
+        per = JOINTS_PER_FINGER + 1
+        self._joint_ids = [per * f + k for f in range(N_FINGERS) for k in range(JOINTS_PER_FINGER)]
+        self._tip_ids = [per * f + JOINTS_PER_FINGER for f in range(N_FINGERS)]
+
+        cfg = hand.config
+        for link in [-1, *range(p.getNumJoints(self._hand_id, physicsClientId=c))]:
+            p.setCollisionFilterPair(self._hand_id, self._support, link, -1, 0, physicsClientId=c)
+            group = GROUP_OTHER
+            if link in self._tip_ids:
+                group = GROUP_TIP[self._tip_ids.index(link)]
+            p.setCollisionFilterGroupMask(self._hand_id, link, group, GROUP_ALL, physicsClientId=c)
+            p.changeDynamics(
+                self._hand_id,
+                link,
+                lateralFriction=LINK_FRICTION,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+                physicsClientId=c,
+            )
+        for tip in self._tip_ids:
+            p.changeDynamics(
+                self._hand_id,
+                tip,
+                lateralFriction=cfg.fingertip_friction,
+                contactStiffness=cfg.fingertip_contact_stiffness_n_per_m,
+                contactDamping=cfg.fingertip_contact_damping_ns_per_m,
+                physicsClientId=c,
+            )
+
+        radius = task.object_radius_mm * MM
+        height = task.object_height_mm * MM
+        shape = p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=c
+        )
+        self._object_z = height / 2
+        self._object_id = p.createMultiBody(
+            task.object_mass_kg,
+            shape,
+            basePosition=[*self.actual_start_default(), self._object_z],
+            physicsClientId=c,
+        )
+        p.setCollisionFilterGroupMask(
+            self._object_id, -1, GROUP_OTHER, GROUP_ALL, physicsClientId=c
+        )
+        # PyBullet multiplies the two bodies' coefficients: with the object at 1 each pair's
+        # friction is the other body's own coefficient (support, fingertip or link).
+        p.changeDynamics(
+            self._object_id,
+            -1,
+            lateralFriction=1.0,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            physicsClientId=c,
+        )
+
+    def actual_start_default(self) -> np.ndarray:
+        """The nominal start ``(2,)`` [m] (before the trial's placement error)."""
+        return np.asarray(self.task.start_mm, dtype=float) * MM
+
+    # ------------------------------------------------------------------ World protocol
+    @property
+    def sensor_period(self) -> float:
+        """Seconds advanced by one :meth:`step` (one ToF period, 1/30 s)."""
+        return 1.0 / self.hand.config.tof_rate_hz
+
+    def reset(self) -> Observation:
+        """Joints to zero, brakes engaged, motors at 0, the object at this trial's start.
+
+        Draws the placement error (``N(0, placement_sigma_mm)`` per axis) and the support
+        friction (nominal times ``1 + N(0, friction_rel_sigma)``, kept positive).
+        """
+        task = self.task
+        rng = self._rng_trial
+        error = rng.normal(0.0, task.placement_sigma_mm, 2) * MM
+        self.actual_start = self.actual_start_default() + error
+        rel = rng.normal(0.0, task.friction_rel_sigma)
+        self.support_friction = float(task.support_friction * max(1.0 + rel, 0.05))
+        p.changeDynamics(
+            self._support, -1, lateralFriction=self.support_friction, physicsClientId=self._client
+        )
+        self._motor = np.zeros(N_FINGERS)
+        self._motor_target = np.zeros(N_FINGERS)
+        self.t = 0.0
+        self.set_state(np.zeros(N_JOINTS), self.actual_start)
+        self._set_brakes(np.ones(N_JOINTS, dtype=bool))
+        self.fiducial.reset(0.0)
+        q, _ = self._joint_state()
+        self.encoders.reset(0.0, q)
+        self._sample_fiducial()
+        return self._observe()
+
+    def step(self, action: Action) -> Observation:
+        """Apply ``action`` and advance one sensor period (several physics steps)."""
+        targets = np.asarray(action.motor_targets, dtype=float).reshape(N_FINGERS)
+        self._motor_target = np.clip(targets, self._motor_lo, self._motor_hi)
+        self._set_brakes(np.asarray(action.brakes, dtype=bool).reshape(N_JOINTS))
+        for _ in range(self._substeps):
+            self._physics_step()
+        return self._observe()
+
+    def close(self) -> None:
+        """Disconnect this world's PyBullet client."""
+        if self._client is not None and p.isConnected(self._client):
+            p.disconnect(self._client)
+        self._client = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------------ tools for tests, `show`
+    def set_state(self, q: np.ndarray, object_xy: np.ndarray) -> None:
+        """Teleport the joints to ``q`` ``(6,)`` [rad] and the object to ``object_xy`` ``(2,)``
+        [m], all at rest. Motors keep their positions."""
+        c = self._client
+        q = np.asarray(q, dtype=float).reshape(N_JOINTS)
+        for jid, qj in zip(self._joint_ids, q, strict=True):
+            p.resetJointState(self._hand_id, jid, float(qj), 0.0, physicsClientId=c)
+        xy = np.asarray(object_xy, dtype=float).reshape(2)
+        p.resetBasePositionAndOrientation(
+            self._object_id, [xy[0], xy[1], self._object_z], [0.0, 0.0, 0.0, 1.0], physicsClientId=c
+        )
+        p.resetBaseVelocity(self._object_id, [0.0] * 3, [0.0] * 3, physicsClientId=c)
+
+    def set_motor_positions(self, theta: np.ndarray) -> None:
+        """Teleport the motors ``(2,)`` [rad] (and their targets) without moving the joints."""
+        theta = np.clip(
+            np.asarray(theta, dtype=float).reshape(N_FINGERS), self._motor_lo, self._motor_hi
+        )
+        self._motor = theta.copy()
+        self._motor_target = theta.copy()
+
+    def set_extra_joint_torques(self, tau: np.ndarray) -> None:
+        """Add ``tau`` ``(6,)`` [Nm] (flexion positive) to every later physics step; for tests."""
+        self._extra_torque = np.asarray(tau, dtype=float).reshape(N_JOINTS).copy()
+
+    def joint_positions(self) -> np.ndarray:
+        """``(6,)`` exact joint angles [rad]."""
+        return self._joint_state()[0]
+
+    def object_xy(self) -> np.ndarray:
+        """``(2,)`` exact object position [m]."""
+        pos, _ = p.getBasePositionAndOrientation(self._object_id, physicsClientId=self._client)
+        return np.array(pos[:2])
+
+    def tendon_tensions(self, q: np.ndarray | None = None) -> np.ndarray:
+        """``(2,)`` tendon tension of each finger [N] at the present motor positions."""
+        q = self.joint_positions() if q is None else np.asarray(q, dtype=float)
+        q = q.reshape(N_FINGERS, JOINTS_PER_FINGER)
+        stretch = self._r_pulley * self._motor - q @ self._arms
+        return self._k_tendon * np.maximum(stretch, 0.0)
+
+    def noise_free_ranges(self, model: ToFModel | str = ToFModel.line) -> np.ndarray:
+        """``(8,)`` true ranges [m] of the eight modules, no noise or quantisation.
+
+        Nearest return over the model's rays, clipped to ``[tof_min_range, tof_max_range]``;
+        ``tof_max_range`` means no return.
+        """
+        return self._raycast(ToFModel(model))
+
+    # ------------------------------------------------------------------ internals
+    def _joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        states = p.getJointStates(self._hand_id, self._joint_ids, physicsClientId=self._client)
+        q = np.fromiter((s[0] for s in states), float, N_JOINTS)
+        qd = np.fromiter((s[1] for s in states), float, N_JOINTS)
+        return q, qd
+
+    def _set_brakes(self, brakes: np.ndarray) -> None:
+        self._brakes = brakes.copy()
+        forces = np.where(brakes, self._holding, 0.0)
+        p.setJointMotorControlArray(
+            self._hand_id,
+            self._joint_ids,
+            p.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * N_JOINTS,
+            forces=forces.tolist(),
+            physicsClientId=self._client,
+        )
+
+    def joint_torques(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """``(6,)`` tendon, spring, preload and damping torque on each joint [Nm]."""
+        tension = self.tendon_tensions(q)
+        tau = np.repeat(tension, JOINTS_PER_FINGER) * np.tile(self._arms, N_FINGERS)
+        return tau - self._k_spring * q - self._preload - self._damping * qd
+
+    def _physics_step(self) -> None:
+        c = self._client
+        self._motor += np.clip(
+            self._motor_target - self._motor, -self._motor_step, self._motor_step
+        )
+        q, qd = self._joint_state()
+        tau = self.joint_torques(q, qd) + self._extra_torque
+        p.setJointMotorControlArray(
+            self._hand_id, self._joint_ids, p.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=c
+        )
+        p.stepSimulation(physicsClientId=c)
+        self.t += self._dt
+        if self.fiducial.due(self.t):
+            self._sample_fiducial()
+        if self.encoders.due(self.t):
+            self.encoders.update(self.t, self._joint_state()[0])
+
+    def _sample_fiducial(self) -> None:
+        self.fiducial.sample(self.t, self.object_xy())
+
+    def _raycast(self, model: ToFModel) -> np.ndarray:
+        hand = self.hand
+        q = self.joint_positions()
+        origins, directions = hand.sensor_poses(q)  # (8, 2) each
+        rays = beam_fan(directions, cone_angles(self.backend.tof, model))  # (8, R, 2)
+        n_rays = rays.shape[1]
+        start = np.broadcast_to(origins[:, None, :], rays.shape)
+        end = start + hand.tof_max_range * rays
+        z = np.full((*rays.shape[:2], 1), hand.hand_height)
+        ray_from = np.concatenate([start, z], axis=-1).reshape(-1, 3)
+        ray_to = np.concatenate([end, z], axis=-1).reshape(-1, 3)
+        fractions = np.ones(ray_from.shape[0])
+        finger = hand.sensor_finger()
+        for f in range(N_FINGERS):
+            # A module sits inside its own fingertip's PDMS: its rays skip that disc only.
+            mask = GROUP_ALL & ~GROUP_TIP[f]
+            rows = np.repeat(finger == f, n_rays)
+            hits = p.rayTestBatch(
+                ray_from[rows].tolist(),
+                ray_to[rows].tolist(),
+                collisionFilterMask=mask,
+                physicsClientId=self._client,
+            )
+            fractions[rows] = [h[2] if h[0] >= 0 else 1.0 for h in hits]
+        dist = fractions.reshape(-1, n_rays).min(axis=1) * hand.tof_max_range
+        return np.clip(dist, hand.tof_min_range, hand.tof_max_range)
+
+    def _contacts(self) -> np.ndarray:
+        flags = np.zeros(N_FINGERS, dtype=bool)
+        for f, tip in enumerate(self._tip_ids):
+            points = p.getContactPoints(
+                self._hand_id, self._object_id, tip, -1, physicsClientId=self._client
+            )
+            flags[f] = any(pt[8] <= CONTACT_DISTANCE_M for pt in points)
+        return flags
+
+    def _observe(self) -> Observation:
+        q, _ = self._joint_state()
+        true_ranges = self._raycast(self.backend.tof.model)
+        return Observation(
+            t=self.t,
+            joint_angles=self.encoders.value.copy(),
+            motor_positions=self._motor.copy(),
+            ranges=self.tof_noise.apply(true_ranges),
+            fiducial_xy=self.fiducial.reading(self.t),
+            true_xy=self.object_xy(),
+            true_joint_angles=q,
+            contacts=self._contacts(),
+        )
