@@ -1,0 +1,191 @@
+"""Builds a run's parts from its config, in one place: world, approach, estimator, controller.
+
+Each config group names what it builds (``backend.name``, ``modality.estimator``,
+``controller.name``); the registries below map those names to factories, so adding the
+real-hand backend is one entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from proxexp.config import (
+    Estimator,
+    FilterConfig,
+    HandConfig,
+    MPPIConfig,
+    ScriptedConfig,
+    SimBackendConfig,
+    TaskConfig,
+)
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose
+from proxexp.world import Action, Observation, World
+
+MM = 1e-3
+
+
+class TrialEstimator(Protocol):
+    """What the trial loop asks of a modality's estimator."""
+
+    reports_pose_error: bool
+
+    def initialize(self, obs: Observation) -> None: ...
+
+    def step(self, prev: Observation, obs: Observation, action: Action) -> None: ...
+
+    def estimate(self) -> np.ndarray: ...
+
+    def covariance(self) -> np.ndarray | None: ...
+
+    def ess(self) -> float | None: ...
+
+    def particles(self) -> tuple[np.ndarray, np.ndarray] | None: ...
+
+
+class TrialController(Protocol):
+    """What the trial loop asks of a controller."""
+
+    rate_hz: float
+
+    def reset(self, handover: Action) -> None: ...
+
+    def command(self, state: Any) -> Action: ...
+
+
+def to_dataclass(node: Any, schema: type) -> Any:
+    """A config node as its schema's dataclass instance (enums and nested types restored)."""
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
+
+
+@dataclass
+class Components:
+    """The parts of one run, built once and shared by its trials.
+
+    Attributes:
+        cfg: the run's composed config.
+        hand: the hand description.
+        task: the task config as a dataclass.
+        nominal_start: ``(2,)`` [m]; goal_xy: ``(2,)`` [m].
+        contact_q: ``(6,)`` the preset pose of the approach [rad].
+    """
+
+    cfg: DictConfig
+    hand: HandDescription
+    task: TaskConfig
+    nominal_start: np.ndarray
+    goal_xy: np.ndarray
+    contact_q: np.ndarray
+
+    @classmethod
+    def from_config(cls, cfg: DictConfig) -> Components:
+        hand = HandDescription.from_config(to_dataclass(cfg.hand, HandConfig))
+        task = to_dataclass(cfg.task, TaskConfig)
+        start = np.asarray(task.start_mm, dtype=float) * MM
+        goal = goal_of(task)
+        q = contact_pose(hand, start, task.object_radius_mm * MM)
+        return cls(cfg, hand, task, start, goal, q)
+
+    def make_world(self, rng: np.random.Generator) -> World:
+        return WORLDS[self.cfg.backend.name](self, rng)
+
+    def make_approach(self):
+        from proxexp.control.approach import JointPositionApproach
+
+        return JointPositionApproach(self.hand, self.contact_q)
+
+    def make_estimator(self, rng: np.random.Generator) -> TrialEstimator:
+        return ESTIMATORS[Estimator(self.cfg.modality.estimator)](self, rng)
+
+    def make_controller(self, rng: np.random.Generator) -> TrialController:
+        return CONTROLLERS[self.cfg.controller.name](self, rng)
+
+
+def goal_of(task: TaskConfig) -> np.ndarray:
+    """The goal [m]: ``goal_mm``, or the start mirrored across the hand's bisecting plane."""
+    if task.goal_mm is not None:
+        return np.asarray(task.goal_mm, dtype=float) * MM
+    return np.asarray(task.start_mm, dtype=float) * MM * np.array([-1.0, 1.0])
+
+
+def _sim_world(parts: Components, rng: np.random.Generator) -> World:
+    from proxexp.world.sim import SimWorld
+
+    backend = to_dataclass(parts.cfg.backend, SimBackendConfig)
+    return SimWorld(parts.hand, parts.task, backend, rng)
+
+
+class FiducialTracking:
+    """The fiducial modality: the tracker's readings through a Kalman filter."""
+
+    reports_pose_error = False
+
+    def __init__(self, parts: Components, rng: np.random.Generator):
+        from proxexp.estimation.fiducial import FiducialEstimator
+
+        backend = parts.cfg.backend
+        self._kf = FiducialEstimator(
+            dt=1.0 / parts.hand.config.tof_rate_hz,
+            measurement_sigma=float(backend.fiducial.sigma_mm) * MM,
+        )
+        self._nominal = parts.nominal_start
+
+    def initialize(self, obs: Observation) -> None:
+        first = obs.fiducial_xy if obs.fiducial_xy is not None else self._nominal
+        self._kf.initialize(first)
+
+    def step(self, prev: Observation, obs: Observation, action: Action) -> None:
+        self._kf.update(obs.fiducial_xy)
+
+    def estimate(self) -> np.ndarray:
+        return self._kf.estimate()
+
+    def covariance(self) -> np.ndarray:
+        return self._kf.covariance()
+
+    def ess(self) -> None:
+        return None
+
+    def particles(self) -> None:
+        return None
+
+
+class ScriptedControl:
+    """Adapts :class:`ScriptedController` to the trial loop."""
+
+    def __init__(self, parts: Components, rng: np.random.Generator):
+        from proxexp.control.scripted import ScriptedController
+
+        self._script = ScriptedController(to_dataclass(parts.cfg.controller, ScriptedConfig))
+        self.rate_hz = self._script.rate_hz
+
+    def reset(self, handover: Action) -> None:
+        self._script.reset(handover)
+
+    def command(self, state: Any) -> Action:
+        return self._script.command(state.t)
+
+
+WORLDS: dict[str, Callable[[Components, np.random.Generator], World]] = {"sim": _sim_world}
+ESTIMATORS: dict[Estimator, Callable[[Components, np.random.Generator], TrialEstimator]] = {
+    Estimator.fiducial: FiducialTracking,
+}
+CONTROLLERS: dict[str, Callable[[Components, np.random.Generator], TrialController]] = {
+    "scripted": ScriptedControl,
+}
+
+__all__ = [
+    "CONTROLLERS",
+    "ESTIMATORS",
+    "WORLDS",
+    "Components",
+    "FilterConfig",
+    "MPPIConfig",
+    "goal_of",
+    "to_dataclass",
+]

@@ -1,0 +1,194 @@
+"""The run folder: written trial by trial, atomically, so a crash loses at most one trial.
+
+Layout (``docs/results.md``): ``config.yaml`` and ``run.json`` once per run;
+``trials/trial_NNNN/`` per trial, built under a temporary name and renamed when complete;
+``trials.csv`` rebuilt from the trials' ``summary.json`` files and swapped in atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+import proxexp
+
+TRIAL_COLUMNS = [
+    "trial",
+    "seed",
+    "modality",
+    "backend",
+    "controller",
+    "success",
+    "goal_dist_mm",
+    "exec_time_s",
+    "avg_pose_err_mm",
+    "avg_pose_err_fid_mm",
+    "final_x_mm",
+    "final_y_mm",
+    "control_time_s",
+    "wall_time_s",
+    "status",
+]
+
+# Keys that may differ when a run folder is resumed: more trials, where it is written.
+_RESUMABLE_KEYS = {"trials"}
+
+
+class RunFolderError(RuntimeError):
+    """The run folder cannot take this run (it holds another run's results)."""
+
+
+@dataclass
+class TrialRecord:
+    """Everything a finished trial writes.
+
+    Attributes:
+        summary: the trial's row of ``trials.csv`` (keys :data:`TRIAL_COLUMNS`).
+        steps: the per-step log, one row per 30 Hz tick.
+        particles: ``t_s``, ``particles_mm``, ``weights`` snapshots, or None.
+    """
+
+    summary: dict[str, Any]
+    steps: pd.DataFrame
+    particles: dict[str, np.ndarray] | None = None
+
+
+class RunFolder:
+    """One run's output folder."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.trials_dir = self.path / "trials"
+
+    def trial_dir(self, trial: int) -> Path:
+        return self.trials_dir / f"trial_{trial:04d}"
+
+    def start(self, cfg: DictConfig, overrides: list[str]) -> None:
+        """Write the resolved config and run info, or check they match a run being resumed.
+
+        Raises:
+            RunFolderError: if the folder holds finished trials of a different config.
+        """
+        self.trials_dir.mkdir(parents=True, exist_ok=True)
+        resolved = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+        config_path = self.path / "config.yaml"
+        if config_path.exists() and self.finished_trials():
+            previous = OmegaConf.to_container(OmegaConf.load(config_path), resolve=True)
+            changed = sorted(_differing_keys(previous, resolved) - _RESUMABLE_KEYS)
+            if changed:
+                raise RunFolderError(
+                    f"{self.path} already holds trials of a run whose config differs in "
+                    f"{', '.join(changed)}; resume it with the same config or choose another "
+                    f"folder (hydra.run.dir=PATH)"
+                )
+        _atomic_write_text(config_path, OmegaConf.to_yaml(OmegaConf.create(resolved)))
+        info = {
+            "git_commit": git_commit(),
+            "proxexp_version": proxexp.__version__,
+            "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            "overrides": list(overrides),
+        }
+        _atomic_write_text(self.path / "run.json", json.dumps(info, indent=2) + "\n")
+
+    def finished_trials(self) -> set[int]:
+        """Indices of trials whose folders are complete."""
+        if not self.trials_dir.is_dir():
+            return set()
+        done = set()
+        for child in self.trials_dir.iterdir():
+            if child.name.startswith("trial_") and (child / "summary.json").is_file():
+                try:
+                    done.add(int(child.name.removeprefix("trial_")))
+                except ValueError:
+                    continue
+        return done
+
+    def write_trial(self, trial: int, record: TrialRecord) -> None:
+        """Write a finished trial atomically, then refresh ``trials.csv``."""
+        final = self.trial_dir(trial)
+        tmp = self.trials_dir / f".trial_{trial:04d}.tmp"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        record.steps.to_csv(tmp / "steps.csv", index=False, float_format="%.6g")
+        if record.particles is not None:
+            np.savez_compressed(tmp / "particles.npz", **record.particles)
+        summary = {key: _plain(record.summary.get(key)) for key in TRIAL_COLUMNS}
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        self.write_index()
+
+    def summaries(self) -> list[dict[str, Any]]:
+        """The finished trials' summaries, by trial index."""
+        rows = []
+        for trial in sorted(self.finished_trials()):
+            rows.append(json.loads((self.trial_dir(trial) / "summary.json").read_text()))
+        return rows
+
+    def write_index(self) -> pd.DataFrame:
+        """Rebuild ``trials.csv`` from the trial folders (atomic replace)."""
+        table = pd.DataFrame(self.summaries(), columns=TRIAL_COLUMNS)
+        tmp = self.path / ".trials.csv.tmp"
+        table.to_csv(tmp, index=False, float_format="%.6g")
+        os.replace(tmp, self.path / "trials.csv")
+        return table
+
+
+def git_commit() -> str:
+    """The commit of the proxexp source, or of the current directory's repo, or "unknown"."""
+    for where in (Path(proxexp.__file__).resolve().parent, Path.cwd()):
+        try:
+            out = subprocess.run(
+                ["git", "rev-parse", "HEAD"],
+                cwd=where,
+                capture_output=True,
+                text=True,
+                timeout=5,
+                check=True,
+            )
+        except (OSError, subprocess.SubprocessError):
+            continue
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "")
+    return "unknown"
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _differing_keys(a: Any, b: Any, prefix: str = "") -> set[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = set()
+        for key in set(a) | set(b):
+            keys |= _differing_keys(a.get(key), b.get(key), f"{prefix}{key}.")
+        return keys
+    return set() if a == b else {prefix.rstrip(".")}

@@ -1,0 +1,168 @@
+"""One trial of the paper's protocol (SPEC §5).
+
+All joints at zero -> joint-position control to the preset pose that touches the object at
+its nominal start -> first contact -> the controller until the object is within
+``success_tol_mm`` of the goal across the hand (success) or ``timeout_s`` has passed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from proxexp.trial.build import Components
+from proxexp.trial.log import StepLog, brake_config_of
+from proxexp.trial.results import TrialRecord
+from proxexp.world import Action, Observation
+
+M_TO_MM = 1e3
+PARTICLE_SNAPSHOT_PERIOD_S = 0.5
+
+
+@dataclass(frozen=True)
+class ControlState:
+    """What a controller is told at a control tick. SI units.
+
+    Attributes:
+        t: time since hand-over (first contact) [s].
+        q: ``(6,)`` encoder joint angles [rad].
+        qdot: ``(6,)`` joint velocities from successive encoder readings [rad/s].
+        motors: ``(2,)`` present motor positions [rad].
+        object_xy: ``(2,)`` the modality's estimate of the object's position [m].
+        object_vel: ``(2,)`` its velocity [m/s].
+    """
+
+    t: float
+    q: np.ndarray
+    qdot: np.ndarray
+    motors: np.ndarray
+    object_xy: np.ndarray
+    object_vel: np.ndarray
+
+
+def run_trial(
+    components: Components,
+    trial: int,
+    seed: int,
+    on_tick: Callable[[Observation], None] | None = None,
+) -> TrialRecord:
+    """Run one trial and return what it writes.
+
+    Args:
+        components: the built world, estimator and controller factories of this run.
+        trial: the trial's index in the run.
+        seed: the trial's seed; every random draw of the trial comes from
+            ``SeedSequence(seed)``'s children.
+        on_tick: called with every observation (progress display).
+    """
+    cfg = components.cfg
+    task = components.task
+    wall_start = time.perf_counter()
+    world_rng, estimator_rng, controller_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
+    )
+    world = components.make_world(world_rng)
+    log = StepLog()
+    particles: dict[str, list[np.ndarray]] = {"t_s": [], "particles_mm": [], "weights": []}
+    try:
+        obs = world.reset()
+        approach = components.make_approach()
+        action = Action(np.zeros(2), np.ones(6, dtype=bool))
+        log.add(obs, action, "approach", None, -1)
+        while True:
+            action = approach.action(obs)
+            obs = world.step(action)
+            log.add(obs, action, "approach", None, -1)
+            if on_tick:
+                on_tick(obs)
+            if obs.contacts.all() or approach.done(obs) or obs.t >= task.approach_timeout_s:
+                break
+        t_contact = obs.t
+        estimator = components.make_estimator(estimator_rng)
+        estimator.initialize(obs)
+        controller = components.make_controller(controller_rng)
+        controller.reset(action)
+        ticks_per_control = max(1, round(1.0 / (world.sensor_period * controller.rate_hz)))
+        tick = 0
+        success_t: float | None = None
+        prev = obs
+        est_prev = estimator.estimate()
+        next_snapshot = 0.0
+        while True:
+            t_since = obs.t - t_contact
+            if tick % ticks_per_control == 0:
+                est = estimator.estimate()
+                dt = world.sensor_period
+                state = ControlState(
+                    t=t_since,
+                    q=obs.joint_angles,
+                    qdot=(obs.joint_angles - prev.joint_angles) / dt,
+                    motors=obs.motor_positions,
+                    object_xy=est,
+                    object_vel=(est - est_prev) / dt,
+                )
+                action = controller.command(state)
+            prev, est_prev = obs, estimator.estimate()
+            obs = world.step(action)
+            estimator.step(prev, obs, action)
+            tick += 1
+            if on_tick:
+                on_tick(obs)
+            estimate = estimator.estimate() if estimator.reports_pose_error else None
+            log.add(
+                obs,
+                action,
+                "control",
+                t_contact,
+                brake_config_of(action.brakes),
+                estimate=estimate,
+                covariance=estimator.covariance() if estimate is not None else None,
+                ess=estimator.ess(),
+            )
+            snapshot = estimator.particles()
+            if snapshot is not None and obs.t - t_contact >= next_snapshot:
+                particles["t_s"].append(np.float64(obs.t))
+                particles["particles_mm"].append(snapshot[0] * M_TO_MM)
+                particles["weights"].append(snapshot[1])
+                next_snapshot += PARTICLE_SNAPSHOT_PERIOD_S
+            if abs(obs.true_xy[0] - components.goal_xy[0]) < task.success_tol_mm * 1e-3:
+                success_t = obs.t
+                break
+            if obs.t - t_contact >= task.timeout_s:
+                break
+    finally:
+        world.close()
+    steps = log.frame()
+    control = steps[steps["phase"] == "control"]
+    goal_dist = float(np.linalg.norm(obs.true_xy - components.goal_xy)) * M_TO_MM
+    summary = {
+        "trial": trial,
+        "seed": seed,
+        "modality": cfg.modality.name,
+        "backend": cfg.backend.name,
+        "controller": cfg.controller.name,
+        "success": int(success_t is not None),
+        "goal_dist_mm": goal_dist,
+        "exec_time_s": (success_t - t_contact) if success_t is not None else math.nan,
+        "avg_pose_err_mm": _mean_or_nan(control["pose_err_mm"]),
+        "avg_pose_err_fid_mm": _mean_or_nan(control["pose_err_fid_mm"]),
+        "final_x_mm": obs.true_xy[0] * M_TO_MM,
+        "final_y_mm": obs.true_xy[1] * M_TO_MM,
+        "control_time_s": obs.t - t_contact,
+        "wall_time_s": time.perf_counter() - wall_start,
+        "status": "ok" if bool(steps["contact_left"].any() and steps["contact_right"].any())
+        else "no_contact",
+    }
+    snapshots = (
+        {key: np.stack(values) for key, values in particles.items()} if particles["t_s"] else None
+    )
+    return TrialRecord(summary=summary, steps=steps, particles=snapshots)
+
+
+def _mean_or_nan(values) -> float:
+    values = values.dropna()
+    return float(values.mean()) if len(values) else math.nan
