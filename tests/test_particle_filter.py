@@ -1,0 +1,234 @@
+"""The particle filter: convergence, tactile truncation, log-space weights, seeding."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from proxexp.config import (
+    FilterConfig,
+    HandConfig,
+    ModalityConfig,
+    TaskConfig,
+    ToFModel,
+    ToFNoiseConfig,
+)
+from proxexp.estimation import ParticleFilter, expected_ranges
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose
+
+R = 0.04
+# An object on the hand's midline: the contact pose there has both fingers' modules facing it.
+MIDLINE_XY = np.array([0.0, 0.06])
+
+
+@pytest.fixture(scope="module")
+def hand() -> HandDescription:
+    return HandDescription.from_config(HandConfig())
+
+
+@pytest.fixture(scope="module")
+def grasp(hand) -> np.ndarray:
+    return contact_pose(hand, MIDLINE_XY, R)
+
+
+def _filter(hand, seed=0, truncate=None, **overrides) -> ParticleFilter:
+    cfg = dataclasses.replace(FilterConfig(), **overrides)
+    return ParticleFilter(hand, cfg, R, np.random.default_rng(seed), truncate=truncate)
+
+
+def test_converges_to_static_object_from_exact_readings(hand, grasp):
+    truth = MIDLINE_XY + np.array([0.002, -0.0015])
+    z = expected_ranges(hand, grasp, truth[None], R)[0]
+    fingers = hand.sensor_finger()
+    assert np.any(z[fingers == 0] < 0.05) and np.any(z[fingers == 1] < 0.05)
+    pf = _filter(hand, seed=4)
+    pf.initialize(MIDLINE_XY, 0.005)
+    start_err = np.linalg.norm(pf.estimate() - truth)
+    for _ in range(30):
+        pf.predict(pf.particles)
+        pf.update(z, grasp)
+    err = np.linalg.norm(pf.estimate() - truth)
+    assert err < 0.002
+    assert err < start_err
+    assert np.all(np.sqrt(np.diag(pf.covariance())) < 0.003)
+
+
+def test_tactile_truncates_real_readings(hand, grasp):
+    pf = _filter(hand, truncate=0.018)
+    pf.initialize(MIDLINE_XY, 0.01)
+    z = expected_ranges(hand, grasp, MIDLINE_XY[None], R)[0]
+    far = np.where(z > 0.018, hand.tof_max_range, z)  # anything past 18 mm reads the same
+    np.testing.assert_array_equal(pf.log_likelihood(z, grasp), pf.log_likelihood(far, grasp))
+    full = _filter(hand)
+    full.initialize(MIDLINE_XY, 0.01)
+    assert not np.allclose(full.log_likelihood(z, grasp), full.log_likelihood(far, grasp))
+
+
+def test_tactile_truncates_expected_readings(hand):
+    # At q = 0 an object sitting 40 mm or 100 mm in front of module 1 both truncate to 18 mm,
+    # so a "nothing in contact" reading cannot tell them apart; without truncation it can.
+    q = np.zeros(6)
+    origins, dirs = hand.sensor_poses(q)
+    pf = _filter(hand, truncate=0.018, particles=2)
+    pf.initialize([0.0, 0.0], 0.0)
+    pf._particles = np.stack([origins[1] + (R + d) * dirs[1] for d in (0.04, 0.1)])
+    reading = np.full(8, hand.tof_max_range)
+    ll = pf.log_likelihood(reading, q)
+    assert ll[0] == pytest.approx(ll[1])
+    # And the value is the mixture evaluated on truncated numbers: all 8 beams at the peak.
+    sigma = pf.sigma
+    peak = np.log(0.95 / (sigma * np.sqrt(2 * np.pi)) + 0.05 / hand.tof_max_range)
+    assert ll[0] == pytest.approx(8 * peak)
+    full = _filter(hand, particles=2)
+    full.initialize([0.0, 0.0], 0.0)
+    full._particles = pf._particles.copy()
+    ll_full = full.log_likelihood(reading, q)
+    assert ll_full[0] != pytest.approx(ll_full[1])
+
+
+def test_likelihood_is_the_papers_mixture(hand):
+    q = np.radians([0.0, 20.0, 60.0, 0.0, 20.0, 60.0])
+    pf = _filter(hand, particles=5)
+    pf.initialize(MIDLINE_XY, 0.01)
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.0, hand.tof_max_range, 8)
+    zs = expected_ranges(hand, q, pf.particles, R)
+    s = 0.005
+    p = 0.95 * np.exp(-0.5 * ((z - zs) / s) ** 2) / (s * np.sqrt(2 * np.pi)) + 0.05 / 0.255
+    np.testing.assert_allclose(pf.log_likelihood(z, q), np.log(p).sum(axis=1), rtol=1e-12)
+
+
+def test_log_space_survives_readings_no_particle_explains(hand, grasp):
+    # Without the uniform floor, readings 200 mm off give log-likelihoods near -6000: every
+    # weight underflows to 0 in linear space. The filter must still rank the particles.
+    pf = _filter(hand, w_rand=0.0, resample_ess_fraction=0.0)
+    pf.initialize(MIDLINE_XY, 0.01)
+    z = np.clip(expected_ranges(hand, grasp, MIDLINE_XY[None], R)[0] + 0.2, 0, 0.5)
+    ll = pf.log_likelihood(z, grasp)
+    assert np.all(np.exp(ll) == 0.0)
+    pf.update(z, grasp)
+    w = pf.weights
+    assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0)
+    assert np.argmax(w) == np.argmax(ll - pf.overlap_penalty(grasp))
+    assert np.all(np.isfinite(pf.estimate()))
+
+
+def test_same_seed_same_particles_different_seed_differs(hand, grasp):
+    z = expected_ranges(hand, grasp, (MIDLINE_XY + 0.001)[None], R)[0]
+
+    def run(seed):
+        pf = _filter(hand, seed=seed)
+        pf.initialize(MIDLINE_XY)
+        for _ in range(5):
+            pf.predict(pf.particles)
+            pf.update(z, grasp)
+        return pf.particles.copy(), pf.weights
+
+    (a, wa), (b, wb), (c, _) = run(11), run(11), run(12)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(wa, wb)
+    assert not np.array_equal(a, c)
+
+
+def test_resamples_only_when_ess_drops(hand, grasp):
+    z = expected_ranges(hand, grasp, MIDLINE_XY[None], R)[0]
+    pf = _filter(hand)
+    pf.initialize(MIDLINE_XY, 0.02)  # wide: the readings concentrate the weight -> resample
+    pf.update(z, grasp)
+    assert pf.resampled
+    np.testing.assert_allclose(pf.weights, 1.0 / pf.n)
+    assert pf.ess == pytest.approx(pf.n)
+    calm = _filter(hand)
+    calm.initialize(MIDLINE_XY, 0.0)  # all particles identical: weights stay uniform
+    calm.update(z, grasp)
+    assert not calm.resampled
+
+
+def test_resampling_roughens_copies(hand):
+    pf = _filter(hand, particles=100, roughening_mm=0.5)
+    pf.initialize([0.0, 0.05], 0.01)
+    pf._log_weights = np.log(np.eye(1, 100)[0] + 1e-300)
+    pf._log_weights -= np.log(np.exp(pf._log_weights).sum())
+    survivor = pf.particles[0].copy()
+    pf.resample()
+    spread = np.std(pf.particles - survivor, axis=0)
+    assert np.all((spread > 0.0003) & (spread < 0.0007))
+
+
+def test_predict_moves_to_prediction_plus_noise(hand):
+    pf = _filter(hand, particles=4000, motion_noise_mm=0.5)
+    pf.initialize([0.0, 0.05], 0.0)
+    target = np.random.default_rng(1).normal([0.01, 0.06], 0.002, (4000, 2))
+    pf.predict(target)
+    d = pf.particles - target
+    np.testing.assert_allclose(d.mean(axis=0), 0.0, atol=4 * 0.0005 / np.sqrt(4000))
+    np.testing.assert_allclose(d.std(axis=0), 0.0005, rtol=0.05)
+    pf.predict(target, noise=0.0)
+    np.testing.assert_array_equal(pf.particles, target)
+
+
+def test_estimate_and_covariance_are_weighted(hand):
+    pf = _filter(hand, particles=300)
+    pf.initialize([0.0, 0.05], 0.01)
+    w = np.random.default_rng(2).random(300)
+    w /= w.sum()
+    pf._log_weights = np.log(w)
+    x = pf.particles
+    np.testing.assert_allclose(pf.estimate(), w @ x)
+    ref = np.cov(x.T, aweights=w, bias=True)
+    np.testing.assert_allclose(pf.covariance(), ref, rtol=1e-10, atol=1e-16)
+
+
+def test_hypotheses_inside_the_hand_lose_weight(hand):
+    q = np.zeros(6)
+    pf = _filter(hand, particles=3, resample_ess_fraction=0.0)  # keep the weights to inspect
+    pf.initialize([0.0, 0.0], 0.0)
+    tip = hand.fingertip_centers(q)[1]
+    touching = hand.fingertip_radius + R
+    # 1 mm into the PDMS is fine; 10 mm is 7 mm past the 3 mm tolerance.
+    pf._particles = np.array(
+        [[0.0, 0.1], tip - [touching - 0.001, 0.0], tip - [touching - 0.010, 0.0]]
+    )
+    penalty = pf.overlap_penalty(q)
+    assert penalty[0] == 0.0 and penalty[1] == 0.0
+    assert penalty[2] == pytest.approx(0.5 * 7.0**2)
+    pf.update(np.full(8, hand.tof_max_range), q)
+    assert pf.weights[2] < 1e-6 * pf.weights[1]
+
+
+def test_from_config_reads_modality_and_world_cone(hand):
+    tactile = ModalityConfig(name="tactile", truncate_mm=18.0)
+    pf = ParticleFilter.from_config(
+        hand, FilterConfig(), tactile, TaskConfig(), np.random.default_rng(0)
+    )
+    assert pf.truncate == pytest.approx(0.018)
+    assert pf.object_radius == pytest.approx(0.04)
+    assert pf.z_max == pytest.approx(hand.tof_max_range)
+    cone_cfg = FilterConfig(expected_model=ToFModel.cone)
+    proximity = ModalityConfig(name="proximity")
+    with pytest.raises(ValueError, match="cone"):
+        ParticleFilter.from_config(
+            hand, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0)
+        )
+    tof = ToFNoiseConfig(cone_half_angle_deg=4.0, cone_rays=7)
+    pf = ParticleFilter.from_config(
+        hand, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0), tof
+    )
+    assert pf.truncate is None
+    assert pf.cone_half_angle == pytest.approx(np.radians(4.0)) and pf.cone_rays == 7
+
+
+def test_bad_input_is_rejected(hand, grasp):
+    pf = _filter(hand)
+    with pytest.raises(RuntimeError, match="initialize"):
+        pf.update(np.zeros(8), grasp)
+    pf.initialize(MIDLINE_XY)
+    with pytest.raises(ValueError, match="shape"):
+        pf.update(np.zeros(7), grasp)
+    with pytest.raises(ValueError, match="finite"):
+        pf.update(np.full(8, np.nan), grasp)
+    with pytest.raises(ValueError, match="particles"):
+        _filter(hand, particles=0)
