@@ -1,0 +1,65 @@
+"""Bad overrides fail before any trial starts, naming the key and what is allowed."""
+
+import pytest
+from typer.testing import CliRunner
+
+from proxexp.cli import app
+
+runner = CliRunner()
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("trials=abc", ["trials", "Integer"]),
+        ("trials=-1", ["trials", ">= 1"]),
+        ("trials=0", ["trials", ">= 1"]),
+        ("seed=-3", ["seed", ">= 0"]),
+        ("modality=fiducal", ["modality/fiducal", "fiducial", "proximity", "tactile"]),
+        ("controller=mpi", ["controller/mpi", "mppi", "scripted"]),
+        ("foo=1", ["foo"]),
+        ("task.object_radius=40", ["object_radius"]),
+        ("task.object_radius_mm=120", ["task.object_radius_mm", "does not fit"]),
+        ("task.object_radius_mm=abc", ["task.object_radius_mm", "Float"]),
+        ("controller.rollouts=100", ["controller.rollouts", "multiple of 9"]),
+        ("backend.tof.model=laser", ["model", "line", "cone"]),
+    ],
+)
+def test_bad_override_exits_nonzero_naming_the_key(override, expected, tmp_path):
+    result = runner.invoke(app, ["run", override, f"hydra.run.dir={tmp_path}/run"])
+    assert result.exit_code == 2, result.output
+    for text in expected:
+        assert text in result.output
+    assert "_schema" not in result.output
+    assert not (tmp_path / "run").exists(), "nothing may be written for a bad override"
+
+
+def test_bad_value_inside_a_sweep_fails_before_any_job(tmp_path):
+    result = runner.invoke(
+        app, ["run", "-m", "modality=proximity,fiducal", f"hydra.sweep.dir={tmp_path}/sweep"]
+    )
+    assert result.exit_code == 2
+    assert "modality/fiducal" in result.output
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_run_help_lists_config_groups_and_options():
+    result = runner.invoke(app, ["run", "--help"])
+    assert result.exit_code == 0
+    for text in ["modality: fiducial, proximity, tactile", "controller: mppi, scripted",
+                 "backend: sim", "hydra/launcher"]:
+        assert text in result.output
+
+
+def test_cfg_job_prints_the_composed_config():
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "proxexp.cli", "run", "--cfg", "job", "modality=tactile", "trials=3"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "truncate_mm: 18.0" in out
+    assert "trials: 3" in out
