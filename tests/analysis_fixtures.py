@@ -130,7 +130,8 @@ def write_trial(
             row[f"brake{i}"] = "1"
         for i in range(8):
             row[f"tof{i}_mm"] = str(int(rng.choice([255, rng.integers(15, 80)])))
-        row.update(contact_left="1" if in_control else "0", contact_right="1" if in_control else "0")
+        touching = "1" if in_control else "0"
+        row.update(contact_left=touching, contact_right=touching)
         rows.append(row)
     with (folder / "steps.csv").open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=STEPS_COLUMNS)
@@ -204,9 +205,7 @@ def write_run(
     rows = []
     for trial in range(n_trials):
         err = None if pose is None else float(abs(rng.normal(*pose)))
-        rows.append(
-            write_trial(run_dir, trial, modality, rng, float(rng.uniform(*control_s)), err)
-        )
+        rows.append(write_trial(run_dir, trial, modality, rng, float(rng.uniform(*control_s)), err))
     write_trials_csv(run_dir, rows)
     return run_dir
 

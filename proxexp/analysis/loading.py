@@ -15,7 +15,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -75,7 +75,7 @@ class Trial:
 
     run_dir: Path
     trial: int
-    seed: Optional[int]
+    seed: int | None
     modality: str
     status: str
     success: bool
@@ -83,12 +83,12 @@ class Trial:
     exec_time: float
     avg_pose_err: float
     avg_pose_err_fid: float
-    trial_dir: Optional[Path] = None
-    pose_err_t: Optional[np.ndarray] = None
-    pose_err: Optional[np.ndarray] = None
+    trial_dir: Path | None = None
+    pose_err_t: np.ndarray | None = None
+    pose_err: np.ndarray | None = None
 
     @property
-    def steps_path(self) -> Optional[Path]:
+    def steps_path(self) -> Path | None:
         return None if self.trial_dir is None else self.trial_dir / "steps.csv"
 
 
@@ -97,7 +97,7 @@ class Run:
     """One run folder: its config (None when unreadable) and its usable trials."""
 
     path: Path
-    config: Optional[DictConfig]
+    config: DictConfig | None
     trials: list[Trial] = field(default_factory=list)
 
 
@@ -210,7 +210,7 @@ def _walk_run_folders(path: Path) -> list[Path]:
     return runs
 
 
-def load_results(paths: list[Path], problems: Optional[list[Problem]] = None) -> Results:
+def load_results(paths: list[Path], problems: list[Problem] | None = None) -> Results:
     """Load every run folder at or below ``paths``.
 
     Args:
@@ -234,7 +234,7 @@ def load_results(paths: list[Path], problems: Optional[list[Problem]] = None) ->
     return Results(runs=runs, problems=problems, scanned=folders)
 
 
-def load_config(run_dir: Path, problems: list[Problem]) -> Optional[DictConfig]:
+def load_config(run_dir: Path, problems: list[Problem]) -> DictConfig | None:
     """The run's resolved ``config.yaml``, or None (with a problem) if missing or unreadable."""
     path = run_dir / "config.yaml"
     if not path.is_file():
@@ -251,7 +251,7 @@ def load_config(run_dir: Path, problems: list[Problem]) -> Optional[DictConfig]:
     return cfg
 
 
-def config_modality(cfg: Optional[DictConfig]) -> Optional[str]:
+def config_modality(cfg: DictConfig | None) -> str | None:
     """``modality.name`` of a run's config, or None if absent."""
     if cfg is None:
         return None
@@ -351,9 +351,7 @@ def _read_trials_csv(path: Path, problems: list[Problem]) -> dict[int, dict[str,
     header = [h.strip() for h in lines[0]]
     missing = [c for c in REQUIRED_TRIAL_COLUMNS if c not in header]
     if missing:
-        problems.append(
-            Problem(path, f"missing column(s) {', '.join(missing)}; file not used")
-        )
+        problems.append(Problem(path, f"missing column(s) {', '.join(missing)}; file not used"))
         return {}
     rows: dict[int, dict[str, str]] = {}
     for line_no, cells in enumerate(lines[1:], start=2):
@@ -368,7 +366,7 @@ def _read_trials_csv(path: Path, problems: list[Problem]) -> dict[int, dict[str,
                 )
             )
             continue
-        row = dict(zip(header, (c.strip() for c in cells)))
+        row = dict(zip(header, (c.strip() for c in cells), strict=True))
         try:
             number = int(row["trial"])
         except ValueError:
@@ -383,7 +381,7 @@ def _read_trials_csv(path: Path, problems: list[Problem]) -> dict[int, dict[str,
     return rows
 
 
-def _read_summary(path: Path, problems: list[Problem]) -> Optional[dict[str, str]]:
+def _read_summary(path: Path, problems: list[Problem]) -> dict[str, str] | None:
     if not path.is_file():
         problems.append(Problem(path, "missing; the trial cannot be used"))
         return None
@@ -418,10 +416,10 @@ def _parse_bool(text: str) -> bool:
 def _parse_trial(
     row: dict[str, str],
     run_dir: Path,
-    fallback_modality: Optional[str],
+    fallback_modality: str | None,
     source: Path,
     problems: list[Problem],
-) -> Optional[Trial]:
+) -> Trial | None:
     where = f"line {row['_line']}" if "_line" in row else "summary"
     number = row.get("trial", "?")
     try:
@@ -456,9 +454,7 @@ def _parse_trial(
             )
         )
     if success and not math.isfinite(exec_time):
-        problems.append(
-            Problem(source, f"{where} (trial {number}): successful but no exec_time_s")
-        )
+        problems.append(Problem(source, f"{where} (trial {number}): successful but no exec_time_s"))
     if not success:
         exec_time = math.nan  # the paper's exec time is over successful trials only
     return Trial(
@@ -475,7 +471,7 @@ def _parse_trial(
     )
 
 
-def read_steps(path: Path, problems: list[Problem], columns=None) -> Optional[pd.DataFrame]:
+def read_steps(path: Path, problems: list[Problem], columns=None) -> pd.DataFrame | None:
     """A trial's ``steps.csv`` (mm, as written), or None with a problem when unusable.
 
     Args:

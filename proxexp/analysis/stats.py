@@ -189,8 +189,7 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
 def stats_markdown(stats: pd.DataFrame) -> str:
     """The tests as a Markdown table with a note on the conventions."""
     lines = [
-        "| metric | modality 1 | modality 2 | n1 | n2 | median 1 | median 2 | U | p | "
-        "sig. | r |",
+        "| metric | modality 1 | modality 2 | n1 | n2 | median 1 | median 2 | U | p | sig. | r |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in stats.itertuples(index=False):

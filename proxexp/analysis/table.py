@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 import pandas as pd
@@ -24,7 +23,7 @@ DASH = "–"
 class PaperRow:
     """One modality's row of the paper's Table I (real robot, SPEC §7); mm and s."""
 
-    pose_err_mm: Optional[tuple[float, float]]
+    pose_err_mm: tuple[float, float] | None
     success: tuple[int, int]
     goal_dist_mm: tuple[float, float]
     exec_time_s: tuple[float, float]

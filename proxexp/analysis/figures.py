@@ -1,0 +1,468 @@
+"""The paper's figures from logged results: Fig. 5 (bars), Fig. 6 (pose error over time) and
+Fig. 4-style top-down strips of one trial per modality.
+
+Each ``figure*`` function returns the matplotlib Figure and the artists it drew, grouped, so
+callers (and tests) can check what is on the page without parsing pixels. Nothing here
+reruns a trial: every number comes from :mod:`proxexp.analysis.loading`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: analysis runs on clusters and in CI
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.container import BarContainer  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from proxexp.analysis.loading import MM, Problem, Results, Trial, read_steps  # noqa: E402
+from proxexp.analysis.stats import METRICS, Metric, metric_values  # noqa: E402
+from proxexp.config import HandConfig, TaskConfig  # noqa: E402
+from proxexp.hand import HandDescription  # noqa: E402
+
+# One colour per modality across every figure, so a reader matches them at a glance.
+MODALITY_COLORS = {"fiducial": "#2ca02c", "proximity": "#1f77b4", "tactile": "#d62728"}
+_EXTRA_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+PANEL_LETTERS = "abcdefgh"
+
+
+def modality_color(modality: str, others: list[str] | None = None) -> str:
+    """The modality's colour; modalities beyond the paper's take the next free colour."""
+    if modality in MODALITY_COLORS:
+        return MODALITY_COLORS[modality]
+    extra = sorted(m for m in (others or [modality]) if m not in MODALITY_COLORS)
+    index = extra.index(modality) if modality in extra else 0
+    return _EXTRA_COLORS[index % len(_EXTRA_COLORS)]
+
+
+def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
+    """Write ``stem.png`` (150 dpi) and ``stem.pdf`` and close the figure."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
+    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+# --------------------------------------------------------------------------------- Fig. 5
+
+
+@dataclass
+class BarPanel:
+    """One panel of Fig. 5.
+
+    Attributes:
+        ax: its axes.
+        metric: the metric it shows.
+        modalities: one per bar, left to right.
+        bars: the bar container (one rectangle per modality).
+        brackets: ``(modality_1, modality_2, stars)`` of each significance bracket drawn.
+    """
+
+    ax: Axes
+    metric: Metric
+    modalities: list[str]
+    bars: BarContainer | None
+    brackets: list[tuple[str, str, str]] = field(default_factory=list)
+
+
+def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
+    """Fig. 5: mean ± 1 std bars per modality, one panel per metric, with U-test brackets.
+
+    Individual trials are drawn as dots over the bars, so n and spread are visible.
+
+    Args:
+        results: the loaded trials.
+        stats: :func:`proxexp.analysis.stats.pairwise_tests` of the same results.
+        all_brackets_up_to: with at most this many pairs in a panel every pair gets a
+            bracket (``n.s.`` included); with more, only significant pairs do, to stay legible.
+
+    Returns:
+        ``(figure, panels)`` with one :class:`BarPanel` per metric.
+    """
+    frame = results.frame()
+    modalities = results.modalities()
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(4.0 * len(METRICS), 4.2))
+    panels = []
+    for i, (ax, metric) in enumerate(zip(np.atleast_1d(axes), METRICS, strict=True)):
+        present = [m for m in modalities if len(metric_values(frame, metric, m))]
+        panel = BarPanel(ax=ax, metric=metric, modalities=present, bars=None)
+        panels.append(panel)
+        title = f"{PANEL_LETTERS[i]}) {metric.label}"
+        if metric.successful_only:
+            title += " (successful trials)"
+        ax.set_title(title, fontsize=10)
+        ax.set_ylabel(f"{metric.label} [{metric.unit}]")
+        if not present:
+            ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
+            ax.set_xticks([])
+            continue
+        values = [metric_values(frame, metric, m) for m in present]
+        means = np.array([v.mean() for v in values])
+        stds = np.array([v.std(ddof=1) if len(v) > 1 else 0.0 for v in values])
+        x = np.arange(len(present))
+        panel.bars = ax.bar(
+            x,
+            means,
+            yerr=stds,
+            capsize=5,
+            width=0.6,
+            color=[modality_color(m, modalities) for m in present],
+            alpha=0.8,
+            edgecolor="black",
+            linewidth=0.6,
+            error_kw={"elinewidth": 1.0},
+        )
+        for xi, v in zip(x, values, strict=True):
+            # Even offsets rather than random jitter: the figure is the same on every run.
+            offsets = np.linspace(-0.15, 0.15, len(v)) if len(v) > 1 else np.zeros(1)
+            ax.scatter(xi + offsets, v, s=9, color="black", alpha=0.6, zorder=3, linewidths=0)
+        ax.set_xticks(
+            x, [f"{m.capitalize()}\n(n={len(v)})" for m, v in zip(present, values, strict=True)]
+        )
+        top = max(float(np.max(means + stds)), max(float(v.max()) for v in values))
+        rows = stats[stats["metric"] == metric.label] if len(stats) else stats
+        pairs = [
+            r
+            for r in rows.itertuples(index=False)
+            if r.modality_1 in present and r.modality_2 in present
+        ]
+        if len(pairs) > all_brackets_up_to:
+            pairs = [r for r in pairs if r.stars not in ("n.s.", "n/a")]
+        step = 0.09 * top if top > 0 else 1.0
+        # Narrow brackets first, so wider ones stack above without crossing them.
+        pairs.sort(key=lambda r: abs(present.index(r.modality_2) - present.index(r.modality_1)))
+        for level, r in enumerate(pairs):
+            a, b = present.index(r.modality_1), present.index(r.modality_2)
+            y = top + step * (0.6 + level)
+            ax.plot([a, a, b, b], [y - step * 0.25, y, y, y - step * 0.25], color="black", lw=0.9)
+            ax.text((a + b) / 2, y, r.stars, ha="center", va="bottom", fontsize=9)
+            panel.brackets.append((r.modality_1, r.modality_2, r.stars))
+        ax.set_ylim(0, top + step * (1.2 + len(pairs)))
+        ax.grid(axis="y", linewidth=0.3, alpha=0.6)
+        ax.set_axisbelow(True)
+    fig.suptitle(
+        "Sensing modalities compared: mean ± 1 std, dots = trials; two-sided Mann–Whitney U "
+        "(* p<0.05, ** p<0.01, *** p<0.001)",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    return fig, panels
+
+
+# --------------------------------------------------------------------------------- Fig. 6
+
+
+@dataclass
+class PoseErrorTrack:
+    """Pose error of one modality's trials on a common time grid.
+
+    Attributes:
+        t: ``(G,)`` time since first contact [s].
+        mean: ``(G,)`` mean error over the trials still running at ``t`` [m].
+        std: ``(G,)`` sample std over them [m], NaN where fewer than two run.
+        count: ``(G,)`` number of trials still running at ``t``.
+    """
+
+    t: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    count: np.ndarray
+
+
+def resample_tracks(trials: list[Trial], dt: float) -> PoseErrorTrack | None:
+    """Resample each trial's pose error onto one grid and aggregate across trials.
+
+    A trial contributes from its first to its last logged error (linear interpolation in
+    between); trials that ended (succeeded) earlier drop out rather than being padded.
+
+    Args:
+        trials: trials with ``pose_err_t``/``pose_err`` (others are ignored).
+        dt: grid step [s].
+
+    Returns:
+        The aggregate, or None when no trial has a logged error.
+    """
+    tracks = [(t.pose_err_t, t.pose_err) for t in trials if t.pose_err_t is not None]
+    tracks = [(t, e) for t, e in tracks if len(t)]
+    if not tracks:
+        return None
+    end = max(float(t[-1]) for t, _ in tracks)
+    grid = np.arange(0.0, end + 0.5 * dt, dt)
+    stacked = np.full((len(tracks), len(grid)), np.nan)
+    for k, (t, e) in enumerate(tracks):
+        inside = (grid >= t[0] - 1e-9) & (grid <= t[-1] + 1e-9)
+        stacked[k, inside] = np.interp(grid[inside], t, e)
+    count = np.sum(np.isfinite(stacked), axis=0)
+    with np.errstate(invalid="ignore"):
+        mean = np.where(count > 0, np.nansum(stacked, axis=0) / np.maximum(count, 1), np.nan)
+        dev = np.where(np.isfinite(stacked), stacked - mean, 0.0)
+        var = np.sum(dev**2, axis=0) / np.maximum(count - 1, 1)
+    std = np.where(count > 1, np.sqrt(var), np.nan)
+    return PoseErrorTrack(grid, mean, std, count)
+
+
+@dataclass
+class Fig6Artists:
+    """What Fig. 6 drew: per modality its mean line, its ±1 std band and its count line."""
+
+    ax: Axes
+    count_ax: Axes
+    lines: dict[str, Line2D] = field(default_factory=dict)
+    bands: dict[str, object] = field(default_factory=dict)
+    counts: dict[str, Line2D] = field(default_factory=dict)
+    tracks: dict[str, PoseErrorTrack] = field(default_factory=dict)
+
+
+def figure6(results: Results, dt: float = 0.1):
+    """Fig. 6: pose error over time since first contact, mean ± std, one line per modality.
+
+    A lower panel shows how many trials are still running, since late parts of the curves
+    rest on fewer trials (successful ones end early).
+
+    Args:
+        results: the loaded trials.
+        dt: resampling grid step [s].
+
+    Returns:
+        ``(figure, artists)``; only modalities with a logged estimate get a line.
+    """
+    fig, (ax, count_ax) = plt.subplots(
+        2, 1, figsize=(7.0, 5.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
+    art = Fig6Artists(ax=ax, count_ax=count_ax)
+    modalities = results.modalities()
+    for modality in modalities:
+        track = resample_tracks([t for t in results.trials if t.modality == modality], dt)
+        if track is None:
+            continue
+        color = modality_color(modality, modalities)
+        n = int(track.count.max())
+        (art.lines[modality],) = ax.plot(
+            track.t, track.mean * 1e3, color=color, lw=1.6, label=f"{modality} (n={n})"
+        )
+        band = np.isfinite(track.std)
+        art.bands[modality] = ax.fill_between(
+            track.t,
+            (track.mean - np.where(band, track.std, 0.0)) * 1e3,
+            (track.mean + np.where(band, track.std, 0.0)) * 1e3,
+            where=band,
+            color=color,
+            alpha=0.2,
+            linewidth=0,
+        )
+        (art.counts[modality],) = count_ax.step(
+            track.t, track.count, where="post", color=color, lw=1.2
+        )
+        art.tracks[modality] = track
+    ax.set_title("Pose error over time (mean ± 1 std across trials)", fontsize=10)
+    ax.set_ylabel("pose error ‖estimate − truth‖ [mm]")
+    ax.set_ylim(bottom=0)
+    ax.grid(linewidth=0.3, alpha=0.6)
+    if art.lines:
+        ax.legend(fontsize=8, loc="upper right")
+    else:
+        ax.text(0.5, 0.5, "no modality logged a pose estimate", ha="center",
+                transform=ax.transAxes)  # fmt: skip
+    count_ax.set_ylabel("trials\nrunning")
+    count_ax.set_xlabel("time since first contact [s]")
+    count_ax.set_ylim(bottom=0)
+    count_ax.grid(linewidth=0.3, alpha=0.6)
+    fig.tight_layout()
+    return fig, art
+
+
+# ------------------------------------------------------------------------ Fig. 4 strips
+
+
+def hand_of(cfg: DictConfig) -> HandDescription:
+    """The run's hand, from its config.yaml's ``hand`` group merged onto the schema."""
+    merged = OmegaConf.merge(OmegaConf.structured(HandConfig), cfg.hand)
+    return HandDescription.from_config(OmegaConf.to_object(merged))
+
+
+def task_of(cfg: DictConfig) -> TaskConfig:
+    """The run's task, from its config.yaml's ``task`` group merged onto the schema."""
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TaskConfig), cfg.task))
+
+
+def representative_trial(trials: list[Trial]) -> Trial | None:
+    """The trial closest to the modality's median result, among those with a log.
+
+    The median of the average pose error for filter modalities, else of the goal distance,
+    so the strip shows a typical trial rather than the best or the worst.
+    """
+    usable = [t for t in trials if t.trial_dir is not None and t.steps_path.is_file()]
+    if not usable:
+        return None
+    key = "avg_pose_err" if any(math.isfinite(t.avg_pose_err) for t in usable) else "goal_dist"
+    scored = [t for t in usable if math.isfinite(getattr(t, key))] or usable
+    median = float(np.median([getattr(t, key) for t in scored]))
+    return min(scored, key=lambda t: (abs(getattr(t, key) - median), t.trial))
+
+
+@dataclass
+class StripArtists:
+    """What a Fig. 4 strip drew: the trial, the snapshot times and one scene per panel."""
+
+    trial: Trial
+    times: list[float]
+    axes: list[Axes]
+    scenes: list[object]
+
+
+def _load_particles(trial: Trial, problems: list[Problem]):
+    path = trial.trial_dir / "particles.npz"
+    if not path.is_file():
+        problems.append(Problem(path, "missing; the Fig. 4 strip is drawn without particles"))
+        return None
+    try:
+        with np.load(path) as data:
+            t = np.asarray(data["t_s"], dtype=float)
+            particles = np.asarray(data["particles_mm"], dtype=float) * MM
+    except Exception as err:  # zipfile.BadZipFile, KeyError, ValueError, OSError
+        problems.append(
+            Problem(path, f"unreadable ({type(err).__name__}: {err}); drawn without particles")
+        )
+        return None
+    if particles.ndim != 3 or particles.shape[0] != len(t) or particles.shape[2] != 2:
+        problems.append(Problem(path, f"particles_mm has shape {particles.shape}, not (K, N, 2)"))
+        return None
+    return t, particles
+
+
+def strip_times(steps: pd.DataFrame, snapshot_t: np.ndarray | None, later: int) -> list[int]:
+    """Row indices of the snapshots: start, first contact, ``later`` more up to the end.
+
+    Later snapshots use the particle snapshot times when there are some, so each panel
+    shows the particles of its own moment.
+    """
+    t = steps["t_s"].to_numpy(dtype=float)
+    tc = steps["t_contact_s"].to_numpy(dtype=float)
+    contact = np.flatnonzero(np.isfinite(tc))
+    rows = [0]
+    if len(contact) == 0:
+        return rows
+    first = int(contact[0])
+    last = int(contact[-1])
+    rows.append(first)
+    if snapshot_t is not None and len(snapshot_t) > 1:
+        picks = np.linspace(0, len(snapshot_t) - 1, later + 1)[1:]
+        targets = snapshot_t[np.unique(np.round(picks).astype(int))]
+    else:
+        targets = np.linspace(t[first], t[last], later + 1)[1:]
+    for target in targets:
+        rows.append(int(np.argmin(np.abs(t - target))))
+    return list(dict.fromkeys(rows))  # drop repeats (very short trials)
+
+
+def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later: int = 3):
+    """A Fig. 4-style strip of one trial: top-down snapshots from start to end.
+
+    Drawn with :func:`proxexp.viz.topdown.draw_scene`: hand, beams (the readings as
+    reported), true object, goal and, for filter modalities, estimate and particles.
+
+    Args:
+        trial: the trial to show (needs its steps.csv).
+        cfg: its run's config (hand and task).
+        problems: where to record missing or unreadable files.
+        later: snapshots after first contact.
+
+    Returns:
+        ``(figure, artists)``, or None when the trial's log is unusable.
+    """
+    from proxexp.trial.build import goal_of  # the runner's own rule for the goal
+    from proxexp.viz.topdown import draw_scene
+
+    steps = read_steps(trial.steps_path, problems, ("t_s", "t_contact_s", "true_x_mm"))
+    if steps is None:
+        return None
+    hand = hand_of(cfg)
+    task = task_of(cfg)
+    goal = goal_of(task)
+    radius = task.object_radius_mm * MM
+    has_estimate = "est_x_mm" in steps and steps["est_x_mm"].notna().any()
+    particles = _load_particles(trial, problems) if has_estimate else None
+    rows = strip_times(steps, None if particles is None else particles[0], later)
+
+    q_cols = [f"q{j}_deg" for j in range(6)]
+    tof_cols = [f"tof{j}_mm" for j in range(hand.n_sensors)]
+    fig, axes = plt.subplots(1, len(rows), figsize=(3.2 * len(rows) + 1.8, 3.6))
+    axes = list(np.atleast_1d(axes))
+    scenes = []
+    t_all = steps["t_s"].to_numpy(dtype=float)
+    times = []
+    for i, (ax, row_idx) in enumerate(zip(axes, rows, strict=True)):
+        row = steps.iloc[row_idx]
+        q = np.radians(row[q_cols].to_numpy(dtype=float))
+        ranges = None
+        if set(tof_cols) <= set(row.index):
+            ranges = row[tof_cols].to_numpy(dtype=float) * MM
+        true_xy = row[["true_x_mm", "true_y_mm"]].to_numpy(dtype=float) * MM
+        estimate = None
+        if has_estimate and math.isfinite(row["est_x_mm"]):
+            estimate = row[["est_x_mm", "est_y_mm"]].to_numpy(dtype=float) * MM
+        cloud = None
+        if particles is not None and math.isfinite(row["t_contact_s"]):
+            k = int(np.argmin(np.abs(particles[0] - t_all[row_idx])))
+            if abs(particles[0][k] - t_all[row_idx]) < 0.1:
+                cloud = particles[1][k]
+        tc = row["t_contact_s"]
+        if i == 0:
+            label = f"start, t = {row['t_s']:.1f} s"
+        elif i == 1:
+            label = f"first contact, t = {row['t_s']:.1f} s"
+        else:
+            label = f"{tc:.1f} s after contact"
+        if i == len(rows) - 1 and i > 1:
+            label += f" (end: {'success' if trial.success else 'failure'})"
+        scene = draw_scene(
+            ax,
+            hand,
+            q,
+            true_xy,
+            radius,
+            ranges=ranges,
+            goal_xy=goal,
+            particles=cloud,
+            estimate_xy=estimate,
+            title=label,
+            legend=(i == len(rows) - 1),
+        )
+        if i:
+            ax.set_ylabel("")
+        scenes.append(scene)
+        times.append(float(row["t_s"]))
+    _share_view(axes)
+    err = (
+        f", avg pose error {trial.avg_pose_err * 1e3:.1f} mm"
+        if math.isfinite(trial.avg_pose_err)
+        else ""
+    )
+    fig.suptitle(
+        f"{trial.modality.capitalize()}: trial {trial.trial} of {trial.run_dir.name}{err}, "
+        f"final goal distance {trial.goal_dist * 1e3:.1f} mm",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig, StripArtists(trial=trial, times=times, axes=axes, scenes=scenes)
+
+
+def _share_view(axes: list[Axes]) -> None:
+    """One view for every panel, so the object's motion reads across the strip."""
+    xs = np.array([ax.get_xlim() for ax in axes])
+    ys = np.array([ax.get_ylim() for ax in axes])
+    for ax in axes:
+        ax.set_xlim(xs[:, 0].min(), xs[:, 1].max())
+        ax.set_ylim(ys[:, 0].min(), ys[:, 1].max())

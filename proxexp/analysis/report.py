@@ -1,0 +1,93 @@
+"""``report.md``: Table I beside the paper's, the statistics, the figures and the problems."""
+
+from __future__ import annotations
+
+import os
+from datetime import UTC, datetime
+from pathlib import Path
+
+import pandas as pd
+
+from proxexp.analysis.loading import Problem, Results
+from proxexp.analysis.stats import stats_markdown
+from proxexp.analysis.table import comparison_markdown, table1_markdown
+
+
+def _rel(path: Path, start: Path) -> str:
+    """``path`` relative to ``start`` with forward slashes (Markdown links)."""
+    try:
+        return Path(os.path.relpath(path, start)).as_posix()
+    except ValueError:  # another drive on Windows
+        return Path(path).as_posix()
+
+
+def report_markdown(
+    results: Results,
+    table: pd.DataFrame,
+    stats: pd.DataFrame,
+    figures: dict[str, list[Path]],
+    problems: list[Problem],
+    out_dir: Path,
+) -> str:
+    """The analysis report, with links relative to ``out_dir`` (where it is written).
+
+    Args:
+        results: the loaded trials.
+        table: :func:`proxexp.analysis.table.table1`.
+        stats: :func:`proxexp.analysis.stats.pairwise_tests`.
+        figures: figure name -> its written files (PNG first).
+        problems: everything that could not be used.
+        out_dir: the folder report.md goes to.
+    """
+    n_trials = len(results.trials)
+    lines = [
+        "# proxexp analysis",
+        "",
+        f"Generated {datetime.now(UTC).isoformat(timespec='seconds')} from "
+        f"{n_trials} trials in {len(results.runs)} run folder(s).",
+        "",
+        "## Table I",
+        "",
+        "Mean ± sample std (ddof = 1). Goal distance over all trials, execution time over "
+        "successful trials only; “–”: not applicable (no estimate) or no value. "
+        "Files: [table1.md](table1.md), [table1.csv](table1.csv), [table1.tex](table1.tex).",
+        "",
+        table1_markdown(table),
+        "### Beside the paper (real robot, Table I)",
+        "",
+        comparison_markdown(table),
+        "## Statistics",
+        "",
+        "Also in [stats.csv](stats.csv) and [stats.md](stats.md).",
+        "",
+        stats_markdown(stats),
+        "## Figures",
+        "",
+    ]
+    captions = {
+        "fig5": "Fig. 5: mean ± 1 std per modality with significance brackets.",
+        "fig6": "Fig. 6: pose error over time since first contact, mean ± 1 std shaded.",
+    }
+    for name, paths in figures.items():
+        png = next((p for p in paths if p.suffix == ".png"), paths[0])
+        caption = captions.get(name, f"Fig. 4-style strip ({name.removeprefix('fig4_')}).")
+        others = ", ".join(f"[{p.suffix[1:].upper()}]({_rel(p, out_dir)})" for p in paths)
+        lines += [f"**{caption}** ({others})", "", f"![{name}]({_rel(png, out_dir)})", ""]
+    if not figures:
+        lines += ["(no figures could be drawn)", ""]
+    lines += ["## Problems found", ""]
+    if problems:
+        lines += [f"- `{_rel(p.path, out_dir)}`: {p.reason}" for p in problems]
+    else:
+        lines.append("None: every file found was whole.")
+    lines += ["", "## Folders analysed", ""]
+    used = {run.path for run in results.runs}
+    for folder in results.scanned:
+        counts = {}
+        for run in results.runs:
+            if run.path == folder:
+                for t in run.trials:
+                    counts[t.modality] = counts.get(t.modality, 0) + 1
+        detail = ", ".join(f"{k}: {v}" for k, v in counts.items()) if folder in used else "unusable"
+        lines.append(f"- `{folder}` ({detail})")
+    return "\n".join(lines) + "\n"
