@@ -152,10 +152,10 @@ def run(
             typer.echo(f"proxexp run: error: {err}", err=True)
             raise typer.Exit(code=2) from None
     argv = [sys.argv[0]]
-    if multirun:
-        argv.append("--multirun")
-    if cfg is not None:
+    if cfg is not None:  # Hydra takes one command: printing the config wins over a sweep
         argv += ["--cfg", cfg]
+    elif multirun:
+        argv.append("--multirun")
     sys.argv = argv + overrides
     hydra_job()
 

@@ -8,6 +8,8 @@ defaults:
   - modality: proximity
   - filter: pf
   - controller: mppi
+  # Sweeps use every core of this machine; see hydra/launcher/ for a Slurm cluster.
+  - override hydra/launcher: joblib
   - _self_
 
 trials: 10
