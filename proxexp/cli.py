@@ -124,10 +124,16 @@ def precheck(overrides: list[str], multirun: bool) -> None:
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def hydra_job(cfg: DictConfig) -> None:
     """One Hydra job: a run of ``cfg.trials`` trials into the job's output folder."""
+    from proxexp.trial.results import RunFolderError
     from proxexp.trial.runner import run_experiment
+    from proxexp.validation import ConfigError
 
     hydra_cfg = HydraConfig.get()
-    run_experiment(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task))
+    try:
+        run_experiment(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task))
+    except (ConfigError, RunFolderError) as err:
+        typer.echo(f"proxexp run: error: {err}", err=True)
+        sys.exit(2)
 
 
 @app.command(
