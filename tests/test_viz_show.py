@@ -1,0 +1,264 @@
+"""``proxexp show``: pictures from a typed pose and from a logged step; clear errors otherwise."""
+
+from __future__ import annotations
+
+import re
+import sys
+from dataclasses import asdict
+
+import numpy as np
+import pandas as pd
+import pytest
+import typer
+from matplotlib.image import imread
+from omegaconf import OmegaConf
+from typer.testing import CliRunner
+
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.estimation.expected_ranges import expected_ranges
+from proxexp.hand import HandDescription
+from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene, show_command
+from proxexp.viz.topdown import FINGERTIP_COLOR
+
+HAND = HandDescription.from_config(HandConfig())
+START = np.array([-0.045, 0.045])
+RADIUS = 0.040
+# Both fingertip discs touch the object at its start (see tests/test_viz_topdown.py).
+Q_CONTACT_DEG = "0,12,88,6,74,2"
+
+app = typer.Typer()
+app.command("show")(show_command)
+
+
+@app.command("other")
+def _other() -> None:  # a second command, so `show` is a subcommand as in the real CLI
+    pass
+
+
+def _invoke(*args: str):
+    return CliRunner().invoke(app, ["show", *args])
+
+
+def _flat(text: str) -> str:
+    """The CLI's error box with its frame and line wrapping removed."""
+    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
+
+
+def _colour_fraction(img: np.ndarray, hex_colour: str, tol: float = 0.12) -> float:
+    rgb = np.array([int(hex_colour[i : i + 2], 16) / 255 for i in (1, 3, 5)])
+    return float(np.mean(np.all(np.abs(img[..., :3] - rgb) < tol, axis=-1)))
+
+
+# ------------------------------------------------------------------ mode (a): a typed pose
+def test_pose_writes_a_png_showing_hand_and_object(tmp_path):
+    out = tmp_path / "pose.png"
+    res = _invoke("--q", Q_CONTACT_DEG, "--object", "-45,45", "--out", str(out))
+    assert res.exit_code == 0, res.output
+    img = imread(out)
+    assert img.shape[0] > 200 and img.shape[1] > 200
+    assert img[..., :3].std() > 0.1  # not a blank canvas
+    assert _colour_fraction(img, FINGERTIP_COLOR) > 0.005  # the cyan fingertips
+    # The object is translucent green over white.
+    green = (img[..., 1] > img[..., 0] + 0.1) & (img[..., 1] > img[..., 2] + 0.1)
+    assert green.mean() > 0.01
+
+
+def test_pose_also_writes_pdf(tmp_path):
+    out = tmp_path / "sub" / "pose.pdf"
+    res = _invoke("--out", str(out))
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes().startswith(b"%PDF")
+
+
+def test_pose_readings_come_from_the_simulated_sensor_and_stop_at_the_object():
+    from proxexp.world.sim import SimWorld
+
+    task, backend = TaskConfig(), SimBackendConfig()
+    scene = pose_scene(Q_CONTACT_DEG, "-45,45", None, HandConfig(), task, backend, ToFModel.line)
+    assert "SimWorld" in scene.title
+    world = SimWorld(HAND, task, backend, np.random.default_rng(1))
+    try:
+        world.set_state(scene.q, START)
+        direct = world.noise_free_ranges(ToFModel.line)
+    finally:
+        world.close()
+    np.testing.assert_allclose(scene.ranges, direct)
+    # In this grasp beams 1-6 look at the object and end on its surface (beam 0 passes it
+    # at a grazing angle, beam 7 sees the palm).
+    origins, dirs = HAND.sensor_poses(scene.q)
+    ends = origins + scene.ranges[:, None] * dirs
+    from_centre = np.linalg.norm(ends - START, axis=1)
+    np.testing.assert_allclose(from_centre[1:7], RADIUS, atol=1.5e-3)
+    assert from_centre[7] > RADIUS + 0.02
+    np.testing.assert_allclose(scene.goal_xy, [0.045, 0.045])
+
+
+def test_pose_falls_back_to_the_filters_caster_without_the_world(monkeypatch):
+    monkeypatch.setitem(sys.modules, "proxexp.world.sim", None)
+    scene = pose_scene(
+        Q_CONTACT_DEG,
+        "-45,45",
+        "10,20",
+        HandConfig(),
+        TaskConfig(),
+        SimBackendConfig(),
+        ToFModel.line,
+    )
+    assert "expected_ranges" in scene.title
+    expected = expected_ranges(HAND, scene.q, START[None], RADIUS)[0]
+    np.testing.assert_allclose(scene.ranges, expected)
+    np.testing.assert_allclose(scene.goal_xy, [0.010, 0.020])
+
+
+def test_contact_keyword_draws_the_approachs_grasp():
+    from proxexp.hand.poses import contact_pose
+
+    scene = pose_scene(
+        "contact", None, None, HandConfig(), TaskConfig(), SimBackendConfig(), ToFModel.line
+    )
+    np.testing.assert_allclose(scene.q, contact_pose(HAND, START, RADIUS))
+    np.testing.assert_allclose(scene.object_xy, START)
+
+
+def test_overlap_is_reported_not_hidden(tmp_path):
+    assert (
+        overlapping_parts(
+            HAND, np.radians([float(v) for v in Q_CONTACT_DEG.split(",")]), START, RADIUS
+        )
+        == []
+    )
+    parts = overlapping_parts(HAND, np.zeros(6), np.array([-0.09, 0.06]), RADIUS)
+    assert "left link 0" in parts and "right link 0" not in parts
+    res = _invoke("--object", "-90,60", "--out", str(tmp_path / "o.png"))
+    assert res.exit_code == 0
+    assert "overlaps the left link 0" in _flat(res.output)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--q", "0,10,20,0,30"], "--q: expected 6 comma-separated numbers, got 5"),
+        (["--q", "0,10,20,0,30,95"], "0-90 deg; got right j2 = 95 deg"),
+        (["--q", "-5,10,20,0,30,40"], "got left j0 = -5 deg"),
+        (["--q", "0,ten,20,0,30,40"], "'ten' is not a number"),
+        (["--q", "0,nan,20,0,30,40"], "numbers must be finite"),
+        (["--object", "-45"], "--object: expected 2 comma-separated numbers, got 1"),
+        (["--goal", "1,2,3"], "--goal: expected 2"),
+        (["--out", "x.jpg"], "must end in .png or .pdf"),
+    ],
+)
+def test_bad_pose_input_exits_2_naming_the_problem(args, message, tmp_path):
+    res = _invoke(*args) if "--out" in args else _invoke(*args, "--out", str(tmp_path / "x.png"))
+    assert res.exit_code == 2
+    assert message in _flat(res.output)
+    assert not (tmp_path / "x.png").exists()
+
+
+# ------------------------------------------------------------------ mode (b): a logged step
+def _write_run(tmp_path, trial=3, with_particles=True):
+    run = tmp_path / "run"
+    tdir = run / "trials" / f"trial_{trial:04d}"
+    tdir.mkdir(parents=True)
+    cfg = {
+        "hand": OmegaConf.to_container(OmegaConf.structured(HandConfig()), enum_to_str=True),
+        "task": asdict(TaskConfig(start_mm=[-40.0, 50.0])),
+        "modality": {"name": "proximity"},
+        "trials": 5,
+    }
+    (run / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)))
+    rows = []
+    for k, t in enumerate([0.0, 1.0, 1.4]):
+        row = {
+            "t_s": t,
+            "t_contact_s": None if k == 0 else t - 1.0,
+            "phase": "approach" if k == 0 else "control",
+            "true_x_mm": -40.0 + k,
+            "true_y_mm": 50.0,
+            "fid_x_mm": -40.2 + k,
+            "fid_y_mm": 50.1,
+            "est_x_mm": None if k == 0 else -38.0 + k,
+            "est_y_mm": None if k == 0 else 52.0,
+        }
+        for i in range(6):
+            row[f"q{i}_deg"] = 10.0 * k + i + 0.5  # encoders: quantised, a little off
+            row[f"qtrue{i}_deg"] = 10.0 * k + i
+        for j in range(8):
+            row[f"tof{j}_mm"] = 255 if j == 7 else 20 + j
+        rows.append(row)
+    pd.DataFrame(rows).to_csv(tdir / "steps.csv", index=False)
+    if with_particles:
+        particles = np.stack([np.full((50, 2), -30.0), np.full((50, 2), -20.0)])
+        np.savez(
+            tdir / "particles.npz",
+            t_s=np.array([1.0, 1.5]),
+            particles_mm=particles,
+            weights=np.full((2, 50), 1 / 50),
+        )
+    return run
+
+
+def test_logged_step_is_redrawn_from_the_log(tmp_path):
+    run = _write_run(tmp_path)
+    scene, hand = logged_scene(run, 3, 2)
+    np.testing.assert_allclose(scene.q, np.radians(20.0 + np.arange(6)))  # exact angles
+    expected = (20 + np.arange(8)) * 1e-3
+    expected[7] = 0.255
+    np.testing.assert_allclose(scene.ranges, expected)
+    np.testing.assert_allclose(scene.object_xy, [-0.038, 0.050])
+    np.testing.assert_allclose(scene.estimate_xy, [-0.036, 0.052])
+    np.testing.assert_allclose(scene.goal_xy, [0.040, 0.050])  # the run's task, mirrored
+    np.testing.assert_allclose(scene.particles, np.full((50, 2), -0.020))  # 1.5 s is nearest
+    assert "trial 3, step 2" in scene.title and "proximity" in scene.title
+
+
+def test_logged_step_before_contact_has_no_estimate(tmp_path):
+    run = _write_run(tmp_path, with_particles=False)
+    scene, _ = logged_scene(run, 3, 0)
+    assert scene.estimate_xy is None
+    assert scene.particles is None
+    assert "approach" in scene.title
+
+
+def test_logged_step_writes_a_png(tmp_path):
+    run = _write_run(tmp_path)
+    out = tmp_path / "step.png"
+    res = _invoke("--run", str(run), "--trial", "3", "--step", "1", "--out", str(out))
+    assert res.exit_code == 0, res.output
+    assert imread(out)[..., :3].std() > 0.1
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--trial", "7"], "no trials/trial_0007/steps.csv"),
+        (["--trial", "3", "--step", "3"], "step 3 is out of range"),
+        (["--trial", "3", "--step", "-1"], "has 3 steps (0-2)"),
+        (["--trial", "3", "--q", "0,0,0,0,0,0"], "--q cannot be combined with --run"),
+    ],
+)
+def test_bad_run_input_exits_2_naming_the_problem(args, message, tmp_path):
+    run = _write_run(tmp_path)
+    res = _invoke("--run", str(run), *args, "--out", str(tmp_path / "x.png"))
+    assert res.exit_code == 2
+    assert message in _flat(res.output)
+
+
+def test_missing_run_folder_or_config_is_named(tmp_path):
+    res = _invoke("--run", str(tmp_path / "nope"), "--out", str(tmp_path / "x.png"))
+    assert res.exit_code == 2
+    assert "no run folder at" in _flat(res.output)
+    run = _write_run(tmp_path)
+    (run / "config.yaml").unlink()
+    res = _invoke("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
+    assert res.exit_code == 2
+    assert "config.yaml is missing" in _flat(res.output)
+
+
+def test_config_that_does_not_fit_the_hand_schema_is_named(tmp_path):
+    run = _write_run(tmp_path)
+    cfg = OmegaConf.load(run / "config.yaml")
+    cfg.hand.finger_count = 3
+    (run / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    res = _invoke("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
+    assert res.exit_code == 2
+    assert "'hand' does not fit HandConfig" in _flat(res.output)
