@@ -191,6 +191,10 @@ class MPPIConfig(ControllerConfig):
     switch_threshold: float = 0.25
     rate_hz: float = 5.0
     motor_noise_sigma_rad: float = 0.3
+    # The batched model (proxexp.dynamics): longest internal sub-step, and the gap within
+    # which a fingertip counts as touching the object for the cost's indicator I.
+    model_substep_s: float = 0.05
+    contact_tolerance_mm: float = 0.5
 
 
 @dataclass

@@ -9,7 +9,8 @@ from proxexp.control.brakes import BRAKE_CONFIGS, N_BRAKE_CONFIGS, config_index,
 def test_nine_configs_are_exactly_one_brake_off_per_finger():
     # Enumerate all 64 brake vectors independently and keep those with one release per finger.
     wanted = {
-        b for b in itertools.product([False, True], repeat=6)
+        b
+        for b in itertools.product([False, True], repeat=6)
         if b[:3].count(False) == 1 and b[3:].count(False) == 1
     }
     got = {tuple(bool(x) for x in row) for row in BRAKE_CONFIGS}

@@ -52,5 +52,7 @@ def config_index(brakes: np.ndarray) -> int:
     """
     match = np.flatnonzero(np.all(BRAKE_CONFIGS == np.asarray(brakes, dtype=bool), axis=1))
     if match.size == 0:
-        raise ValueError(f"brakes {np.asarray(brakes).tolist()} free not exactly one joint per finger")
+        raise ValueError(
+            f"brakes {np.asarray(brakes).tolist()} free not exactly one joint per finger"
+        )
     return int(match[0])

@@ -1,0 +1,392 @@
+"""A fast, batched, quasi-static planar model of the hand pushing the cylinder (SPEC §4, §10).
+
+It serves the MPPI rollouts (batch 297) and the particle filter's motion model (batch 1000),
+so everything is vectorised over a leading batch axis and reads its numbers from the one hand
+description and the task config. The physics is the shared one of the PyBullet world, reduced
+to what matters at 5 Hz:
+
+- each motor moves toward its target at most ``motor_max_speed_rad_s``;
+- tendon tension ``T = k_t * max(r_p * theta - sum_j r_j q_j, 0)``, joint torque
+  ``tau_j = r_j T - k_j q_j - preload + tau_contact``;
+- joints have no inertia: a free joint's velocity is its torque over the joint damping,
+  integrated semi-implicitly in the joint's own stiffness (tendon, spring and contact) so a
+  sub-step of tens of milliseconds stays stable; a braked joint stays put unless its torque
+  exceeds the holding torque, and then slips with the excess;
+- the fingertips are compliant discs (penalty force ``k_c * penetration`` along the normal,
+  no tangential friction); the object is pushed out of penetration each sub-step, but only by
+  the part of the contact force that exceeds its Coulomb friction with the support
+  (``mu * m * g``), so a finger pressing on an object it cannot move stops;
+- links and palm are rigid: the object is projected out of them.
+
+Not modelled: fingertip friction (tangential forces), finger-finger contact, object rotation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from proxexp.config import TaskConfig
+from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
+
+MM = 1e-3
+GRAVITY = 9.81
+
+# State layout (nx = 20): every row of a batched state is
+#   [q (6) | qdot (6) | object xy (2) | object velocity (2) | motor positions (2) | contacts (2)]
+# in SI units; contacts are 0/1 flags of the left and right fingertip touching the object,
+# reported by the last step (the cost's indicator I reads them).
+Q = slice(0, 6)
+QDOT = slice(6, 12)
+OBJ_XY = slice(12, 14)
+OBJ_VEL = slice(14, 16)
+MOTOR = slice(16, 18)
+CONTACT = slice(18, 20)
+NX = 20
+
+# Action layout (nu = 8): [motor targets (2) [rad] | brakes (6), 1.0 where engaged].
+A_MOTOR = slice(0, 2)
+A_BRAKES = slice(2, 8)
+NU = 8
+
+
+def make_state(
+    joint_angles: np.ndarray,
+    motor_positions: np.ndarray,
+    object_xy: np.ndarray,
+    contacts: np.ndarray | None = None,
+    joint_velocities: np.ndarray | None = None,
+    object_velocity: np.ndarray | None = None,
+) -> np.ndarray:
+    """Assemble a state vector (or batch) in the layout above.
+
+    Args:
+        joint_angles: ``(..., 6)`` [rad].
+        motor_positions: ``(..., 2)`` [rad].
+        object_xy: ``(..., 2)`` [m].
+        contacts: ``(..., 2)`` bool; zeros if not given.
+        joint_velocities: ``(..., 6)`` [rad/s]; zeros if not given.
+        object_velocity: ``(..., 2)`` [m/s]; zeros if not given.
+
+    Returns:
+        ``(..., 20)`` state.
+    """
+    q = np.asarray(joint_angles, dtype=float)
+    batch = np.broadcast_shapes(
+        q.shape[:-1], np.shape(motor_positions)[:-1], np.shape(object_xy)[:-1]
+    )
+    state = np.zeros((*batch, NX))
+    state[..., Q] = q
+    state[..., MOTOR] = motor_positions
+    state[..., OBJ_XY] = object_xy
+    if contacts is not None:
+        state[..., CONTACT] = np.asarray(contacts, dtype=float)
+    if joint_velocities is not None:
+        state[..., QDOT] = joint_velocities
+    if object_velocity is not None:
+        state[..., OBJ_VEL] = object_velocity
+    return state
+
+
+def make_action(motor_targets: np.ndarray, brakes: np.ndarray) -> np.ndarray:
+    """``(..., 8)`` action from motor targets ``(..., 2)`` [rad] and brakes ``(..., 6)`` bool."""
+    targets = np.asarray(motor_targets, dtype=float)
+    b = np.asarray(brakes, dtype=float)
+    batch = np.broadcast_shapes(targets.shape[:-1], b.shape[:-1])
+    action = np.empty((*batch, NU))
+    action[..., A_MOTOR] = targets
+    action[..., A_BRAKES] = b
+    return action
+
+
+class HandDynamics:
+    """Batched quasi-static model: ``step(state (B, 20), action (B, 8)) -> (B, 20)``.
+
+    Args:
+        hand: the hand description (geometry, tendon, springs, brakes, fingertip contact).
+        task: object radius and mass, nominal support friction.
+        dt: default duration of one :meth:`step` [s] (the controller period).
+        substep: longest internal sub-step [s]; a step is split into equal sub-steps no longer
+            than this.
+        support_friction: Coulomb coefficient with the support; the task's nominal if None.
+        contact_tolerance: a fingertip within this gap of the object counts as touching [m].
+        contact_stiffness: penalty stiffness of the fingertips [N/m]; the PDMS's
+            (``fingertip_contact_stiffness_n_per_m``) if None. A finger pushing a sliding
+            object advances each sub-step by about its torque over this stiffness times the
+            squared lever, so a softer model contact pushes faster per sub-step (the world's
+            push is limited by the motor, not by the contact) at the price of a deeper
+            penetration (``mu m g / k``) in the prediction.
+    """
+
+    def __init__(
+        self,
+        hand: HandDescription,
+        task: TaskConfig,
+        dt: float = 0.2,
+        substep: float = 0.05,
+        support_friction: float | None = None,
+        contact_tolerance: float = 0.5e-3,
+        contact_stiffness: float | None = None,
+    ) -> None:
+        cfg = hand.config
+        self.hand = hand
+        self.dt = float(dt)
+        self.substep = float(substep)
+        self.object_radius = task.object_radius_mm * MM
+        mu = task.support_friction if support_friction is None else support_friction
+        self.support_force = mu * task.object_mass_kg * GRAVITY  # [N], what a push must beat
+        self.contact_tolerance = float(contact_tolerance)
+        self.pulley = hand.motor_pulley_radius
+        self.arms = hand.tendon_moment_arms  # (3,)
+        self.springs = hand.spring_stiffness  # (3,)
+        self.k_tendon = cfg.tendon_stiffness_n_per_m
+        self.preload = cfg.spring_preload_nm
+        self.damping = cfg.joint_damping_nms_per_rad
+        self.holding = cfg.brake_holding_torque_nm
+        self.k_contact = (
+            cfg.fingertip_contact_stiffness_n_per_m
+            if contact_stiffness is None
+            else contact_stiffness
+        )
+        self.motor_speed = cfg.motor_max_speed_rad_s
+        self.motor_lo = cfg.motor_min_rad
+        self.motor_hi = cfg.motor_max_rad
+        self.q_lo = hand.joint_min
+        self.q_hi = hand.joint_max
+        self.tip_radius = hand.fingertip_radius
+        caps = hand.capsules(np.zeros(N_JOINTS))
+        palm = np.flatnonzero(caps.finger == -1)[0]
+        self.palm_a = caps.start[palm]
+        self.palm_b = caps.end[palm]
+        self.palm_radius = float(caps.radius[palm])
+        self.link_radius = hand.link_radius
+        # Constants shaped to broadcast against joint-major arrays (3, 2, B).
+        self.flex_jm = hand.flex_sign[None, :, None]
+        self.lengths_jm = hand.link_lengths[:, None, None]
+        self.base_x = hand.base_xy[:, 0, None]  # (2, 1)
+        self.base_y = hand.base_xy[:, 1, None]
+        self.arms_jm = self.arms[:, None, None]
+        self.springs_jm = self.springs[:, None, None]
+        self.k_tendon_arms2_jm = self.k_tendon * self.arms_jm**2
+
+    # ------------------------------------------------------------------ geometry
+    # Internally arrays are joint-major, ``(3, 2, B)`` (joint, finger, batch) and ``(2, B)``,
+    # so each elementwise operation runs over one contiguous block: this keeps a sub-step at
+    # batch 297 to a few hundred microseconds.
+    def _points(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint points of both fingers as x and y arrays ``(4, 2, B)``, base first.
+
+        Same kinematics as :meth:`HandDescription.joint_points` (tested equal), written
+        joint-major because the model calls it twice every sub-step.
+        """
+        phi = np.cumsum(q, axis=0)
+        phi *= self.flex_jm
+        phi += np.pi / 2
+        px = np.empty((4, *q.shape[1:]))
+        py = np.empty_like(px)
+        px[0] = self.base_x
+        py[0] = self.base_y
+        np.cumsum(self.lengths_jm * np.cos(phi), axis=0, out=px[1:])
+        np.cumsum(self.lengths_jm * np.sin(phi), axis=0, out=py[1:])
+        px[1:] += self.base_x
+        py[1:] += self.base_y
+        return px, py
+
+    def _tip_contact(self, px, py, ox, oy):
+        """Penetration ``(2, B)`` and unit normal (tip -> object) of both fingertips."""
+        dx = ox - px[3]
+        dy = oy - py[3]
+        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+        pen = self.object_radius + self.tip_radius - dist
+        return pen, dx / dist, dy / dist
+
+    def _push_out_of_rigid(self, px, py, ox, oy):
+        """Project the object ``(B,)`` out of the six links and the palm (rigid shapes)."""
+        ax, ay, bx, by = px[:3], py[:3], px[1:], py[1:]
+        ex, ey = bx - ax, by - ay
+        inv_len2 = 1.0 / (ex * ex + ey * ey)
+        for _ in range(2):  # links meet at joints; two passes settle a corner
+            t = ((ox - ax) * ex + (oy - ay) * ey) * inv_len2
+            np.clip(t, 0.0, 1.0, out=t)
+            dx = ox - (ax + t * ex)
+            dy = oy - (ay + t * ey)
+            dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+            pen = np.maximum(self.object_radius + self.link_radius - dist, 0.0)
+            if not pen.any():
+                break
+            # Push out of the deepest link only: pushes from two links would add up.
+            pen = pen.reshape(6, -1)
+            k = np.argmax(pen, axis=0)
+            cols = np.arange(pen.shape[1])
+            scale = pen[k, cols] / dist.reshape(6, -1)[k, cols]
+            ox = ox + scale * dx.reshape(6, -1)[k, cols]
+            oy = oy + scale * dy.reshape(6, -1)[k, cols]
+        # The palm's upper surface is y = 0 between the bases (a capsule below it).
+        t = np.clip((ox - self.palm_a[0]) / (self.palm_b[0] - self.palm_a[0]), 0.0, 1.0)
+        dx = ox - (self.palm_a[0] + t * (self.palm_b[0] - self.palm_a[0]))
+        dy = oy - self.palm_a[1]
+        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+        pen = np.maximum(self.object_radius + self.palm_radius - dist, 0.0)
+        return ox + pen * dx / dist, oy + pen * dy / dist
+
+    # ------------------------------------------------------------------ dynamics
+    def _substep(self, q, motor, ox, oy, target, braked, h):
+        """Advance joints ``(3, 2, B)``, motors ``(2, B)`` and object ``(B,)`` by ``h`` seconds."""
+        step = self.motor_speed * h
+        motor = motor + np.clip(target - motor, -step, step)
+
+        px, py = self._points(q)
+        pen, nx, ny = self._tip_contact(px, py, ox, oy)
+        touching = pen > 0.0
+        force = self.k_contact * np.maximum(pen, 0.0)  # (2, B) on the object, along n
+        # Contact point on the PDMS surface; the force on the finger is -force * n.
+        cx = px[3] + self.tip_radius * nx
+        cy = py[3] + self.tip_radius * ny
+        # Flexion torque per unit push at each joint: lever (contact - joint) x n.
+        moment = self.flex_jm * ((cx - px[:3]) * ny - (cy - py[:3]) * nx)  # (3, 2, B)
+
+        stretch = self.pulley * motor - np.sum(self.arms_jm * q, axis=0)
+        tension = self.k_tendon * np.maximum(stretch, 0.0)
+        tau = self.arms_jm * tension - self.springs_jm * q - self.preload - force * moment
+        stiffness = (
+            self.springs_jm
+            + self.k_tendon_arms2_jm * (stretch > 0.0)
+            + self.k_contact * moment * moment * touching
+        )
+        slip = np.sign(tau) * np.maximum(np.abs(tau) - self.holding, 0.0)
+        tau = np.where(braked, slip, tau)
+        q = q + h * tau / (self.damping + h * stiffness)
+        np.clip(q, self.q_lo, self.q_hi, out=q)
+
+        # The fingers have moved: push the object by the force in excess of support friction.
+        px, py = self._points(q)
+        pen, nx, ny = self._tip_contact(px, py, ox, oy)
+        force = self.k_contact * np.maximum(pen, 0.0)
+        fx = force[0] * nx[0] + force[1] * nx[1]
+        fy = force[0] * ny[0] + force[1] * ny[1]
+        fmag = np.maximum(np.sqrt(fx * fx + fy * fy), 1e-12)
+        ux, uy = fx / fmag, fy / fmag
+        # Stiffness of the contacts along the push direction: moving by excess / k_dir brings
+        # the net force down to the friction limit.
+        align = nx * ux + ny * uy
+        k_dir = self.k_contact * np.sum((pen > 0.0) * align * align, axis=0)
+        move = np.maximum(fmag - self.support_force, 0.0) / np.maximum(k_dir, 1e-9)
+        ox = ox + move * ux
+        oy = oy + move * uy
+        ox, oy = self._push_out_of_rigid(px, py, ox, oy)
+        return q, motor, ox, oy, px, py
+
+    def step(self, state: np.ndarray, action: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """Predict the state ``dt`` seconds after applying ``action``.
+
+        Args:
+            state: ``(B, 20)`` states (layout in this module's constants).
+            action: ``(B, 8)`` or ``(8,)`` actions: motor targets and brakes.
+            dt: duration [s]; :attr:`dt` if None.
+
+        Returns:
+            ``(B, 20)`` next states; velocities are the mean over the step, contacts the
+            fingertip contact flags at its end.
+        """
+        dt = self.dt if dt is None else float(dt)
+        state = np.atleast_2d(np.asarray(state, dtype=float))
+        action = np.broadcast_to(np.asarray(action, dtype=float), (len(state), NU))
+        n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
+        h = dt / n_sub
+        # Joint-major copies: (B, 6) -> (3, 2, B).
+        q = np.ascontiguousarray(
+            state[:, Q].T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1).swapaxes(0, 1)
+        )
+        motor = np.ascontiguousarray(state[:, MOTOR].T)
+        ox, oy = state[:, 12].copy(), state[:, 13].copy()
+        target = np.clip(action[:, A_MOTOR].T, self.motor_lo, self.motor_hi)
+        braked = (
+            (action[:, A_BRAKES] > 0.5).T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1).swapaxes(0, 1)
+        )
+        for _ in range(n_sub):
+            q, motor, ox, oy, px, py = self._substep(q, motor, ox, oy, target, braked, h)
+        pen, _, _ = self._tip_contact(px, py, ox, oy)
+        out = np.empty_like(state)
+        out[:, Q] = q.swapaxes(0, 1).reshape(N_JOINTS, -1).T
+        out[:, QDOT] = (out[:, Q] - state[:, Q]) / dt
+        out[:, 12] = ox
+        out[:, 13] = oy
+        out[:, OBJ_VEL] = (out[:, OBJ_XY] - state[:, OBJ_XY]) / dt
+        out[:, MOTOR] = motor.T
+        out[:, CONTACT] = (pen > -self.contact_tolerance).T
+        return out
+
+    __call__ = step
+
+    def _joint_major(self, state: np.ndarray) -> np.ndarray:
+        q = state[:, Q].T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1)
+        return np.ascontiguousarray(q.swapaxes(0, 1))
+
+    def contacts(self, state: np.ndarray) -> np.ndarray:
+        """``(B, 2)`` bool: does each fingertip touch the object in ``state`` (B, 20)?"""
+        state = np.atleast_2d(state)
+        px, py = self._points(self._joint_major(state))
+        pen, _, _ = self._tip_contact(px, py, state[:, 12], state[:, 13])
+        return (pen > -self.contact_tolerance).T
+
+    def predict_object(
+        self,
+        object_xy: np.ndarray,
+        joint_angles: np.ndarray,
+        motor_positions: np.ndarray,
+        action: np.ndarray,
+        dt: float,
+    ) -> np.ndarray:
+        """The filter's motion model: each hypothesis's object position after ``dt``.
+
+        The hand's state (from the encoders) is the same for every particle; only the object
+        hypothesis differs.
+
+        Args:
+            object_xy: ``(N, 2)`` object position hypotheses [m].
+            joint_angles: ``(6,)`` encoder joint angles [rad].
+            motor_positions: ``(2,)`` present motor positions [rad].
+            action: ``(8,)`` executed action (see :func:`make_action`), or a
+                :class:`proxexp.world.Action`.
+            dt: how long the action acts [s] (one sensor period, 1/30 s).
+
+        Returns:
+            ``(N, 2)`` predicted object positions [m].
+        """
+        if hasattr(action, "motor_targets"):
+            action = make_action(action.motor_targets, action.brakes)
+        object_xy = np.asarray(object_xy, dtype=float)
+        state = make_state(
+            np.broadcast_to(joint_angles, (len(object_xy), N_JOINTS)),
+            np.broadcast_to(motor_positions, (len(object_xy), N_FINGERS)),
+            object_xy,
+        )
+        return self.step(state, action, dt)[:, OBJ_XY]
+
+    def motor_limits(self, joint_angles: np.ndarray, brakes: np.ndarray) -> np.ndarray:
+        """Motor targets that keep every free joint's tendon equilibrium within its limits.
+
+        With a finger's braked joints where they are, the free joint ``j`` settles where
+        ``r_j k_t (r_p theta - sum_i r_i q_i) = k_j q_j + preload``; the upper bound is the
+        ``theta`` that puts that equilibrium at ``joint_max`` (for the most limiting free joint
+        of the finger), the lower bound the motor's own minimum (a slack tendon leaves the
+        spring holding the joint at 0).
+
+        Args:
+            joint_angles: ``(..., 6)`` present joint angles [rad].
+            brakes: ``(..., 6)`` bool, True where engaged.
+
+        Returns:
+            ``(..., 2, 2)``: per finger ``[lo, hi]`` motor target bounds [rad].
+        """
+        q = np.asarray(joint_angles, dtype=float).reshape(*np.shape(joint_angles)[:-1], 2, 3)
+        free = ~np.asarray(brakes, dtype=bool).reshape(*np.shape(brakes)[:-1], 2, 3)
+        q_at_limit = np.where(free, self.q_hi, q)
+        # theta at which each free joint's equilibrium sits at the limit, others where they are.
+        tendon = np.sum(self.arms * q_at_limit, axis=-1, keepdims=True)
+        theta = (
+            tendon + (self.springs * self.q_hi + self.preload) / (self.arms * self.k_tendon)
+        ) / self.pulley
+        hi = np.min(np.where(free, theta, np.inf), axis=-1)
+        hi = np.clip(np.where(np.isfinite(hi), hi, self.motor_hi), self.motor_lo, self.motor_hi)
+        lo = np.full_like(hi, self.motor_lo)
+        return np.stack([lo, hi], axis=-1)

@@ -1,0 +1,165 @@
+"""The batched hand model: kinematics, tendon and brakes, pushing, and the filter's predictor."""
+
+import numpy as np
+import pytest
+
+from proxexp.config import HandConfig, TaskConfig
+from proxexp.control.brakes import BRAKE_CONFIGS
+from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
+from proxexp.hand import HandDescription
+
+HAND = HandDescription.from_config(HandConfig())
+TASK = TaskConfig()
+R_OBJ = TASK.object_radius_mm * 1e-3
+ONLY_L0_FREE = np.array([False, True, True, True, True, True])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return HandDynamics(HAND, TASK, dt=0.2, substep=0.05)
+
+
+def run(model, state, action, steps):
+    x = np.atleast_2d(state)
+    for _ in range(steps):
+        x = model.step(x, action)
+    return x
+
+
+def test_kinematics_match_the_hand_description(model):
+    q = np.random.default_rng(0).uniform(0, np.pi / 2, size=(5, 6))
+    px, py = model._points(model._joint_major(make_state(q, np.zeros((5, 2)), np.zeros((5, 2)))))
+    expected = HAND.joint_points(q)  # (5, 2, 4, 2)
+    np.testing.assert_allclose(px.transpose(2, 1, 0), expected[..., 0], atol=1e-12)
+    np.testing.assert_allclose(py.transpose(2, 1, 0), expected[..., 1], atol=1e-12)
+
+
+def test_free_joint_settles_at_tendon_spring_equilibrium(model):
+    # Worked numbers of the brief: only joint 0 free, q = (r_p k_t r0 theta - preload) / (...).
+    theta = 1.2
+    x = run(
+        model,
+        make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.3]),
+        make_action([theta, 0], ONLY_L0_FREE),
+        20,
+    )
+    r0, rp, kt, k0 = 0.01, 0.01, 3000.0, 0.1
+    q_eq = (r0 * kt * rp * theta - 0.01) / (r0 * r0 * kt + k0)
+    assert x[0, 0] == pytest.approx(q_eq, abs=1e-3)
+    assert np.all(x[0, 1:6] == 0.0)
+    assert x[0, MOTOR][0] == pytest.approx(theta)
+
+
+def test_motor_is_rate_limited(model):
+    x = model.step(
+        make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.3])[None], make_action([6.0, 6.0], np.ones(6))
+    )
+    np.testing.assert_allclose(x[0, MOTOR], HAND.config.motor_max_speed_rad_s * 0.2)
+
+
+def test_brakes_hold_below_and_slip_above_the_holding_torque(model):
+    start = make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.3])
+    # r0 * k_t * r_p * theta = 0.3 Nm at theta = 1: held; 0.9 Nm at theta = 3: slips.
+    held = run(model, start, make_action([1.0, 0.0], np.ones(6)), 10)
+    assert np.all(held[0, Q] == 0.0)
+    slipped = run(model, start, make_action([3.0, 0.0], np.ones(6)), 10)
+    assert slipped[0, 0] > np.radians(5)
+    assert np.all(slipped[0, 3:6] == 0.0)
+
+
+def test_object_untouched_does_not_move(model):
+    # Fingers flex a little but never reach an object resting in the middle of the hand.
+    start = make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.05])
+    action = make_action([0.7, 0.7], BRAKE_CONFIGS[0])
+    x = run(model, start, action, 10)
+    assert np.all(x[0, OBJ_XY] == start[OBJ_XY])
+    assert not x[0, CONTACT].any()
+    assert x[0, 0] > np.radians(5)  # the hand did move
+
+
+def push_setup(gap=-0.5e-3):
+    """Left finger straight up; the object's left side touches its fingertip from the right."""
+    tip = HAND.fingertip_centers(np.zeros(6))[0]
+    obj = tip + [HAND.fingertip_radius + R_OBJ + gap, 0.0]
+    return make_state(np.zeros(6), [0.0, 0.0], obj), tip
+
+
+def test_pushing_fingertip_moves_object_its_way(model):
+    start, tip0 = push_setup()
+    x = run(model, start, make_action([1.5, 0.0], ONLY_L0_FREE), 3)
+    tip1 = HAND.fingertip_centers(x[0, Q])[0]
+    moved = x[0, OBJ_XY] - start[OBJ_XY]
+    tip_moved = tip1 - tip0
+    assert np.linalg.norm(moved) > 3e-3
+    cos = moved @ tip_moved / np.linalg.norm(moved) / np.linalg.norm(tip_moved)
+    assert cos > 0.8
+    assert x[0, CONTACT][0] == 1.0 and x[0, CONTACT][1] == 0.0
+
+
+def test_blocked_object_stops_the_finger():
+    # Friction no finger can beat: the object stays and the finger stops at the contact.
+    model = HandDynamics(HAND, TASK, support_friction=1e4)
+    start, _ = push_setup()
+    x = run(model, start, make_action([1.5, 0.0], ONLY_L0_FREE), 5)
+    np.testing.assert_allclose(x[0, OBJ_XY], start[OBJ_XY])
+    alone = make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.3])  # nothing in the finger's way
+    free = run(model, alone, make_action([1.5, 0.0], ONLY_L0_FREE), 5)
+    assert free[0, 0] > 0.5
+    assert x[0, 0] < 0.1 * free[0, 0]
+    pen = (
+        HAND.fingertip_radius
+        + R_OBJ
+        - np.linalg.norm(HAND.fingertip_centers(x[0, Q])[0] - x[0, OBJ_XY])
+    )
+    assert pen < 5e-3
+
+
+def test_rows_are_independent_and_action_broadcasts(model):
+    start, _ = push_setup()
+    far = make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.08])
+    action = make_action([1.5, 0.0], ONLY_L0_FREE)
+    both = model.step(np.stack([start, far]), action)
+    np.testing.assert_array_equal(both[0], model.step(start[None], action)[0])
+    np.testing.assert_array_equal(both[1], model.step(far[None], action[None])[0])
+
+
+def test_object_never_enters_links_or_palm(model):
+    # Object dropped overlapping the palm and a link: it is pushed out of both.
+    start = make_state(np.zeros(6), [0.0, 0.0], [-0.07, 0.03])
+    x = model.step(start[None], make_action([0.0, 0.0], np.ones(6)))[0]
+    assert x[13] >= R_OBJ - 1e-9
+    assert x[12] >= -0.1 + HAND.link_radius + R_OBJ - 1e-9
+
+
+def test_predict_object_matches_step_per_particle(model):
+    start, _ = push_setup()
+    rng = np.random.default_rng(1)
+    particles = start[OBJ_XY] + rng.normal(scale=3e-3, size=(50, 2))
+    action = make_action([1.5, 0.0], ONLY_L0_FREE)
+    pred = model.predict_object(particles, start[Q], start[MOTOR], action, 1 / 30)
+    assert pred.shape == (50, 2)
+    k = 7
+    one = model.step(make_state(start[Q], start[MOTOR], particles[k])[None], action, 1 / 30)
+    np.testing.assert_allclose(pred[k], one[0, OBJ_XY])
+    moved = np.linalg.norm(pred - particles, axis=1)
+    assert moved.max() > 0 and moved.min() == 0.0  # near ones pushed, far ones left alone
+
+
+def test_motor_limits_keep_free_joints_within_limits(model):
+    q = np.radians([10.0, 20.0, 30.0, 5.0, 40.0, 60.0])
+    for c in range(9):
+        limits = model.motor_limits(q, BRAKE_CONFIGS[c])
+        lo, hi = limits[:, 0], limits[:, 1]
+        assert np.all(lo == HAND.config.motor_min_rad)
+        x = run(model, make_state(q, [0.0, 0.0], [0.0, 0.5]), make_action(hi, BRAKE_CONFIGS[c]), 25)
+        free = ~BRAKE_CONFIGS[c]
+        # At the bound the free joints settle at (not past) the limit; a bit above it they
+        # would be pressed on it.
+        np.testing.assert_allclose(x[0, Q][free], HAND.joint_max, atol=2e-3)
+        under = run(
+            model,
+            make_state(q, [0.0, 0.0], [0.0, 0.5]),
+            make_action(hi - 0.3, BRAKE_CONFIGS[c]),
+            25,
+        )
+        assert np.all(under[0, Q][free] < HAND.joint_max - 0.05)
