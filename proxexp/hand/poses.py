@@ -53,6 +53,7 @@ def finger_contacts(
     penetration: float = 1e-3,
     tolerance: float = 0.75e-3,
     step_deg: float = 2.0,
+    approach_margin: float = 4e-3,
 ) -> FingerContacts:
     """All grid configurations of ``finger`` that touch the object with no link inside it.
 
@@ -64,6 +65,8 @@ def finger_contacts(
         penetration: how far the PDMS surface should press into the object [m].
         tolerance: accepted deviation from that penetration [m].
         step_deg: grid resolution.
+        approach_margin: the gap [m] the approach's path must keep from the object until
+            the last joint closes in (room for the object's placement error).
     """
     grid = _joint_grid(step_deg, hand.joint_min, hand.joint_max)
     q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
@@ -91,12 +94,66 @@ def finger_contacts(
     points = hand.joint_points(q)[:, finger]
     above_palm = (points[:, 1:, 1].min(axis=-1) >= 0.0) & (tip[:, 1] >= hand.fingertip_radius)
     keep = touching & (clearance >= 0.0) & above_palm
+    keep[keep] = (
+        approach_clearance(hand, finger, grid[keep], center, object_radius) >= approach_margin
+    )
     return FingerContacts(
         q=grid[keep],
         normal=offset[keep] / dist[keep, None],
         clearance=clearance[keep],
         facing=facing[keep],
     )
+
+
+def approach_clearance(
+    hand: HandDescription,
+    finger: int,
+    targets: np.ndarray,
+    object_xy: np.ndarray,
+    object_radius: float,
+    samples: int = 10,
+    final_fraction: float = 0.8,
+) -> np.ndarray:
+    """Smallest gap between the finger and the object on the way to each target pose.
+
+    The approach (:class:`proxexp.control.approach.JointPositionApproach`) moves one joint
+    at a time, proximal first, from zero. This samples that path; the last stage is sampled
+    only up to ``final_fraction``, since it ends touching the object by design.
+
+    Args:
+        targets: ``(C, 3)`` target joint angles of ``finger`` [rad].
+
+    Returns:
+        ``(C,)`` the smallest gap [m] (negative where the finger would sweep into the object).
+    """
+    c = len(targets)
+    if c == 0:
+        return np.zeros(0)
+    moving = np.flatnonzero(np.any(targets > 0, axis=0))
+    last = moving[-1] if moving.size else 0
+    paths = []
+    for stage in range(JOINTS_PER_FINGER):
+        upto = final_fraction if stage == last else 1.0
+        for t in np.linspace(0.0, upto, samples):
+            q = np.zeros((c, JOINTS_PER_FINGER))
+            q[:, :stage] = targets[:, :stage]
+            q[:, stage] = t * targets[:, stage]
+            paths.append(q)
+    q_path = np.concatenate(paths)  # (stages * samples * C, 3)
+    q_full = np.zeros((len(q_path), N_FINGERS * JOINTS_PER_FINGER))
+    q_full[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = q_path
+    capsules = hand.capsules(q_full)
+    own = np.flatnonzero(capsules.finger == finger)
+    gaps = np.min(
+        [
+            segment_point_distance(capsules.start[:, k], capsules.end[:, k], object_xy)
+            - capsules.radius[k]
+            - object_radius
+            for k in own
+        ],
+        axis=0,
+    )
+    return gaps.reshape(-1, c).min(axis=0)
 
 
 def contact_pose(
