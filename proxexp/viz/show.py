@@ -30,6 +30,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
+from proxexp.trial.build import goal_of  # the runner's rule, so the picture agrees
 from proxexp.viz.topdown import draw_scene
 
 MM = 1e-3
@@ -110,14 +111,6 @@ def parse_joint_angles_deg(text: str, hand: HandDescription) -> np.ndarray:
 def _joint_name(i: int) -> str:
     finger = "left" if i < N_JOINTS // 2 else "right"
     return f"{finger} j{i % (N_JOINTS // 2)}"
-
-
-def task_goal_xy(task: TaskConfig) -> np.ndarray:
-    """The task's goal [m]: ``goal_mm``, or the start mirrored across the hand's midline x = 0."""
-    if task.goal_mm is not None:
-        return np.asarray(task.goal_mm, dtype=float) * MM
-    start = np.asarray(task.start_mm, dtype=float) * MM
-    return np.array([-start[0], start[1]])
 
 
 def ray_cast_ranges(
@@ -221,9 +214,7 @@ def pose_scene(
         object_xy = np.asarray(task.start_mm, dtype=float) * MM
     else:
         object_xy = parse_numbers(object_text, "--object", 2) * MM
-    goal_xy = (
-        task_goal_xy(task) if goal_text is None else parse_numbers(goal_text, "--goal", 2) * MM
-    )
+    goal_xy = goal_of(task) if goal_text is None else parse_numbers(goal_text, "--goal", 2) * MM
     if q_text is None:
         q = np.zeros(N_JOINTS)
     elif q_text.strip().lower() == "contact":
@@ -353,7 +344,7 @@ def logged_scene(run: Path, trial: int, step: int) -> tuple[Scene, HandDescripti
         object_xy,
         task.object_radius_mm * MM,
         ranges,
-        task_goal_xy(task),
+        goal_of(task),
         particles=particles,
         estimate_xy=estimate_xy,
         title=title,
