@@ -12,13 +12,16 @@ to what matters at 5 Hz:
   integrated semi-implicitly in the joint's own stiffness (tendon, spring and contact) so a
   sub-step of tens of milliseconds stays stable; a braked joint stays put unless its torque
   exceeds the holding torque, and then slips with the excess;
-- the fingertips are compliant discs (penalty force ``k_c * penetration`` along the normal,
-  no tangential friction); the object is pushed out of penetration each sub-step, but only by
-  the part of the contact force that exceeds its Coulomb friction with the support
-  (``mu * m * g``), so a finger pressing on an object it cannot move stops;
+- the fingertips are compliant discs (penalty force ``k_c * penetration`` along the normal);
+  the object is pushed out of penetration each sub-step, but only by the part of the net
+  contact force that exceeds its resistance: Coulomb friction with the support
+  (``mu * m * g``) plus the fingertips' friction (``mu_tip * N``) against the object sliding
+  across them, so a finger pressing on an object it cannot move (squeezed against the other
+  fingertip) stops;
 - links and palm are rigid: the object is projected out of them.
 
-Not modelled: fingertip friction (tangential forces), finger-finger contact, object rotation.
+Not modelled: fingertip friction dragging the object along with a fingertip's tangential
+motion, finger-finger contact, object rotation.
 """
 
 from __future__ import annotations
@@ -147,6 +150,7 @@ class HandDynamics:
             if contact_stiffness is None
             else contact_stiffness
         )
+        self.tip_friction = cfg.fingertip_friction
         self.motor_speed = cfg.motor_max_speed_rad_s
         self.motor_lo = cfg.motor_min_rad
         self.motor_hi = cfg.motor_max_rad
@@ -269,7 +273,11 @@ class HandDynamics:
         # the net force down to the friction limit.
         align = nx * ux + ny * uy
         k_dir = self.k_contact * np.sum((pen > 0.0) * align * align, axis=0)
-        move = np.maximum(fmag - self.support_force, 0.0) / np.maximum(k_dir, 1e-9)
+        # Resistance: the support's Coulomb friction plus the fingertips' friction against
+        # the object sliding across them (the tangential part of the motion at each contact).
+        slide = np.sqrt(np.maximum(1.0 - align * align, 0.0))
+        resist = self.support_force + self.tip_friction * np.sum(force * slide, axis=0)
+        move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
         ox = ox + move * ux
         oy = oy + move * uy
         ox, oy = self._push_out_of_rigid(px, py, ox, oy)

@@ -1,0 +1,113 @@
+"""How well the batched model predicts the PyBullet world: object-position errors.
+
+From the nominal contact pose, drives ``SimWorld`` with random plausible actions (a random
+braking configuration and motor targets drawn around the present motor positions, held for
+one 0.2 s controller period) and compares the model's prediction of the object's position
+against the world's, one step (0.2 s) and ten steps (2 s, open loop) ahead.
+
+    /work/venv/bin/python bench/model_vs_world.py [--episodes 6] [--steps 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from proxexp.config import HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
+from proxexp.control.brakes import BRAKE_CONFIGS
+from proxexp.dynamics import OBJ_XY, HandDynamics, make_action, make_state
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose
+from proxexp.world.base import Action
+from proxexp.world.sim import SimWorld
+
+MM = 1e-3
+
+
+def slack_motor(hand: HandDescription, q: np.ndarray) -> np.ndarray:
+    """Motor positions at which each finger's tendon is just taut in pose ``q``."""
+    return (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
+
+
+def collect(world, hand, task, rng, steps, sigma, period):
+    """One episode: ``(steps + 1)`` world states and the ``steps`` actions between them."""
+    world.reset()
+    start = np.asarray(task.start_mm) * MM
+    q = contact_pose(hand, start, task.object_radius_mm * MM)
+    motor = slack_motor(hand, q) + 0.05  # a little tension: the grasp holds
+    world.set_state(q, start)
+    world.set_motor_positions(motor)
+    n_sensor = int(round(period / world.sensor_period))
+    states, actions = [], []
+    obs = world.step(Action(motor, np.ones(6, dtype=bool)))
+    for _ in range(steps):
+        states.append(make_state(obs.true_joint_angles, obs.motor_positions, obs.true_xy))
+        brakes = BRAKE_CONFIGS[rng.integers(len(BRAKE_CONFIGS))]
+        targets = np.clip(
+            obs.motor_positions + rng.normal(0, sigma, 2), 0.0, hand.config.motor_max_rad
+        )
+        actions.append(make_action(targets, brakes))
+        for _ in range(n_sensor):
+            obs = world.step(Action(targets, brakes))
+    states.append(make_state(obs.true_joint_angles, obs.motor_positions, obs.true_xy))
+    return np.array(states), np.array(actions)
+
+
+def errors(model, states, actions, horizon):
+    """Object-position errors [m] of ``horizon``-step open-loop predictions from every start."""
+    out = []
+    for i in range(len(actions) - horizon + 1):
+        x = states[i][None]
+        for k in range(horizon):
+            x = model.step(x, actions[i + k][None])
+        out.append(np.linalg.norm(x[0, OBJ_XY] - states[i + horizon][OBJ_XY]))
+    return np.array(out)
+
+
+def summary(name, e):
+    e = np.asarray(e) / MM
+    p90 = np.percentile(e, 90)
+    return f"{name}: mean={e.mean():.2f} median={np.median(e):.2f} p90={p90:.2f} mm (n={e.size})"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=6)
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--sigma", type=float, default=0.3, help="motor target spread [rad]")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--contact-stiffness", type=float, nargs="*", default=[None])
+    parser.add_argument("--substep", type=float, default=MPPIConfig().model_substep_s)
+    args = parser.parse_args()
+
+    hand = HandDescription.from_config(HandConfig())
+    task = TaskConfig()
+    period = 1.0 / MPPIConfig().rate_hz
+    rng = np.random.default_rng(args.seed)
+    t0 = time.perf_counter()
+    episodes = []
+    for e in range(args.episodes):
+        world = SimWorld(hand, task, SimBackendConfig(), np.random.default_rng([args.seed, e]))
+        episodes.append(collect(world, hand, task, rng, args.steps, args.sigma, period))
+        world.close()
+    print(
+        f"collected {args.episodes} x {args.steps} transitions in {time.perf_counter() - t0:.1f} s"
+    )
+    moved = np.concatenate(
+        [np.linalg.norm(np.diff(s[:, OBJ_XY], axis=0), axis=1) for s, _ in episodes]
+    )
+    print(summary("world's own object motion per 0.2 s", moved))
+    print(summary("zero-motion predictor, 1 step", moved))
+    for k in args.contact_stiffness:
+        model = HandDynamics(hand, task, dt=period, substep=args.substep, contact_stiffness=k)
+        one = np.concatenate([errors(model, s, a, 1) for s, a in episodes])
+        ten = np.concatenate([errors(model, s, a, 10) for s, a in episodes])
+        label = f"k_contact={model.k_contact:g}"
+        print(summary(f"{label} one-step (0.2 s)", one))
+        print(summary(f"{label} ten-step (2 s)", ten))
+
+
+if __name__ == "__main__":
+    main()
