@@ -219,6 +219,7 @@ class SimWorld:
                 useFixedBase=True,
                 flags=(
                     p.URDF_USE_INERTIA_FROM_FILE
+                    | p.URDF_USE_IMPLICIT_CYLINDER
                     | p.URDF_USE_SELF_COLLISION
                     | p.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
                 ),

@@ -1,0 +1,332 @@
+"""The PyBullet world: geometry, ToF ray casts, actuation, brakes, limits, reproducibility."""
+
+import numpy as np
+import pytest
+
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFNoiseConfig
+from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.world.base import Action
+from proxexp.world.sim import SimWorld
+
+FAR = np.array([0.0, 1.0])  # the object out of every beam's reach
+ALL_BRAKED = np.ones(6, dtype=bool)
+
+
+@pytest.fixture(scope="module")
+def hand() -> HandDescription:
+    return HandDescription.from_config(HandConfig())
+
+
+def quiet_backend(**tof) -> SimBackendConfig:
+    cfg = dict(sigma_mm=0.0, outlier_prob=0.0, dropout_prob=0.0)
+    cfg.update(tof)
+    return SimBackendConfig(tof=ToFNoiseConfig(**cfg))
+
+
+@pytest.fixture()
+def world(hand):
+    w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    w.reset()
+    yield w
+    w.close()
+
+
+def hold(world, steps, motors=(0.0, 0.0), brakes=ALL_BRAKED):
+    obs = None
+    for _ in range(steps):
+        obs = world.step(Action(np.asarray(motors, dtype=float), np.asarray(brakes)))
+    return obs
+
+
+# ---------------------------------------------------------------- sensor geometry
+@pytest.mark.parametrize("q_deg", [[0] * 6, [10, 20, 30, 40, 50, 60]])
+def test_sensors_sit_on_a_15mm_arc_25deg_apart_pointing_outward(hand, q_deg):
+    q = np.radians(q_deg)
+    origins, dirs = hand.sensor_poses(q)
+    centers = hand.fingertip_centers(q)
+    for f in range(2):
+        rel = origins[4 * f : 4 * f + 4] - centers[f]
+        np.testing.assert_allclose(np.linalg.norm(rel, axis=1), 0.015, atol=1e-12)
+        # outward normal: direction parallel to the radius vector
+        np.testing.assert_allclose(rel / 0.015, dirs[4 * f : 4 * f + 4], atol=1e-12)
+        angles = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+        np.testing.assert_allclose(np.abs(np.diff(angles)), np.radians(25.0), atol=1e-12)
+    # the PDMS surface is 15 mm beyond each module
+    assert hand.fingertip_radius - hand.sensor_arc_radius == pytest.approx(0.015)
+
+
+# ---------------------------------------------------------------- ToF ray casts
+@pytest.mark.parametrize("sensor", range(8))
+@pytest.mark.parametrize("distance_mm", [30.0, 80.0])
+def test_reading_against_a_cylinder_in_front_of_a_sensor_is_the_analytic_distance(
+    world, hand, sensor, distance_mm
+):
+    q = np.zeros(6)
+    origins, dirs = hand.sensor_poses(q)
+    radius = world.task.object_radius_mm * 1e-3
+    d = distance_mm * 1e-3
+    world.set_state(q, origins[sensor] + (d + radius) * dirs[sensor])
+    line = world.noise_free_ranges("line")
+    assert line[sensor] == pytest.approx(d, abs=1e-3)
+    # and the reported (noise-off) reading is the same, in whole millimetres
+    obs = hold(world, 1)
+    world.set_state(q, origins[sensor] + (d + radius) * dirs[sensor])
+    obs = world.step(Action(np.zeros(2), ALL_BRAKED)) if obs is None else obs
+    cone = world.noise_free_ranges("cone")
+    assert cone[sensor] == pytest.approx(d, abs=1e-3)
+
+
+def marched_ranges(hand, q, object_xy, object_radius, pad=0.0, step=5e-5):
+    """Reference readings ``(8,)`` by marching each beam through the hand's capsules and the
+    object's circle (everything but the beam's own fingertip), independent of PyBullet.
+    ``pad`` [m] grows (or shrinks, negative) every shape by that much."""
+    origins, dirs = hand.sensor_poses(q)
+    caps = hand.capsules(q)
+    s = np.arange(0.0, hand.tof_max_range, step)
+    out = np.full(8, hand.tof_max_range)
+    for j in range(8):
+        pts = origins[j] + s[:, None] * dirs[j]
+        own_tip = caps.is_fingertip & (caps.finger == hand.sensor_finger()[j])
+        inside = np.linalg.norm(pts - object_xy, axis=1) <= object_radius + pad
+        for c in np.flatnonzero(~own_tip):
+            d = segment_point_distance(caps.start[c], caps.end[c], pts)
+            inside |= d <= caps.radius[c] + pad
+        if inside.any():
+            out[j] = max(s[np.argmax(inside)], hand.tof_min_range)
+    return out
+
+
+@pytest.mark.parametrize(
+    "q_deg",
+    [[0] * 6, [0, 90, 90, 0, 0, 0], [0, 0, 0, 0, 90, 90], [20, 30, 40, 10, 10, 10]],
+)
+def test_beams_see_the_other_finger_and_the_palm_but_not_their_own_fingertip(world, hand, q_deg):
+    q = np.radians(q_deg)
+    world.set_state(q, FAR)
+    z = world.noise_free_ranges("line")
+    radius = world.task.object_radius_mm * 1e-3
+    # Within 1 mm of the true surfaces, measured along their normals: a beam grazing a
+    # fingertip disc turns PyBullet's sub-millimetre shape tolerance into a longer error
+    # along the beam.
+    near = marched_ranges(hand, q, FAR, radius, pad=1e-3)
+    far = marched_ranges(hand, q, FAR, radius, pad=-1e-3)
+    assert np.all(z >= near - 1e-4) and np.all(z <= far + 1e-4), (z, near, far)
+    head_on = np.abs(far - near) < 3e-3  # beams that meet a surface near its normal
+    ref = marched_ranges(hand, q, FAR, radius)
+    np.testing.assert_allclose(z[head_on], ref[head_on], atol=1e-3)
+    # every sensor sits inside its own PDMS disc: seeing it would read under 15 mm
+    assert np.all(z > 0.015)
+
+
+def test_nothing_in_range_reads_255_and_sensor_3_sees_across_the_hand(world, hand):
+    world.set_state(np.zeros(6), FAR)
+    z = world.noise_free_ranges("line")
+    # at zero angles sensors 0-2 of each finger look past everything ...
+    np.testing.assert_array_equal(z[[0, 1, 2, 4, 5, 6]], hand.tof_max_range)
+    # ... and sensor 3 looks across the hand at the other finger
+    assert 0.1 < z[3] < hand.tof_max_range and 0.1 < z[7] < hand.tof_max_range
+    obs = hold(world, 1)
+    assert obs.ranges[0] == hand.tof_max_range
+    z_model = world.noise_free_ranges(world.backend.tof.model)
+    assert obs.ranges[3] == pytest.approx(round(z_model[3] * 1e3) * 1e-3, abs=1e-9)
+
+
+def test_palm_is_seen(world, hand):
+    q = np.radians([0, 90, 90, 0, 0, 0])  # left fingertip curled to face the palm
+    world.set_state(q, FAR)
+    z = world.noise_free_ranges("line")
+    origins, dirs = hand.sensor_poses(q)
+    s = 0
+    assert dirs[s, 1] < -0.5  # points at the palm's surface y = 0
+    assert z[s] == pytest.approx(origins[s, 1] / -dirs[s, 1], abs=1e-3)
+
+
+def test_cone_reads_nearer_than_line_when_the_object_grazes_the_cone_edge(hand):
+    backend = quiet_backend(cone_half_angle_deg=3.0, cone_rays=7)
+    w = SimWorld(hand, TaskConfig(), backend, np.random.default_rng(0))
+    w.reset()
+    q = np.zeros(6)
+    origins, dirs = hand.sensor_poses(q)
+    s = 1  # a left sensor that sees nothing else at zero angles
+    radius = w.task.object_radius_mm * 1e-3
+    along = 0.100
+    side = np.array([-dirs[s, 1], dirs[s, 0]])
+    # 2 mm clear of the line, but inside the 3 deg cone (5.2 mm wide at 100 mm)
+    w.set_state(q, origins[s] + along * dirs[s] + (radius + 0.002) * side)
+    line = w.noise_free_ranges("line")[s]
+    cone = w.noise_free_ranges("cone")[s]
+    w.close()
+    assert line == hand.tof_max_range
+    assert cone < 0.11
+
+
+# ---------------------------------------------------------------- actuation, brakes, limits
+def test_tendon_flexes_only_the_free_joint_to_the_shared_model_equilibrium(world, hand):
+    world.set_state(np.zeros(6), FAR)
+    cfg = hand.config
+    theta = 1.0
+    for free in range(3):
+        world.set_state(np.zeros(6), FAR)
+        world.set_motor_positions([0.0, 0.0])
+        brakes = np.ones(6, dtype=bool)
+        brakes[free] = False
+        obs = hold(world, 75, motors=(theta, 0.0), brakes=brakes)
+        r = hand.tendon_moment_arms[free]
+        k = hand.spring_stiffness[free]
+        kt = cfg.tendon_stiffness_n_per_m
+        q_eq = (r * kt * hand.motor_pulley_radius * theta - cfg.spring_preload_nm) / (
+            k + r * r * kt
+        )
+        q = obs.true_joint_angles
+        assert q[free] == pytest.approx(q_eq, abs=np.radians(1.0))
+        others = np.delete(q, free)
+        assert np.all(np.abs(others) < np.radians(0.5))
+        assert obs.motor_positions[0] == pytest.approx(theta)
+
+
+def test_motor_is_rate_limited_and_clipped(world, hand):
+    world.set_state(np.zeros(6), FAR)
+    obs = world.step(Action(np.array([100.0, -3.0]), ALL_BRAKED))
+    speed = hand.config.motor_max_speed_rad_s
+    assert obs.motor_positions[0] == pytest.approx(speed * world.sensor_period, rel=1e-6)
+    assert obs.motor_positions[1] == pytest.approx(hand.config.motor_min_rad)
+    obs = hold(world, 60, motors=(100.0, 0.0))
+    assert obs.motor_positions[0] == pytest.approx(hand.config.motor_max_rad)
+
+
+@pytest.mark.parametrize("joint", [0, 4])
+def test_braked_joint_holds_below_its_holding_torque_and_slips_above(world, hand, joint):
+    holding = hand.config.brake_holding_torque_nm
+    q0 = np.zeros(6)
+    q0[joint] = np.radians(20.0)
+    k = hand.spring_stiffness[joint % 3]
+    spring = k * q0[joint] + hand.config.spring_preload_nm
+    for net, moves in [(0.8 * holding, False), (1.3 * holding, True)]:
+        world.set_state(q0, FAR)
+        tau = np.zeros(6)
+        tau[joint] = net + spring  # net torque on the joint at its start angle
+        world.set_extra_joint_torques(tau)
+        obs = hold(world, 30)
+        moved = obs.true_joint_angles[joint] - q0[joint]
+        if moves:
+            assert moved > np.radians(10.0)
+        else:
+            assert abs(moved) < np.radians(0.2)
+    world.set_extra_joint_torques(np.zeros(6))
+
+
+def test_released_joint_is_free(world):
+    world.set_state(np.radians([20, 0, 0, 0, 0, 0]), FAR)
+    brakes = ALL_BRAKED.copy()
+    brakes[0] = False
+    obs = hold(world, 45, brakes=brakes)  # slack tendon: the spring extends it to 0
+    assert obs.true_joint_angles[0] < np.radians(1.0)
+
+
+def test_joint_limits_hold(world, hand):
+    world.set_state(np.zeros(6), FAR)
+    brakes = np.array([False, True, True, True, True, True])
+    obs = hold(world, 90, motors=(6.0, 0.0), brakes=brakes)  # far more tendon than needed
+    assert obs.true_joint_angles[0] <= hand.joint_max + np.radians(0.5)
+    assert obs.true_joint_angles[0] > hand.joint_max - np.radians(2.0)
+    world.set_state(np.radians([0, 10, 0, 0, 0, 0]), FAR)
+    tau = np.zeros(6)
+    tau[1] = -0.3  # push past the lower limit
+    world.set_extra_joint_torques(tau)
+    obs = hold(world, 30, brakes=np.array([True, False, True, True, True, True]))
+    world.set_extra_joint_torques(np.zeros(6))
+    assert obs.true_joint_angles[1] >= hand.joint_min - np.radians(0.5)
+
+
+# ---------------------------------------------------------------- contact, object, reset
+def test_contact_flags_come_from_fingertip_object_contact(world, hand):
+    q = np.zeros(6)
+    radius = world.task.object_radius_mm * 1e-3
+    center = hand.fingertip_centers(q)[0]
+    # Object touching the left fingertip's disc on its inner side, slightly pressed in.
+    world.set_state(q, center + np.array([hand.fingertip_radius + radius - 5e-4, 0.0]))
+    obs = world.step(Action(np.zeros(2), ALL_BRAKED))
+    assert obs.contacts.tolist() == [True, False]
+    world.set_state(q, FAR)
+    obs = world.step(Action(np.zeros(2), ALL_BRAKED))
+    assert obs.contacts.tolist() == [False, False]
+
+
+def test_object_at_rest_stays_put_and_friction_resists_a_push(world):
+    world.set_state(np.zeros(6), np.array([0.0, 0.3]))
+    obs = hold(world, 30)
+    np.testing.assert_allclose(obs.true_xy, [0.0, 0.3], atol=1e-4)
+
+
+def test_reset_draws_placement_and_friction_from_the_seed(hand):
+    task = TaskConfig()
+    starts, frictions = [], []
+    for seed in range(20):
+        w = SimWorld(hand, task, quiet_backend(), np.random.default_rng(seed))
+        obs = w.reset()
+        np.testing.assert_allclose(obs.true_xy, w.actual_start, atol=1e-6)
+        starts.append(w.actual_start)
+        frictions.append(w.support_friction)
+        np.testing.assert_array_equal(obs.true_joint_angles, np.zeros(6))
+        np.testing.assert_array_equal(obs.motor_positions, np.zeros(2))
+        w.close()
+    err_mm = (np.array(starts) - np.array(task.start_mm) * 1e-3) * 1e3
+    assert 0.5 < err_mm.std() < 4.0 and np.abs(err_mm).max() < 10.0
+    rel = np.array(frictions) / task.support_friction - 1.0
+    assert 0.02 < rel.std() < 0.25
+
+
+def run_trace(hand, seed, steps=20):
+    w = SimWorld(
+        hand, TaskConfig(), SimBackendConfig(encoder_noise_deg=0.2), np.random.default_rng(seed)
+    )
+    obs = [w.reset()]
+    brakes = np.array([False, True, True, False, True, True])
+    for _ in range(steps):
+        obs.append(w.step(Action(np.array([0.8, 0.8]), brakes)))
+    w.close()
+    return obs
+
+
+def test_same_seed_identical_observations_different_seed_different_noise(hand):
+    a, b, c = run_trace(hand, 3), run_trace(hand, 3), run_trace(hand, 4)
+    for x, y in zip(a, b, strict=True):
+        for field in ("joint_angles", "ranges", "true_xy", "true_joint_angles", "motor_positions"):
+            np.testing.assert_array_equal(getattr(x, field), getattr(y, field))
+        assert (x.fiducial_xy is None) == (y.fiducial_xy is None)
+        if x.fiducial_xy is not None:
+            np.testing.assert_array_equal(x.fiducial_xy, y.fiducial_xy)
+    assert any(np.any(x.ranges != z.ranges) for x, z in zip(a, c, strict=True))
+    assert any(np.any(x.joint_angles != z.joint_angles) for x, z in zip(a, c, strict=True))
+
+
+def test_step_advances_one_sensor_period_and_fiducial_lags(world):
+    cfg = world.backend.fiducial
+    obs = world.reset()
+    assert obs.fiducial_xy is None
+    t = [world.step(Action(np.zeros(2), ALL_BRAKED)).t for _ in range(3)]
+    np.testing.assert_allclose(np.diff(t), 1 / 30, atol=1e-9)
+    obs = hold(world, int(np.ceil(cfg.latency_s * 30)) + 1)
+    assert obs.fiducial_xy is not None
+    assert np.linalg.norm(obs.fiducial_xy - obs.true_xy) < 5 * cfg.sigma_mm * 1e-3 + 1e-3
+
+
+def test_encoders_are_quantised_readings_of_the_true_angles(world, hand):
+    world.set_state(np.radians([12.34, 0, 0, 0, 0, 0]), FAR)
+    obs = hold(world, 2)
+    count = 2 * np.pi / 2**hand.config.encoder_bits
+    np.testing.assert_allclose(obs.joint_angles / count, np.round(obs.joint_angles / count))
+    assert np.all(np.abs(obs.joint_angles - obs.true_joint_angles) <= count / 2 + 1e-4)
+
+
+def test_two_worlds_in_one_process_are_independent(hand):
+    a = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    b = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    a.reset()
+    b.reset()
+    a.set_state(np.radians([30, 0, 0, 0, 0, 0]), FAR)
+    assert b.joint_positions()[0] == 0.0
+    assert a.joint_positions()[0] == pytest.approx(np.radians(30))
+    a.close()
+    assert b.step(Action(np.zeros(2), ALL_BRAKED)).t > 0
+    b.close()
