@@ -26,7 +26,8 @@ def _marched_range(hand, q, origin, direction, object_xy, step=2e-5) -> float:
     """Reference: march along the ray and return the first point inside any visible shape.
 
     Independent of the analytic casts: it only evaluates distances to segments. The module's
-    own fingertip disc is skipped (it sits inside it), as are shapes the ray starts inside.
+    own fingertip disc is skipped (it sits inside it); a shape the ray starts inside is hit at
+    0; returns nearer than the minimum range read as the minimum range.
     """
     caps = hand.capsules(q)
     finger = hand.sensor_finger()[
@@ -38,12 +39,9 @@ def _marched_range(hand, q, origin, direction, object_xy, step=2e-5) -> float:
     for k in range(len(caps.radius)):
         if caps.is_fingertip[k] and caps.finger[k] == finger:
             continue
-        d = segment_point_distance(caps.start[k], caps.end[k], pts) - caps.radius[k]
-        if d[0] <= 0.0:
-            continue
-        inside |= d <= 0.0
+        inside |= segment_point_distance(caps.start[k], caps.end[k], pts) <= caps.radius[k]
     hits = np.flatnonzero(inside)
-    return float(t[hits[0]]) if len(hits) else hand.tof_max_range
+    return max(float(t[hits[0]]), hand.tof_min_range) if len(hits) else hand.tof_max_range
 
 
 def test_reading_equals_closed_form_chord_distance(hand):
@@ -79,10 +77,12 @@ def test_object_behind_sensor_is_not_seen(hand):
     )
 
 
-def test_sensor_inside_hypothesis_reads_zero(hand):
+def test_near_returns_read_minimum_range(hand):
+    # A hypothesis containing the module, or 4 mm in front of it: the device reports 10 mm.
     q = np.zeros(6)
-    origins, _ = hand.sensor_poses(q)
-    assert expected_ranges(hand, q, origins[2][None], R)[0, 2] == 0.0
+    origins, dirs = hand.sensor_poses(q)
+    centers = np.stack([origins[2], origins[2] + (R + 0.004) * dirs[2]])
+    np.testing.assert_allclose(expected_ranges(hand, q, centers, R)[:, 2], hand.tof_min_range)
 
 
 def test_free_beams_read_max_range_own_fingertip_invisible(hand):
@@ -189,5 +189,5 @@ def test_shapes_and_reuse(hand):
     z = er(centers)
     assert z.shape == (1000, 8)
     np.testing.assert_array_equal(z, expected_ranges(hand, q, centers, R))
-    assert np.all((z >= 0.0) & (z <= hand.tof_max_range))
+    assert np.all((z >= hand.tof_min_range) & (z <= hand.tof_max_range))
     assert expected_ranges(hand, q, centers[0], R).shape == (1, 8)

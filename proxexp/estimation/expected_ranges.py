@@ -8,7 +8,9 @@ the beam would return if the object stood at a hypothesis. A beam returns the ne
   the *other* finger's fingertip disc and the palm. A beam never sees its own fingertip's
   disc: the module sits inside that transparent PDMS,
 
-measured from the module's position and capped at ``hand.tof_max_range`` ("no return").
+measured from the module's position and clipped to ``[hand.tof_min_range,
+hand.tof_max_range]`` (nearer returns read as the minimum range; max range is "no return"),
+as the device and the simulated world report them.
 The hand's hits do not depend on the hypothesis, so they are cast once per pose and shared by
 all ``P`` hypotheses; only the ``P x rays`` ray-circle part scales with the particle count.
 
@@ -27,8 +29,7 @@ import numpy as np
 from proxexp.config import ToFModel
 from proxexp.hand import HandDescription
 
-# Rays that start inside a robot shape (cannot happen for a valid pose, see
-# robot_ranges) and hits closer than this to the origin count as no hit of that shape.
+# Guards the unit axis of a zero-length capsule (a disc).
 _EPS = 1e-12
 
 
@@ -109,9 +110,9 @@ def _ray_capsule(
 
     The capsule is the union of the discs at both ends and the rectangle between them, so the
     first entry is the nearest of the two disc hits and the two side-line hits that land
-    beside the segment. A ray starting inside a capsule counts as missing it: the hand's own
-    shapes never contain a module for a valid pose, and the simulated world's rays likewise
-    report nothing for a shape they start in.
+    beside the segment. A ray starting inside a capsule hits it at 0: a module covered by
+    another part of the hand (only in an interpenetrating pose) reads its minimum range, as
+    Bullet's ray casts report for a convex shape they start in.
 
     Args:
         origins: ``(..., 1, 2)`` ray origins [m] (axis -2 broadcasts over capsules).
@@ -120,7 +121,7 @@ def _ray_capsule(
         radius: ``(S,)`` capsule radii [m].
 
     Returns:
-        ``(..., S)`` distance [m], ``inf`` where the ray misses or starts inside.
+        ``(..., S)`` distance [m], ``inf`` where the ray misses, 0 where it starts inside.
     """
     t_ends = np.minimum(
         _ray_circle(origins, dirs, a, radius), _ray_circle(origins, dirs, b, radius)
@@ -147,7 +148,7 @@ def _ray_capsule(
     s_clamped = np.clip(s0, 0.0, length)
     gap = rel - s_clamped[..., None] * u
     inside = np.sum(gap * gap, axis=-1) < np.square(radius)
-    return np.where(inside, np.inf, t)
+    return np.where(inside, 0.0, t)
 
 
 def robot_ranges(
@@ -167,8 +168,8 @@ def robot_ranges(
         cone_rays: rays per beam (cone only).
 
     Returns:
-        ``(8, R)`` distance [m] per beam and ray, ``hand.tof_max_range`` where nothing of the
-        hand is in range.
+        ``(8, R)`` distance [m] per beam and ray, clipped to ``[hand.tof_min_range,
+        hand.tof_max_range]``; the maximum where nothing of the hand is in range.
     """
     offsets = fan_offsets(model, cone_half_angle, cone_rays)
     origins, dirs = beam_rays(hand, q, offsets)
@@ -177,7 +178,7 @@ def robot_ranges(
     # A module sits inside its own fingertip's transparent PDMS: that disc is invisible to it.
     own_tip = caps.is_fingertip[None, :] & (caps.finger[None, :] == hand.sensor_finger()[:, None])
     t = np.where(own_tip[:, None, :], np.inf, t)
-    return np.minimum(t.min(axis=-1), hand.tof_max_range)
+    return np.clip(t.min(axis=-1), hand.tof_min_range, hand.tof_max_range)
 
 
 def object_ranges(
@@ -251,12 +252,13 @@ class ExpectedRanges:
             object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
 
         Returns:
-            ``(P, 8)`` expected readings [m], capped at ``hand.tof_max_range``.
+            ``(P, 8)`` expected readings [m] in ``[hand.tof_min_range, hand.tof_max_range]``.
         """
         t = object_ranges(self._origins, self._dirs, object_xy, self.object_radius)
         t = t.reshape(-1, self.n_beams, self.n_rays)
-        t = np.minimum(t, self.robot[None])
-        return t.min(axis=-1)  # robot part is already capped at max range
+        t = np.minimum(t, self.robot[None]).min(axis=-1)  # robot part is capped at max range
+        # The module reports nearer returns as its minimum range (as the world does).
+        return np.maximum(t, self.hand.tof_min_range)
 
 
 def expected_ranges(
@@ -280,8 +282,8 @@ def expected_ranges(
         cone_rays: rays per beam (cone only).
 
     Returns:
-        ``(P, 8)`` expected readings [m] from each module's position, capped at
-        ``hand.tof_max_range``.
+        ``(P, 8)`` expected readings [m] from each module's position, clipped to
+        ``[hand.tof_min_range, hand.tof_max_range]``.
     """
     return ExpectedRanges(hand, q, object_radius, model, cone_half_angle, cone_rays)(
         np.atleast_2d(object_xy)

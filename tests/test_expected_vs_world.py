@@ -1,0 +1,109 @@
+"""The filter's expected readings against the PyBullet world's noise-free ray casts.
+
+Both read the one hand description and cast the same fan of rays, so they must agree. The
+one known difference is Bullet's ray-vs-convex cast (``btSubsimplexConvexCast``), which stops
+short of curved surfaces by up to ~1 mm at moderate incidence and a few mm at grazing
+incidence (bullet3 issues #1947, #4464). The object and the fingertips are cylinders in the
+world, so every beam gets that tolerance, one-sided; most beams still agree to numerical
+precision.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.estimation import expected_ranges, fan_offsets
+from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.hand.poses import contact_pose
+from proxexp.sensing import cone_angles
+from proxexp.world.sim import SimWorld
+
+MM = 1e-3
+# Bullet's convex ray cast stops short of curved surfaces: by at most ~2.5 mm except for
+# rays that barely graze a surface (chord length is very sensitive there; the cone's edge
+# rays do this), where it reaches several mm.
+BULLET_CONVEX_CAST_TOL = 2.5 * MM
+BULLET_GRAZING_TOL = 8.0 * MM
+
+
+@pytest.fixture(scope="module")
+def setup():
+    hand = HandDescription.from_config(HandConfig())
+    task, backend = TaskConfig(), SimBackendConfig()
+    world = SimWorld(hand, task, backend, np.random.default_rng(0))
+    yield hand, task, backend, world
+    world.close()
+
+
+def _valid(hand, q, xy, radius) -> bool:
+    """The object clear of the hand, and no module buried in another part of the hand (Bullet
+    reports rays that start inside a shape inconsistently)."""
+    caps = hand.capsules(q)
+    gaps = segment_point_distance(caps.start, caps.end, xy) - caps.radius - radius
+    origins, _ = hand.sensor_poses(q)
+    buried = (
+        segment_point_distance(caps.start[None], caps.end[None], origins[:, None])
+        < caps.radius + 1 * MM
+    )  # (8, S)
+    own_tip = caps.is_fingertip[None] & (caps.finger[None] == hand.sensor_finger()[:, None])
+    return bool(
+        np.all(gaps > 1 * MM)
+        and np.all(np.linalg.norm(origins - xy, axis=-1) > radius)
+        and not np.any(buried & ~own_tip)
+    )
+
+
+def _poses(hand, radius):
+    start = np.array([-0.045, 0.045])
+    midline = np.array([0.0, 0.06])
+    poses = [
+        (contact_pose(hand, start, radius), start),
+        (contact_pose(hand, midline, radius), midline),
+    ]
+    rng = np.random.default_rng(5)
+    while len(poses) < 6:
+        q = rng.uniform(0.0, np.radians(60.0), 6)
+        xy = rng.uniform([-0.08, 0.02], [0.08, 0.2])
+        if _valid(hand, q, xy, radius):
+            poses.append((q, xy))
+    return poses
+
+
+def test_cone_fan_matches_world(setup):
+    _, _, backend, _ = setup
+    tof = backend.tof
+    np.testing.assert_allclose(
+        fan_offsets("cone", np.radians(tof.cone_half_angle_deg), tof.cone_rays),
+        cone_angles(tof, ToFModel.cone),
+        atol=1e-15,
+    )
+    np.testing.assert_array_equal(fan_offsets("line", 0.0, 1), cone_angles(tof, ToFModel.line))
+
+
+@pytest.fixture(scope="module")
+def poses(setup):
+    hand, task, _, _ = setup
+    return _poses(hand, task.object_radius_mm * MM)
+
+
+@pytest.mark.parametrize("model", ["line", "cone"])
+def test_expected_readings_equal_world_noise_free(setup, poses, model):
+    hand, task, backend, world = setup
+    radius = task.object_radius_mm * MM
+    half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
+    diffs = []
+    for q, xy in poses:
+        world.set_state(q, xy)
+        np.testing.assert_allclose(world.joint_positions(), q, atol=1e-9)
+        sim = world.noise_free_ranges(model)
+        ours = expected_ranges(hand, q, xy[None], radius, model, half, rays)[0]
+        d = ours - sim
+        assert np.all(d > -0.05 * MM), (q, xy, ours, sim)
+        assert np.all(d < BULLET_GRAZING_TOL), (q, xy, ours, sim)
+        diffs.append(d)
+    d = np.concatenate(diffs)
+    assert np.mean(d < BULLET_CONVEX_CAST_TOL) >= 0.95
+    assert np.mean(np.abs(d) < 0.05 * MM) > 0.5  # most beams agree to numerical precision
+    assert np.median(np.abs(d)) < 0.5 * MM
