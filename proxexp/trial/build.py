@@ -18,10 +18,12 @@ from proxexp.config import (
     Estimator,
     FilterConfig,
     HandConfig,
+    ModalityConfig,
     MPPIConfig,
     ScriptedConfig,
     SimBackendConfig,
     TaskConfig,
+    ToFNoiseConfig,
 )
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
@@ -81,6 +83,7 @@ class Components:
     nominal_start: np.ndarray
     goal_xy: np.ndarray
     contact_q: np.ndarray
+    _motion_model: Any = None
 
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Components:
@@ -104,6 +107,16 @@ class Components:
 
     def make_controller(self, rng: np.random.Generator) -> TrialController:
         return CONTROLLERS[self.cfg.controller.name](self, rng)
+
+    def motion_model(self):
+        """The dynamics model the filter's motion model uses (one per run, stateless)."""
+        if self._motion_model is None:
+            from proxexp.dynamics.model import HandDynamics
+
+            self._motion_model = HandDynamics(
+                self.hand, self.task, dt=1.0 / self.hand.config.tof_rate_hz
+            )
+        return self._motion_model
 
 
 def goal_of(task: TaskConfig) -> np.ndarray:
@@ -155,6 +168,87 @@ class FiducialTracking:
         return None
 
 
+class FilterTracking:
+    """The proximity and tactile modalities: the particle filter on the ToF readings.
+
+    Each tick the particles move by the dynamics model's prediction for the executed action
+    (motion model), then are weighed by the readings at the encoder angles.
+    """
+
+    reports_pose_error = True
+
+    def __init__(self, parts: Components, rng: np.random.Generator):
+        from proxexp.estimation.particle_filter import ParticleFilter
+
+        cfg = parts.cfg
+        tof = to_dataclass(cfg.backend.tof, ToFNoiseConfig) if "tof" in cfg.backend else None
+        self._pf = ParticleFilter.from_config(
+            parts.hand,
+            to_dataclass(cfg.filter, FilterConfig),
+            to_dataclass(cfg.modality, ModalityConfig),
+            parts.task,
+            rng,
+            tof=tof,
+        )
+        self._model = parts.motion_model()
+        self._dt = 1.0 / parts.hand.config.tof_rate_hz
+        self._nominal = parts.nominal_start
+
+    def initialize(self, obs: Observation) -> None:
+        self._pf.initialize(self._nominal)
+
+    def step(self, prev: Observation, obs: Observation, action: Action) -> None:
+        predicted = self._model.predict_object(
+            self._pf.particles, prev.joint_angles, prev.motor_positions, action, self._dt
+        )
+        self._pf.predict(predicted)
+        self._pf.update(obs.ranges, obs.joint_angles)
+
+    def estimate(self) -> np.ndarray:
+        return self._pf.estimate()
+
+    def covariance(self) -> np.ndarray:
+        return self._pf.covariance()
+
+    def ess(self) -> float:
+        return float(self._pf.ess)
+
+    def particles(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(self._pf.particles), np.array(self._pf.weights)
+
+
+class MPPIControl:
+    """Adapts the hybrid MPPI controller to the trial loop.
+
+    The controller's state takes the joints and motors from the encoders and the object from
+    the modality's estimate; the fingertip contact flags come from the model at that
+    estimate, not from the world, so the controller knows only what the robot could know.
+    """
+
+    def __init__(self, parts: Components, rng: np.random.Generator):
+        from proxexp.control.mppi import HandMPPI
+
+        cfg = to_dataclass(parts.cfg.controller, MPPIConfig)
+        self._mppi = HandMPPI(parts.hand, parts.task, cfg, rng, goal_xy=parts.goal_xy)
+        self.rate_hz = cfg.rate_hz
+
+    def reset(self, handover: Action) -> None:
+        self._mppi.reset()
+
+    def command(self, state: Any) -> Action:
+        from proxexp.dynamics.model import CONTACT, make_state
+
+        x = make_state(
+            state.q,
+            state.motors,
+            state.object_xy,
+            joint_velocities=state.qdot,
+            object_velocity=state.object_vel,
+        )
+        x[CONTACT] = self._mppi.model.contacts(x)[0]
+        return self._mppi.command(x).action
+
+
 class ScriptedControl:
     """Adapts :class:`ScriptedController` to the trial loop."""
 
@@ -174,18 +268,9 @@ class ScriptedControl:
 WORLDS: dict[str, Callable[[Components, np.random.Generator], World]] = {"sim": _sim_world}
 ESTIMATORS: dict[Estimator, Callable[[Components, np.random.Generator], TrialEstimator]] = {
     Estimator.fiducial: FiducialTracking,
+    Estimator.particle_filter: FilterTracking,
 }
 CONTROLLERS: dict[str, Callable[[Components, np.random.Generator], TrialController]] = {
+    "mppi": MPPIControl,
     "scripted": ScriptedControl,
 }
-
-__all__ = [
-    "CONTROLLERS",
-    "ESTIMATORS",
-    "WORLDS",
-    "Components",
-    "FilterConfig",
-    "MPPIConfig",
-    "goal_of",
-    "to_dataclass",
-]
