@@ -1,0 +1,131 @@
+"""Joint-position control for the approach phase, with only motors and brakes.
+
+Each finger has one motor and one tendon for three joints, so the joints cannot be servoed
+together. As on the real hand, the controller works one joint at a time per finger, proximal
+first: it releases that joint's brake (the other two stay engaged), drives the motor until
+the joint sits at its target on the encoder, engages the brake and moves to the next joint.
+Both fingers run at once, each with its own motor.
+
+The motor command is a feedforward from the shared tendon/spring model (the tendon tension
+that balances the joint's spring at the target, with the braked joints at their encoder
+readings) plus an integral term on the encoder error, which absorbs what the model misses
+(friction, contact, the brakes' creep).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
+from proxexp.world.base import Action, Observation
+
+
+class JointPositionApproach:
+    """Bring the joints to ``target_q`` one joint per finger at a time.
+
+    Args:
+        hand: the hand description (tendon, spring and motor constants).
+        target_q: ``(6,)`` target joint angles [rad]; clipped to the joint limits.
+        tol_rad: a joint counts as there when its encoder reading is within this of target.
+        settle_samples: ...for this many consecutive observations, so a joint still moving
+            through the band is not braked early.
+        integral_time_s: time constant of the integral correction on the encoder error.
+        still_rad_s: the integral only accumulates while the active joint moves slower than
+            this: while it is still travelling the error says nothing about the model's bias,
+            and integrating it would overshoot (integrator wind-up).
+
+    Attributes:
+        stage: ``(2,)`` per finger the joint (0-2) being moved, 3 when the finger is done.
+    """
+
+    def __init__(
+        self,
+        hand: HandDescription,
+        target_q: np.ndarray,
+        tol_rad: float = np.radians(1.0),
+        settle_samples: int = 3,
+        integral_time_s: float = 0.5,
+        still_rad_s: float = np.radians(5.0),
+    ) -> None:
+        self.hand = hand
+        self.target_q = hand.clip_joints(np.asarray(target_q, dtype=float).reshape(N_JOINTS))
+        self.tol = float(tol_rad)
+        self.settle_samples = int(settle_samples)
+        self.integral_time = float(integral_time_s)
+        self.still = float(still_rad_s)
+        cfg = hand.config
+        self._k_tendon = cfg.tendon_stiffness_n_per_m
+        self._preload = cfg.spring_preload_nm
+        self._motor_lo, self._motor_hi = cfg.motor_min_rad, cfg.motor_max_rad
+        self.stage = np.zeros(N_FINGERS, dtype=int)
+        self._settled = np.zeros(N_FINGERS, dtype=int)
+        self._integral = np.zeros(N_FINGERS)
+        self._last_t: float | None = None
+        self._last_q: np.ndarray | None = None
+        self._command = np.zeros(N_FINGERS)
+
+    def brakes(self) -> np.ndarray:
+        """``(6,)`` brake states for the current stages: only each finger's active joint free."""
+        brakes = np.ones(N_JOINTS, dtype=bool)
+        for f in range(N_FINGERS):
+            if self.stage[f] < JOINTS_PER_FINGER:
+                brakes[f * JOINTS_PER_FINGER + self.stage[f]] = False
+        return brakes
+
+    def feedforward(self, finger: int, q: np.ndarray) -> float:
+        """Motor angle [rad] whose tendon balances the active joint's spring at its target.
+
+        Args:
+            finger: 0 (left) or 1 (right).
+            q: ``(6,)`` encoder readings [rad]; the braked joints are taken as they read.
+        """
+        hand = self.hand
+        k = int(self.stage[finger])
+        sl = slice(finger * JOINTS_PER_FINGER, (finger + 1) * JOINTS_PER_FINGER)
+        q_f = np.array(q[sl], dtype=float)
+        q_t = self.target_q[sl][k]
+        q_f[k] = q_t
+        arm = hand.tendon_moment_arms[k]
+        if q_t <= hand.joint_min:
+            # Any tension below the preload's leaves the joint on its lower stop: aim for none.
+            tension = 0.0
+        else:
+            tension = (hand.spring_stiffness[k] * q_t + self._preload) / arm
+        stretch = tension / self._k_tendon
+        return float((hand.tendon_moment_arms @ q_f + stretch) / hand.motor_pulley_radius)
+
+    def _gain(self, finger: int) -> float:
+        """Motor radians per joint radian of the active joint at equilibrium."""
+        hand = self.hand
+        k = int(self.stage[finger])
+        arm = hand.tendon_moment_arms[k]
+        stiff = hand.spring_stiffness[k] + arm**2 * self._k_tendon
+        return float(stiff / (arm * self._k_tendon * hand.motor_pulley_radius))
+
+    def action(self, obs: Observation) -> Action:
+        """The next command, from the newest observation's encoder readings."""
+        q = np.asarray(obs.joint_angles, dtype=float)
+        dt = 0.0 if self._last_t is None else max(obs.t - self._last_t, 0.0)
+        qdot = np.zeros(N_JOINTS) if dt == 0.0 else (q - self._last_q) / dt
+        self._last_t, self._last_q = obs.t, q.copy()
+        for f in range(N_FINGERS):
+            if self.stage[f] >= JOINTS_PER_FINGER:
+                continue
+            j = f * JOINTS_PER_FINGER + self.stage[f]
+            error = self.target_q[j] - q[j]
+            self._settled[f] = self._settled[f] + 1 if abs(error) <= self.tol else 0
+            if self._settled[f] >= self.settle_samples:
+                self.stage[f] += 1
+                self._settled[f] = 0
+                self._integral[f] = 0.0
+                if self.stage[f] >= JOINTS_PER_FINGER:
+                    continue  # hold the last command: the brakes now carry the pose
+            elif abs(qdot[j]) < self.still:
+                self._integral[f] += self._gain(f) * error * dt / self.integral_time
+            self._command[f] = self.feedforward(f, q) + self._integral[f]
+        command = np.clip(self._command, self._motor_lo, self._motor_hi)
+        return Action(motor_targets=command.copy(), brakes=self.brakes())
+
+    def done(self, obs: Observation | None = None) -> bool:
+        """True once every joint of both fingers has been brought to target and braked."""
+        return bool(np.all(self.stage >= JOINTS_PER_FINGER))

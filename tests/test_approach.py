@@ -1,0 +1,84 @@
+"""Joint-position approach with motors and brakes only (proxexp.control.approach)."""
+
+import numpy as np
+import pytest
+
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig
+from proxexp.control.approach import JointPositionApproach
+from proxexp.hand import HandDescription
+from proxexp.world.base import Action, Observation
+from proxexp.world.sim import SimWorld
+
+FAR = np.array([0.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def hand() -> HandDescription:
+    return HandDescription.from_config(HandConfig())
+
+
+def fake_obs(t, q) -> Observation:
+    q = np.asarray(q, dtype=float)
+    return Observation(
+        t=t,
+        joint_angles=q,
+        motor_positions=np.zeros(2),
+        ranges=np.full(8, 0.255),
+        fiducial_xy=None,
+        true_xy=np.zeros(2),
+        true_joint_angles=q,
+        contacts=np.zeros(2, dtype=bool),
+    )
+
+
+def test_one_brake_off_per_finger_proximal_first_then_the_next(hand):
+    target = np.radians([20, 10, 5, 15, 0, 30])
+    ap = JointPositionApproach(hand, target, settle_samples=2)
+    q = np.zeros(6)
+    a = ap.action(fake_obs(0.0, q))
+    assert a.brakes.tolist() == [False, True, True, False, True, True]
+    # left joint 0 reaches its target and stays there: after settling, joint 1 is released
+    q[0] = target[0]
+    ap.action(fake_obs(1 / 30, q))
+    a = ap.action(fake_obs(2 / 30, q))
+    assert a.brakes.tolist() == [True, False, True, False, True, True]
+    assert ap.stage.tolist() == [1, 0]
+    assert not ap.done()
+
+
+def test_feedforward_balances_the_spring_at_the_target(hand):
+    cfg = hand.config
+    target = np.radians([30, 0, 0, 0, 0, 0])
+    ap = JointPositionApproach(hand, target)
+    theta = ap.feedforward(0, np.zeros(6))
+    stretch = hand.motor_pulley_radius * theta - hand.tendon_moment_arms[0] * target[0]
+    tension = cfg.tendon_stiffness_n_per_m * stretch
+    spring = hand.spring_stiffness[0] * target[0] + cfg.spring_preload_nm
+    assert hand.tendon_moment_arms[0] * tension == pytest.approx(spring)
+
+
+def test_targets_are_clipped_to_the_joint_limits(hand):
+    ap = JointPositionApproach(hand, np.radians([120, -10, 0, 0, 0, 0]))
+    assert ap.target_q[0] == pytest.approx(hand.joint_max)
+    assert ap.target_q[1] == pytest.approx(hand.joint_min)
+
+
+@pytest.mark.parametrize(
+    "target_deg", [[15, 10, 25, 10, 10, 20], [5, 30, 40, 20, 0, 35], [0, 0, 0, 0, 0, 0]]
+)
+def test_approach_reaches_the_target_pose_in_the_world(hand, target_deg):
+    world = SimWorld(hand, TaskConfig(), SimBackendConfig(), np.random.default_rng(1))
+    obs = world.reset()
+    world.set_state(np.zeros(6), FAR)
+    obs = world.step(Action(np.zeros(2), np.ones(6, dtype=bool)))
+    target = np.radians(target_deg)
+    ap = JointPositionApproach(hand, target)
+    while not ap.done(obs) and obs.t < 10.0:
+        obs = world.step(ap.action(obs))
+    assert ap.done(obs)
+    # the pose is held by the brakes once done
+    for _ in range(30):
+        obs = world.step(ap.action(obs))
+    world.close()
+    err = np.degrees(np.abs(obs.true_joint_angles - target))
+    assert err.max() < 2.0, err
