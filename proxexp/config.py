@@ -193,7 +193,7 @@ class MPPIConfig(ControllerConfig):
     motor_noise_sigma_rad: float = 0.3
     # The batched model (proxexp.dynamics): longest internal sub-step, and the gap within
     # which a fingertip counts as touching the object for the cost's indicator I.
-    model_substep_s: float = 0.05
+    model_substep_s: float = 0.1  # 2 per 0.2 s step: as close to SimWorld as 0.05 (bench)
     contact_tolerance_mm: float = 0.5
 
 

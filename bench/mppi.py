@@ -1,0 +1,108 @@
+"""Times one hybrid-MPPI step (K = 297, T = 10) on the batched hand model.
+
+Ends with ``mppi_hz=<value> paper_hz=5 ratio=<value/5>``. Where ``pytorch_mppi`` and torch
+are importable it also times ``pytorch_mppi.MPPI.command`` on the same dynamics and cost at
+the same K and T (one braking configuration, as it has no hybrid modes) and prints the ratio.
+
+    /work/venv/bin/python bench/mppi.py [--steps 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from proxexp.config import HandConfig, MPPIConfig, TaskConfig
+from proxexp.control.brakes import BRAKE_CONFIGS
+from proxexp.control.mppi import HandMPPI, paper_cost
+from proxexp.dynamics import make_state
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose
+
+MM = 1e-3
+PAPER_HZ = 5.0
+
+
+def start_state(hand: HandDescription, task: TaskConfig) -> np.ndarray:
+    start = np.asarray(task.start_mm) * MM
+    q = contact_pose(hand, start, task.object_radius_mm * MM)
+    slack = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
+    return make_state(q, slack + 0.05, start, contacts=[1, 1])
+
+
+def time_ours(ctrl: HandMPPI, state: np.ndarray, steps: int) -> float:
+    ctrl.reset()
+    ctrl.command(state)  # warm-up
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        ctrl.command(state)
+    return steps / (time.perf_counter() - t0)
+
+
+def time_pytorch_mppi(ctrl: HandMPPI, state: np.ndarray, steps: int) -> str:
+    try:
+        import torch
+        from pytorch_mppi import MPPI
+    except ImportError as err:
+        return f"pytorch_mppi: skipped ({err.name} not importable)"
+    cfg = ctrl.cfg
+    brakes = torch.tensor(BRAKE_CONFIGS[0], dtype=torch.float64)
+    running, terminal = paper_cost(ctrl.goal_xy, cfg.c_contact, cfg.c_goal)
+    model = ctrl.model
+
+    def dynamics(x, u):
+        a = torch.cat([u, brakes.expand(len(u), 6)], dim=1)
+        return torch.from_numpy(model.step(x.numpy(), a.numpy()))
+
+    def cost(x, u):
+        return torch.from_numpy(running(x.numpy(), None))
+
+    def terminal_cost(states, actions):
+        return torch.from_numpy(terminal(states[0, :, -1].numpy()))
+
+    peer = MPPI(
+        dynamics,
+        cost,
+        nx=len(state),
+        noise_sigma=torch.eye(2, dtype=torch.float64) * cfg.motor_noise_sigma_rad**2,
+        num_samples=cfg.rollouts,
+        horizon=cfg.horizon,
+        lambda_=cfg.lambda_,
+        terminal_state_cost=terminal_cost,
+        u_min=torch.zeros(2, dtype=torch.float64),
+        u_max=torch.full((2,), 6.0, dtype=torch.float64),
+        device="cpu",
+    )
+    x = torch.tensor(state)
+    peer.command(x)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        peer.command(x)
+    hz = steps / (time.perf_counter() - t0)
+    return f"pytorch_mppi_hz={hz:.1f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=30)
+    args = parser.parse_args()
+    hand = HandDescription.from_config(HandConfig())
+    task = TaskConfig()
+    cfg = MPPIConfig()
+    ctrl = HandMPPI(hand, task, cfg, np.random.default_rng(0))
+    state = start_state(hand, task)
+    hz = time_ours(ctrl, state, args.steps)
+    print(f"K={ctrl.mppi.rollouts} T={cfg.horizon} substep={cfg.model_substep_s}s")
+    peer = time_pytorch_mppi(ctrl, state, args.steps)
+    if peer.startswith("pytorch_mppi_hz="):
+        peer_hz = float(peer.split("=")[1])
+        print(f"{peer} ours/pytorch_mppi={hz / peer_hz:.2f}")
+    else:
+        print(peer)
+    print(f"mppi_hz={hz:.1f} paper_hz={PAPER_HZ:g} ratio={hz / PAPER_HZ:.1f}")
+
+
+if __name__ == "__main__":
+    main()
