@@ -1,0 +1,116 @@
+"""Mann–Whitney U, stars and rank-biserial effect sizes against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from analysis_fixtures import write_sweep
+
+from proxexp.analysis.loading import load_results
+from proxexp.analysis.stats import mann_whitney, pairwise_tests, stars, stats_markdown
+
+
+def test_exact_test_on_separated_samples_matches_hand_count():
+    # U of x counts pairs with x > y: none here. Exact two-sided p: of the C(6,3) = 20
+    # equally likely rank splits only {1,2,3} and {4,5,6} are as extreme, so p = 2/20.
+    test = mann_whitney(np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0]))
+    assert test.u == 0.0
+    assert test.p == pytest.approx(0.1)
+    assert test.r == pytest.approx(1.0)  # first sample smaller -> r = +1
+    assert test.method == "exact"
+    assert test.stars == "n.s."
+
+
+def test_u_counts_pairs_and_effect_sign_flips_with_order():
+    x = np.array([1.0, 4.0, 6.0])
+    y = np.array([2.0, 3.0, 5.0, 7.0])
+    # Pairs with x > y: 4>2, 4>3, 6>2, 6>3, 6>5 -> U = 5 of n1 n2 = 12.
+    forward = mann_whitney(x, y)
+    backward = mann_whitney(y, x)
+    assert forward.u == 5.0
+    assert backward.u == 12 - 5
+    assert forward.r == pytest.approx(1 - 2 * 5 / 12)
+    assert backward.r == pytest.approx(-forward.r)
+    assert forward.p == pytest.approx(backward.p)
+
+
+def test_asymptotic_test_matches_normal_approximation_by_hand():
+    # n1 = n2 = 10 (> 8): normal approximation with continuity correction.
+    x = np.arange(1.0, 11.0)
+    y = np.arange(11.0, 21.0)
+    test = mann_whitney(x, y)
+    mu = 10 * 10 / 2
+    sigma = math.sqrt(10 * 10 * (10 + 10 + 1) / 12)
+    z = (abs(0.0 - mu) - 0.5) / sigma
+    p = math.erfc(z / math.sqrt(2))  # two-sided: 2 * (1 - Phi(z))
+    assert test.method == "asymptotic"
+    assert test.u == 0.0
+    assert test.p == pytest.approx(p, rel=1e-9)
+    assert test.p == pytest.approx(1.826e-4, rel=1e-3)
+    assert test.stars == "***"
+
+
+def test_ties_use_the_asymptotic_method():
+    test = mann_whitney(np.array([1.0, 2.0, 2.0]), np.array([2.0, 3.0, 4.0]))
+    # Ties count one half: x=2 vs y=2 twice -> 0.5 + 0.5 = 1.
+    assert test.u == 1.0
+    assert test.method == "asymptotic"
+
+
+@pytest.mark.parametrize(
+    ("p", "expected"),
+    [
+        (0.2, "n.s."),
+        (0.05, "n.s."),
+        (0.0499, "*"),
+        (0.01, "*"),
+        (0.0099, "**"),
+        (0.001, "**"),
+        (0.00099, "***"),
+        (float("nan"), "n/a"),
+    ],
+)
+def test_star_thresholds(p, expected):
+    assert stars(p) == expected
+
+
+def test_empty_sample_is_rejected():
+    with pytest.raises(ValueError, match="non-empty"):
+        mann_whitney(np.array([]), np.array([1.0]))
+
+
+@pytest.fixture(scope="module")
+def sweep_results(tmp_path_factory):
+    root: Path = tmp_path_factory.mktemp("stats")
+    return load_results([write_sweep(root / "sweep", n_trials=6, seed=3)])
+
+
+def test_pairwise_tests_cover_every_pair_with_values(sweep_results):
+    stats = pairwise_tests(sweep_results)
+    pose = stats[stats["metric"] == "Avg. pose error"]
+    # The fiducial modality has no pose error: only proximity vs tactile is tested.
+    assert list(zip(pose.modality_1, pose.modality_2, strict=True)) == [("proximity", "tactile")]
+    goal = stats[stats["metric"] == "Goal dist"]
+    assert len(goal) == 3
+    exec_rows = stats[stats["metric"] == "Exec. time"]
+    frame = sweep_results.frame()
+    n_tactile_success = int(frame[(frame.modality == "tactile")].success.sum())
+    tactile_rows = exec_rows[exec_rows.modality_2 == "tactile"]
+    if n_tactile_success:
+        assert set(tactile_rows.n2) == {n_tactile_success}  # successful trials only
+    # Recompute one row from the loaded values: the table must not drift from the data.
+    row = goal.iloc[0]
+    x = frame[frame.modality == row.modality_1].goal_dist_m.to_numpy() * 1e3
+    y = frame[frame.modality == row.modality_2].goal_dist_m.to_numpy() * 1e3
+    again = mann_whitney(x, y)
+    assert row.U == again.u and row.p == pytest.approx(again.p)
+    assert row.r_rank_biserial == pytest.approx(1 - 2 * again.u / (len(x) * len(y)))
+
+
+def test_stats_markdown_states_conventions(sweep_results):
+    text = stats_markdown(pairwise_tests(sweep_results))
+    assert "r > 0 means modality 1 tends to have the smaller values" in text
+    assert "| Avg. pose error (mm) | proximity | tactile |" in text

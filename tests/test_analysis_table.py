@@ -1,0 +1,127 @@
+"""Table I: mean ± sample std, k/n, exec time over successes only, the paper's row order."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from analysis_fixtures import write_sweep
+
+from proxexp.analysis.loading import Results, Run, Trial, load_results
+from proxexp.analysis.table import (
+    comparison_markdown,
+    format_mean_std,
+    mean_std,
+    table1,
+    table1_latex,
+    table1_markdown,
+)
+
+NAN = math.nan
+
+
+def make_results(rows: list[tuple[str, bool, float, float, float]]) -> Results:
+    """Results from (modality, success, goal_dist_mm, exec_time_s, pose_err_mm) tuples."""
+    run = Run(path=Path("run"), config=None)
+    for i, (modality, success, goal_mm, exec_s, pose_mm) in enumerate(rows):
+        run.trials.append(
+            Trial(
+                run_dir=run.path,
+                trial=i,
+                seed=i,
+                modality=modality,
+                status="ok",
+                success=success,
+                goal_dist=goal_mm * 1e-3,
+                exec_time=exec_s if success else NAN,
+                avg_pose_err=pose_mm * 1e-3,
+                avg_pose_err_fid=NAN,
+            )
+        )
+    return Results(runs=[run], problems=[], scanned=[run.path])
+
+
+SMALL = make_results(
+    [
+        ("tactile", True, 10.0, 40.0, 4.0),
+        ("tactile", False, 14.0, NAN, 6.0),
+        ("tactile", True, 12.0, 50.0, 8.0),
+        ("proximity", True, 7.0, 30.0, 2.0),
+        ("proximity", True, 9.0, 34.0, 3.0),
+        ("fiducial", True, 5.0, 20.0, NAN),
+        ("fiducial", True, 6.0, 22.0, NAN),
+        ("extra", True, 3.0, 10.0, 1.0),
+    ]
+)
+
+
+def test_mean_std_uses_sample_std():
+    mean, std = mean_std(np.array([4.0, 6.0, 8.0]))
+    assert mean == 6.0
+    assert std == pytest.approx(2.0)  # ddof = 1: sqrt((4 + 0 + 4) / 2)
+    assert math.isnan(mean_std(np.array([3.0]))[1])
+    assert all(math.isnan(v) for v in mean_std(np.array([])))
+
+
+def test_format_mean_std():
+    assert format_mean_std(7.26, 3.64) == "7.3 ± 3.6"
+    assert format_mean_std(40.0, 10.0) == "40.0 ± 10.0"
+    assert format_mean_std(3.0, NAN) == "3.0 ± –"
+    assert format_mean_std(NAN, NAN) == "–"
+
+
+def test_table1_numbers_on_a_fixed_table():
+    table = table1(SMALL).set_index("modality")
+    # The paper's modalities first in its order, then others.
+    assert list(table.index) == ["fiducial", "proximity", "tactile", "extra"]
+    tactile = table.loc["tactile"]
+    assert tactile.success == "2/3"
+    assert tactile.pose_err_mean_mm == pytest.approx(6.0)
+    assert tactile.pose_err_std_mm == pytest.approx(2.0)
+    assert tactile.goal_dist_mean_mm == pytest.approx(12.0)  # over all three trials
+    assert tactile.goal_dist_std_mm == pytest.approx(2.0)
+    assert tactile.exec_time_mean_s == pytest.approx(45.0)  # successful trials only
+    assert tactile.exec_time_std_s == pytest.approx(math.sqrt(50.0))
+    assert tactile.exec_time_n == 2
+    assert table.loc["fiducial"].pose_err_n == 0
+    assert math.isnan(table.loc["fiducial"].pose_err_mean_mm)
+
+
+def test_table1_markdown_and_latex_cells():
+    table = table1(SMALL)
+    md = table1_markdown(table)
+    assert "| Tactile | 6.0 ± 2.0 | 2/3 | 12.0 ± 2.0 | 45.0 ± 7.1 |" in md
+    assert "| Fiducial | – | 2/2 | 5.5 ± 0.7 | 21.0 ± 1.4 |" in md
+    assert "| Extra | 1.0 ± – | 1/1 | 3.0 ± – | 10.0 ± – |" in md
+    tex = table1_latex(table)
+    assert r"Tactile & 6.0 $\pm$ 2.0 & 2/3 & 12.0 $\pm$ 2.0 & 45.0 $\pm$ 7.1 \\" in tex
+    assert r"Fiducial & -- & 2/2" in tex
+    assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
+    assert "–" not in tex  # no raw en dash for LaTeX
+
+
+def test_comparison_puts_the_paper_beside_ours():
+    text = comparison_markdown(table1(SMALL))
+    lines = text.splitlines()
+    ours = lines.index("| Proximity | ours | 2.5 ± 0.7 | 2/2 | 8.0 ± 1.4 | 32.0 ± 2.8 |")
+    assert (
+        lines[ours + 1]
+        == "| Proximity | paper (real) | 2.7 ± 0.4 | 10/10 | 7.8 ± 1.3 | 40.0 ± 10.0 |"
+    )
+    assert "| Tactile | paper (real) | 5.5 ± 1.6 | 5/10 | 11.2 ± 3.6 | 48.6 ± 10.0 |" in lines
+    assert "| Fiducial | paper (real) | – | 10/10 | 7.3 ± 3.6 | 36.9 ± 9.1 |" in lines
+
+
+def test_table1_from_fixture_files_agrees_with_trials_csv(tmp_path):
+    sweep = write_sweep(tmp_path / "sweep", n_trials=5, seed=11)
+    table = table1(load_results([sweep])).set_index("modality")
+    with (sweep / "2_fiducial" / "trials.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    goal = np.array([float(r["goal_dist_mm"]) for r in rows])
+    k = sum(int(r["success"]) for r in rows)
+    assert table.loc["fiducial"].success == f"{k}/{len(rows)}"
+    assert table.loc["fiducial"].goal_dist_mean_mm == pytest.approx(goal.mean())
+    assert table.loc["fiducial"].goal_dist_std_mm == pytest.approx(goal.std(ddof=1))
