@@ -36,7 +36,8 @@ def _other() -> None:  # a second command, so `show` is a subcommand as in the r
 
 
 def _invoke(*args: str):
-    return CliRunner().invoke(app, ["show", *args])
+    # A wide terminal, so the error box never breaks a long path or message mid-word.
+    return CliRunner().invoke(app, ["show", *args], env={"COLUMNS": "1000"})
 
 
 def _flat(text: str) -> str:
@@ -262,3 +263,13 @@ def test_config_that_does_not_fit_the_hand_schema_is_named(tmp_path):
     res = _invoke("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2
     assert "'hand' does not fit HandConfig" in _flat(res.output)
+
+
+def test_cone_model_reads_no_farther_than_the_line():
+    # The fan includes the centre ray and the nearest return wins, so a cone never reads
+    # longer than the line along the module's normal; at a grasp some beams read shorter.
+    args = (Q_CONTACT_DEG, "-45,45", None, HandConfig(), TaskConfig(), SimBackendConfig())
+    line = pose_scene(*args, ToFModel.line).ranges
+    cone = pose_scene(*args, ToFModel.cone).ranges
+    assert np.all(cone <= line + 1e-9)
+    assert np.any(cone < line - 1e-4)
