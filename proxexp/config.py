@@ -119,6 +119,16 @@ class SimBackendConfig(BackendConfig):
     tof: ToFNoiseConfig = field(default_factory=ToFNoiseConfig)
     encoder_noise_deg: float = 0.0
     fiducial: FiducialConfig = field(default_factory=FiducialConfig)
+    # Physical properties only the PyBullet world needs (the dynamics model is quasi-static).
+    # The joint damping is applied explicitly each physics step, which is stable only while
+    # joint_damping * timestep / inertia stays well below 2: hence a generous inertia, like a
+    # geared brake's reflected inertia.
+    link_mass_kg: float = 0.05
+    link_inertia_kg_m2: float = 5e-4
+    fingertip_mass_kg: float = 0.02
+    fingertip_height_mm: float = 30.0  # the PDMS disc's extent along z, centred on the plane
+    link_friction: float = 0.3  # rigid links and palm against the object
+    contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
 
 
 @dataclass

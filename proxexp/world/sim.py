@@ -36,19 +36,6 @@ from proxexp.world.base import Action, Observation
 
 MM = 1e-3
 
-# Inertial properties of the hand (ours; not in HandConfig because the quasi-static dynamics
-# model does not use them). The rotational inertia is deliberately generous, like a geared
-# brake's reflected inertia: the joint damping is applied explicitly every physics step, which
-# is only stable while damping * timestep / inertia stays well below 2.
-LINK_MASS_KG = 0.05
-LINK_INERTIA_KG_M2 = 5e-4
-FINGERTIP_MASS_KG = 0.02
-FINGERTIP_HEIGHT_M = 0.03
-# Links and palm are rigid; their friction against the object (ours).
-LINK_FRICTION = 0.3
-# A contact point counts as touching when its signed distance is below this [m]; PyBullet
-# reports manifold points a little before the shapes meet.
-CONTACT_DISTANCE_M = 0.5e-3
 # Collision filter groups: each fingertip its own bit so a module's rays can skip its own
 # PDMS disc (the module sits inside it); everything else shares the third bit.
 GROUP_TIP = (1, 2)
@@ -68,7 +55,7 @@ def _inertial(mass: float, inertia: float) -> str:
     )
 
 
-def hand_urdf(hand: HandDescription) -> str:
+def hand_urdf(hand: HandDescription, backend: SimBackendConfig) -> str:
     """The hand as a URDF document, in the hand's planar frame (the base sits at the plane).
 
     Link order (PyBullet link indices): for each finger, its three links then its fingertip:
@@ -95,7 +82,7 @@ def hand_urdf(hand: HandDescription) -> str:
             name = f"{side}_link{k}"
             parts += [
                 f'<link name="{name}">',
-                _inertial(LINK_MASS_KG, LINK_INERTIA_KG_M2),
+                _inertial(backend.link_mass_kg, backend.link_inertia_kg_m2),
                 "<collision>",
                 _origin((0.0, lengths[k] / 2, 0.0), (-np.pi / 2, 0.0, 0.0)),
                 f'<geometry><capsule radius="{hand.link_radius}" '
@@ -112,11 +99,11 @@ def hand_urdf(hand: HandDescription) -> str:
             parent, origin = name, (0.0, float(lengths[k]), 0.0)
         parts += [
             f'<link name="{side}_tip">',
-            _inertial(FINGERTIP_MASS_KG, LINK_INERTIA_KG_M2),
+            _inertial(backend.fingertip_mass_kg, backend.link_inertia_kg_m2),
             "<collision>",
             _origin((0.0, 0.0, 0.0)),
             f'<geometry><cylinder radius="{hand.fingertip_radius}" '
-            f'length="{FINGERTIP_HEIGHT_M}"/></geometry>',
+            f'length="{backend.fingertip_height_mm * MM}"/></geometry>',
             "</collision></link>",
             f'<joint name="{side}_tip_mount" type="fixed">',
             f'<parent link="{parent}"/><child link="{side}_tip"/>',
@@ -184,6 +171,8 @@ class SimWorld:
         self._holding = cfg.brake_holding_torque_nm
         self._motor_lo, self._motor_hi = cfg.motor_min_rad, cfg.motor_max_rad
         self._motor_step = cfg.motor_max_speed_rad_s * self._dt
+        # PyBullet reports manifold points a little before the shapes meet.
+        self._contact_distance = backend.contact_distance_mm * MM
 
         self._client = p.connect(p.DIRECT)
         self._build()
@@ -212,7 +201,7 @@ class SimWorld:
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="proxexp_hand_")
         try:
             with os.fdopen(fd, "w") as fh:
-                fh.write(hand_urdf(hand))
+                fh.write(hand_urdf(hand, self.backend))
             self._hand_id = p.loadURDF(
                 path,
                 basePosition=[0.0, 0.0, hand.hand_height],
@@ -241,7 +230,7 @@ class SimWorld:
             p.changeDynamics(
                 self._hand_id,
                 link,
-                lateralFriction=LINK_FRICTION,
+                lateralFriction=self.backend.link_friction,
                 linearDamping=0.0,
                 angularDamping=0.0,
                 jointDamping=0.0,
@@ -468,7 +457,7 @@ class SimWorld:
             points = p.getContactPoints(
                 self._hand_id, self._object_id, tip, -1, physicsClientId=self._client
             )
-            flags[f] = any(pt[8] <= CONTACT_DISTANCE_M for pt in points)
+            flags[f] = any(pt[8] <= self._contact_distance for pt in points)
         return flags
 
     def _observe(self) -> Observation:
