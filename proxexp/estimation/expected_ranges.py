@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from proxexp.config import ToFModel
-from proxexp.hand import HandDescription
+from proxexp.hand import Capsules, HandDescription
 
 # Guards the unit axis of a zero-length capsule (a disc).
 _EPS = 1e-12
@@ -173,7 +173,13 @@ def robot_ranges(
     """
     offsets = fan_offsets(model, cone_half_angle, cone_rays)
     origins, dirs = beam_rays(hand, q, offsets)
-    caps = hand.capsules(np.asarray(q, dtype=float))
+    return _robot_hits(hand, hand.capsules(np.asarray(q, dtype=float)), origins, dirs)
+
+
+def _robot_hits(
+    hand: HandDescription, caps: Capsules, origins: np.ndarray, dirs: np.ndarray
+) -> np.ndarray:
+    """:func:`robot_ranges` on rays ``(8, R, 2)`` already cast, against ``caps`` of one pose."""
     t = _ray_capsule(origins[..., None, :], dirs[..., None, :], caps.start, caps.end, caps.radius)
     # A module sits inside its own fingertip's transparent PDMS: that disc is invisible to it.
     own_tip = caps.is_fingertip[None, :] & (caps.finger[None, :] == hand.sensor_finger()[:, None])
@@ -218,6 +224,10 @@ class ExpectedRanges:
     Casting the hand's own shapes once per pose is what makes the filter cheap: build this
     once per update, then call it on the particle set.
 
+    Attributes:
+        capsules: the hand's shapes in pose ``q`` (reused by the filter's overlap check).
+        robot: ``(8, R)`` ranges of every ray to the hand's own shapes [m].
+
     Args:
         hand: the hand description.
         q: ``(6,)`` joint angles [rad].
@@ -243,7 +253,8 @@ class ExpectedRanges:
         self.n_beams, self.n_rays = origins.shape[:2]
         self._origins = origins.reshape(-1, 2)
         self._dirs = dirs.reshape(-1, 2)
-        self.robot = robot_ranges(hand, q, model, cone_half_angle, cone_rays)  # (8, R)
+        self.capsules = hand.capsules(np.asarray(q, dtype=float))
+        self.robot = _robot_hits(hand, self.capsules, origins, dirs)  # (8, R)
 
     def __call__(self, object_xy: np.ndarray) -> np.ndarray:
         """Expected readings for a batch of hypotheses.

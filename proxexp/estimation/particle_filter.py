@@ -23,14 +23,21 @@ a small Gaussian jitter so they do not collapse onto a few points.
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import logsumexp
 
 from proxexp.config import FilterConfig, ModalityConfig, TaskConfig, ToFModel, ToFNoiseConfig
 from proxexp.estimation.expected_ranges import ExpectedRanges
 from proxexp.estimation.resampling import systematic_resample
-from proxexp.hand import HandDescription
+from proxexp.hand import Capsules, HandDescription
 
 MM = 1e-3
+
+
+def _logsumexp(x: np.ndarray) -> float:
+    """log(sum(exp(x))) without overflow or total underflow (scipy's is ~10x slower here)."""
+    m = float(np.max(x))
+    if not np.isfinite(m):
+        return m
+    return m + float(np.log(np.sum(np.exp(x - m))))
 
 
 class ParticleFilter:
@@ -92,10 +99,11 @@ class ParticleFilter:
         self.roughening = cfg.roughening_mm * MM
         self.overlap_tolerance = cfg.overlap_tolerance_mm * MM
         self.overlap_sigma = cfg.overlap_sigma_mm * MM
-        # Constant parts of the mixture's log density, per beam [log 1/m].
+        # Constant parts of the mixture's density per beam [1/m], and their logs.
+        self._hit = self.w_hit / (self.sigma * np.sqrt(2.0 * np.pi))
+        self._rand = self.w_rand / self.z_max
         with np.errstate(divide="ignore"):
-            self._log_hit = np.log(self.w_hit) - np.log(self.sigma * np.sqrt(2.0 * np.pi))
-            self._log_rand = np.log(self.w_rand) - np.log(self.z_max)
+            self._log_hit = np.log(self._hit)
         self._particles = np.zeros((self.n, 2))
         self._log_weights = np.full(self.n, -np.log(self.n))
         self.last_log_likelihood = np.zeros(self.n)
@@ -153,7 +161,8 @@ class ParticleFilter:
     @property
     def ess(self) -> float:
         """Effective sample size ``1 / sum(w^2)``: N when uniform, 1 when one particle holds all."""
-        return float(np.exp(-logsumexp(2.0 * self._log_weights)))
+        w = np.exp(self._log_weights)
+        return float(1.0 / np.dot(w, w))
 
     def estimate(self) -> np.ndarray:
         """``(2,)`` the weighted mean of the particles [m]: the filter's pose estimate."""
@@ -204,14 +213,22 @@ class ParticleFilter:
         Returns:
             ``(N,)`` log p(z | x_i) up to a constant shared by all particles.
         """
-        z = self._check_ranges(ranges)
-        expected = self._expected(q)(self._particles)  # (N, 8)
+        return self._log_likelihood(self._check_ranges(ranges), self._expected(q))
+
+    def _log_likelihood(self, z: np.ndarray, expected_ranges: ExpectedRanges) -> np.ndarray:
+        expected = expected_ranges(self._particles)  # (N, 8)
         if self.truncate is not None:
             z = np.minimum(z, self.truncate)
-            expected = np.minimum(expected, self.truncate)
-        r = (z[None, :] - expected) / self.sigma
-        log_beam = np.logaddexp(self._log_hit - 0.5 * r * r, self._log_rand)
-        return log_beam.sum(axis=1)
+            np.minimum(expected, self.truncate, out=expected)
+        r = (expected - z[None, :]) / self.sigma
+        if self._rand > 0.0:
+            # The uniform floor keeps every beam's density >= w2 / z_max, so the log of the
+            # plain mixture cannot reach -inf: no log-sum-exp needed per beam.
+            density = np.exp(-0.5 * r * r)
+            density *= self._hit
+            density += self._rand
+            return np.log(density).sum(axis=1)
+        return self._log_hit * r.shape[1] - 0.5 * np.sum(r * r, axis=1)
 
     def overlap_penalty(self, q: np.ndarray) -> np.ndarray:
         """Log-weight penalty for hypotheses that overlap the hand beyond the PDMS tolerance.
@@ -223,16 +240,22 @@ class ParticleFilter:
             ``(N,)`` non-negative penalty ``0.5 * (excess / overlap_sigma)^2`` where ``excess``
             is the deepest overlap with any link, fingertip or the palm minus the tolerance.
         """
-        caps = self.hand.capsules(np.asarray(q, dtype=float))
-        a, b = caps.start, caps.end  # (S, 2)
-        ab = b - a
-        denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
-        p = self._particles[:, None, :]  # (N, 1, 2)
-        t = np.clip(np.sum((p - a) * ab, axis=-1) / denom, 0.0, 1.0)  # (N, S)
-        closest = a + t[..., None] * ab
-        dist = np.linalg.norm(p - closest, axis=-1)
-        overlap = (caps.radius + self.object_radius - dist).max(axis=1)
-        excess = np.maximum(overlap - self.overlap_tolerance, 0.0)
+        return self._overlap_penalty(self.hand.capsules(np.asarray(q, dtype=float)))
+
+    def _overlap_penalty(self, caps: Capsules) -> np.ndarray:
+        # x and y kept apart: (N, S) temporaries instead of (N, S, 2) keep this cheap.
+        ax, ay = caps.start[:, 0], caps.start[:, 1]
+        abx, aby = caps.end[:, 0] - ax, caps.end[:, 1] - ay
+        denom = np.maximum(abx * abx + aby * aby, 1e-18)
+        px = self._particles[:, :1] - ax  # (N, S)
+        py = self._particles[:, 1:] - ay
+        t = np.clip((px * abx + py * aby) / denom, 0.0, 1.0)
+        dx = px - t * abx
+        dy = py - t * aby
+        # Overlap beyond the tolerance = how far the centre is inside (radii - tolerance).
+        reach = caps.radius + self.object_radius - self.overlap_tolerance  # (S,)
+        near = np.min(np.sqrt(dx * dx + dy * dy) - reach, axis=1)
+        excess = np.maximum(-near, 0.0)
         return 0.5 * np.square(excess / self.overlap_sigma)
 
     def update(self, ranges: np.ndarray, q: np.ndarray) -> None:
@@ -243,9 +266,12 @@ class ParticleFilter:
             q: ``(6,)`` encoder joint angles [rad] at the time of the readings.
         """
         self._require_initialized()
-        self.last_log_likelihood = self.log_likelihood(ranges, q)
-        log_w = self._log_weights + self.last_log_likelihood - self.overlap_penalty(q)
-        self._log_weights = log_w - logsumexp(log_w)
+        z = self._check_ranges(ranges)
+        expected = self._expected(q)
+        self.last_log_likelihood = self._log_likelihood(z, expected)
+        log_w = self._log_weights + self.last_log_likelihood
+        log_w -= self._overlap_penalty(expected.capsules)
+        self._log_weights = log_w - _logsumexp(log_w)
         self.resampled = self.ess < self.cfg.resample_ess_fraction * self.n
         if self.resampled:
             self.resample()

@@ -1,0 +1,98 @@
+"""Times one full particle-filter update (motion + weights + resampling), N = 1000, M = 8.
+
+The hand is at the preset contact pose for the task's nominal start and the object sits a
+few mm off it; each iteration moves the particles (motion noise on a predicted shift), weights
+them against noisy readings and resamples with roughening (forced every iteration, so the
+figure is the worst case; the filter itself resamples only when ESS < N/2). The same run
+times ``filterpy.monte_carlo.systematic_resample`` against our seeded resampler.
+
+Ends with ``filter_hz=<value> paper_hz=18 ratio=<value/18>``.
+
+    /work/venv/bin/python bench/filter.py [--iterations 500] [--model line|cone]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from filterpy.monte_carlo import systematic_resample as filterpy_systematic_resample
+
+from proxexp.config import FilterConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.estimation import ParticleFilter, expected_ranges, systematic_resample
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose
+
+MM = 1e-3
+PAPER_HZ = 18.0
+
+
+def median_seconds(fn, iterations: int, repeats: int = 5) -> float:
+    """Median over ``repeats`` of the mean time per call of ``fn`` over ``iterations`` calls."""
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(iterations):
+            fn()
+        runs.append((time.perf_counter() - t0) / iterations)
+    return float(np.median(runs))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=300)
+    parser.add_argument("--model", choices=[m.value for m in ToFModel], default="line")
+    args = parser.parse_args()
+
+    hand = HandDescription.from_config(HandConfig())
+    task, tof = TaskConfig(), SimBackendConfig().tof
+    radius = task.object_radius_mm * MM
+    nominal = np.asarray(task.start_mm) * MM
+    truth = nominal + np.array([1.5, -1.0]) * MM
+    q = contact_pose(hand, nominal, radius)
+    half, rays = np.radians(tof.cone_half_angle_deg), tof.cone_rays
+    cfg = FilterConfig(expected_model=ToFModel(args.model))
+    rng = np.random.default_rng(0)
+    pf = ParticleFilter(hand, cfg, radius, rng, cone_half_angle=half, cone_rays=rays)
+    pf.initialize(nominal)
+    clean = expected_ranges(hand, q, truth[None], radius, args.model, half, rays)[0]
+    readings = np.clip(
+        np.round((clean + tof.sigma_mm * MM * rng.standard_normal(8)) / MM) * MM,
+        hand.tof_min_range,
+        hand.tof_max_range,
+    )
+    shift = np.array([0.1, 0.0]) * MM  # what a dynamics model might predict for one tick
+
+    def full_update() -> None:
+        pf.predict(pf.particles + shift)
+        pf.update(readings, q)
+        if not pf.resampled:
+            pf.resample()
+
+    def weights_only() -> None:
+        pf.log_likelihood(readings, q)
+
+    full_update()  # warm up caches and lazy imports
+    t_full = median_seconds(full_update, args.iterations)
+    t_weights = median_seconds(weights_only, args.iterations)
+
+    w = np.random.default_rng(1).gamma(0.5, size=cfg.particles)
+    w /= w.sum()
+    res_rng = np.random.default_rng(2)
+    t_ours = median_seconds(lambda: systematic_resample(w, res_rng), args.iterations * 4)
+    t_filterpy = median_seconds(lambda: filterpy_systematic_resample(w), args.iterations * 4)
+
+    hz = 1.0 / t_full
+    print(f"model={args.model} particles={cfg.particles} beams={hand.n_sensors}")
+    print(f"full_update_ms={t_full * 1e3:.3f} weights_ms={t_weights * 1e3:.3f}")
+    print(
+        f"resample_us ours={t_ours * 1e6:.1f} filterpy={t_filterpy * 1e6:.1f} "
+        f"resample_ratio_vs_filterpy={t_filterpy / t_ours:.2f}"
+    )
+    print(f"estimate_err_mm={np.linalg.norm(pf.estimate() - truth) / MM:.2f}")
+    print(f"filter_hz={hz:.1f} paper_hz={PAPER_HZ:.0f} ratio={hz / PAPER_HZ:.1f}")
+
+
+if __name__ == "__main__":
+    main()
