@@ -189,7 +189,7 @@ def write_run(
     Trials last a random time in ``control_s`` after first contact, so their logs differ in
     length as real ones do.
     """
-    run_dir.mkdir(parents=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
     write_config(run_dir, modality)
     (run_dir / "run.json").write_text(
         json.dumps(

@@ -1,0 +1,145 @@
+"""Figures drawn from fixture results: the right panels, bars, brackets and lines."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from analysis_fixtures import write_sweep
+
+from proxexp.analysis.figures import (
+    figure4_strip,
+    figure5,
+    figure6,
+    representative_trial,
+    resample_tracks,
+)
+from proxexp.analysis.loading import Problem, Trial, load_results
+from proxexp.analysis.stats import pairwise_tests
+
+N = 5
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    sweep = write_sweep(tmp_path_factory.mktemp("figs") / "sweep", n_trials=N, seed=7)
+    return load_results([sweep])
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+def test_fig5_has_three_panels_with_one_bar_per_modality_with_values(results):
+    stats = pairwise_tests(results)
+    fig, panels = figure5(results, stats)
+    assert len(fig.axes) == 3
+    assert [p.metric.label for p in panels] == ["Avg. pose error", "Goal dist", "Exec. time"]
+    pose, goal, exec_time = panels
+    assert pose.modalities == ["proximity", "tactile"]  # fiducial has no estimate
+    assert len(pose.bars.patches) == 2
+    assert len(goal.bars.patches) == 3
+    frame = results.frame()
+    tactile_goal = frame[frame.modality == "tactile"].goal_dist_m.to_numpy() * 1e3
+    assert goal.bars.patches[2].get_height() == pytest.approx(tactile_goal.mean())
+    # Error bars are ±1 sample std.
+    bar_lines = goal.bars.errorbar.lines[2][0].get_segments()
+    low, high = bar_lines[2][:, 1]
+    assert high - low == pytest.approx(2 * tactile_goal.std(ddof=1))
+    # One bracket per pair (3 pairs: all drawn), labelled with the test's stars.
+    expected = stats[stats.metric == "Goal dist"]
+    assert sorted(goal.brackets) == sorted(
+        zip(expected.modality_1, expected.modality_2, expected.stars, strict=True)
+    )
+    assert len(pose.brackets) == 1
+    texts = {t.get_text() for t in goal.ax.texts}
+    assert set(expected.stars) <= texts
+    assert "[mm]" in goal.ax.get_ylabel() and "[s]" in exec_time.ax.get_ylabel()
+
+
+def test_fig5_drops_non_significant_brackets_when_crowded(results):
+    stats = pairwise_tests(results)
+    _, panels = figure5(results, stats, all_brackets_up_to=0)
+    for panel in panels:
+        assert all(stars not in ("n.s.", "n/a") for _, _, stars in panel.brackets)
+    goal_rows = stats[stats.metric == "Goal dist"]
+    assert len(panels[1].brackets) == int((goal_rows.p < 0.05).sum())
+
+
+def trial_with_track(t: np.ndarray, err: np.ndarray) -> Trial:
+    nan = math.nan
+    trial = Trial(Path("r"), 0, 0, "proximity", "ok", True, 0.0, 1.0, nan, nan)
+    trial.pose_err_t, trial.pose_err = t, err
+    return trial
+
+
+def test_resampling_handles_trials_of_different_lengths():
+    short = trial_with_track(np.array([0.0, 1.0]), np.array([0.002, 0.004]))
+    long = trial_with_track(np.array([0.0, 2.0]), np.array([0.004, 0.004]))
+    track = resample_tracks([short, long], dt=0.5)
+    np.testing.assert_allclose(track.t, [0.0, 0.5, 1.0, 1.5, 2.0])
+    np.testing.assert_array_equal(track.count, [2, 2, 2, 1, 1])
+    # At 0.5 s: short is at 0.003 (interpolated), long at 0.004.
+    np.testing.assert_allclose(track.mean, [0.003, 0.0035, 0.004, 0.004, 0.004])
+    assert track.std[1] == pytest.approx(np.std([0.003, 0.004], ddof=1))
+    assert np.isnan(track.std[3:]).all()  # one trial left: no spread to show
+    assert resample_tracks([trial_with_track(np.array([]), np.array([]))], 0.1) is None
+
+
+def test_fig6_has_one_line_per_filter_modality(results):
+    fig, art = figure6(results)
+    assert sorted(art.lines) == ["proximity", "tactile"]
+    assert len(art.ax.get_lines()) == 2
+    assert len(art.bands) == 2 and len(art.counts) == 2
+    assert art.ax.get_legend() is not None
+    assert "first contact" in art.count_ax.get_xlabel() and "[mm]" in art.ax.get_ylabel()
+    # The plotted mean is the track in mm, and every trial starts at first contact.
+    track = art.tracks["tactile"]
+    np.testing.assert_allclose(art.lines["tactile"].get_ydata(), track.mean * 1e3)
+    assert track.count[0] == N
+
+
+def test_fig4_strip_shows_start_contact_and_later_snapshots(results):
+    problems: list[Problem] = []
+    trials = [t for t in results.trials if t.modality == "tactile"]
+    trial = representative_trial(trials)
+    errors = sorted(t.avg_pose_err for t in trials)
+    assert trial.avg_pose_err == errors[len(errors) // 2]  # the median trial of five
+    cfg = next(r.config for r in results.runs if r.path == trial.run_dir)
+    fig, strip = figure4_strip(trial, cfg, problems, later=3)
+    assert problems == []
+    assert len(strip.axes) == 5 and len(strip.scenes) == 5
+    assert "start" in strip.axes[0].get_title()
+    assert "first contact" in strip.axes[1].get_title()
+    assert "end:" in strip.axes[-1].get_title()
+    assert strip.times == sorted(strip.times)
+    assert strip.scenes[0].particles is None  # before contact the filter has not started
+    assert all(s.particles is not None for s in strip.scenes[1:])
+    assert all(len(s.beams) == 8 and s.goal is not None for s in strip.scenes)
+    assert strip.scenes[-1].legend is not None and strip.scenes[0].legend is None
+
+
+def test_fig4_strip_without_particles_file_is_drawn_and_reported(results, tmp_path):
+    fiducial = representative_trial([t for t in results.trials if t.modality == "fiducial"])
+    cfg = next(r.config for r in results.runs if r.path == fiducial.run_dir)
+    problems: list[Problem] = []
+    _, strip = figure4_strip(fiducial, cfg, problems)
+    assert problems == []  # fiducial trials have no estimate, so no particles are expected
+    assert all(s.particles is None for s in strip.scenes)
+
+    proximity = next(t for t in results.trials if t.modality == "proximity")
+    cfg = next(r.config for r in results.runs if r.path == proximity.run_dir)
+    moved = proximity.trial_dir / "particles.npz"
+    backup = tmp_path / "particles.npz"
+    moved.rename(backup)
+    try:
+        _, strip = figure4_strip(proximity, cfg, problems)
+    finally:
+        backup.rename(moved)
+    assert [p.path for p in problems] == [moved]
+    assert all(s.particles is None for s in strip.scenes)
