@@ -252,10 +252,38 @@ def test_contact_flags_come_from_fingertip_object_contact(world, hand):
     assert obs.contacts.tolist() == [False, False]
 
 
-def test_object_at_rest_stays_put_and_friction_resists_a_push(world):
-    world.set_state(np.zeros(6), np.array([0.0, 0.3]))
+def test_object_at_rest_stays_put_and_support_friction_resists_a_push(world):
+    start = np.array([0.0, 0.3])
+    world.set_state(np.zeros(6), start)
     obs = hold(world, 30)
-    np.testing.assert_allclose(obs.true_xy, [0.0, 0.3], atol=1e-4)
+    np.testing.assert_allclose(obs.true_xy, start, atol=1e-4)
+    # Coulomb friction with the support, at this trial's drawn coefficient
+    weight = world.task.object_mass_kg * 9.81
+    for ratio, slides in [(0.8, False), (1.2, True)]:
+        world.set_state(np.zeros(6), start)
+        world.set_object_push([ratio * world.support_friction * weight, 0.0])
+        obs = hold(world, 30)
+        moved = obs.true_xy[0] - start[0]
+        if slides:
+            assert moved > 0.02
+        else:
+            assert abs(moved) < 5e-4
+    world.set_object_push([0.0, 0.0])
+
+
+def test_fingertip_contact_is_compliant_with_the_configured_stiffness(world, hand):
+    q = np.zeros(6)
+    radius = world.task.object_radius_mm * 1e-3
+    center = hand.fingertip_centers(q)[0]
+    world.set_state(q, center + np.array([hand.fingertip_radius + radius + 5e-4, 0.0]))
+    world.set_object_push([-3.0, 0.0])  # press the object onto the left fingertip
+    hold(world, 60)
+    normal = world.fingertip_normal_forces()[0]
+    depth = hand.fingertip_radius + radius - np.linalg.norm(world.object_xy() - center)
+    world.set_object_push([0.0, 0.0])
+    assert normal > 1.0
+    stiffness = normal / depth
+    assert stiffness == pytest.approx(hand.config.fingertip_contact_stiffness_n_per_m, rel=0.2)
 
 
 def test_reset_draws_placement_and_friction_from_the_seed(hand):

@@ -41,6 +41,11 @@ MM = 1e-3
 GROUP_TIP = (1, 2)
 GROUP_OTHER = 4
 GROUP_ALL = 0xFFFF
+# PyBullet applies a link's contact stiffness and damping at every point of a contact
+# manifold. A fingertip disc meets the upright cylinder along a vertical line, for which the
+# manifold fills to its 4 points; each point gets a quarter so the contact as a whole has the
+# configured stiffness (tests/test_world_sim.py measures it).
+FINGERTIP_MANIFOLD_POINTS = 4
 
 
 def _origin(xyz, rpy=(0.0, 0.0, 0.0)) -> str:
@@ -184,6 +189,7 @@ class SimWorld:
         self._motor_target = np.zeros(N_FINGERS)
         self._brakes = np.ones(N_JOINTS, dtype=bool)
         self._extra_torque = np.zeros(N_JOINTS)
+        self._object_push = np.zeros(2)
 
     # ------------------------------------------------------------------ construction
     def _build(self) -> None:
@@ -241,8 +247,9 @@ class SimWorld:
                 self._hand_id,
                 tip,
                 lateralFriction=cfg.fingertip_friction,
-                contactStiffness=cfg.fingertip_contact_stiffness_n_per_m,
-                contactDamping=cfg.fingertip_contact_damping_ns_per_m,
+                contactStiffness=cfg.fingertip_contact_stiffness_n_per_m
+                / FINGERTIP_MANIFOLD_POINTS,
+                contactDamping=cfg.fingertip_contact_damping_ns_per_m / FINGERTIP_MANIFOLD_POINTS,
                 physicsClientId=c,
             )
 
@@ -355,6 +362,21 @@ class SimWorld:
         """Add ``tau`` ``(6,)`` [Nm] (flexion positive) to every later physics step; for tests."""
         self._extra_torque = np.asarray(tau, dtype=float).reshape(N_JOINTS).copy()
 
+    def set_object_push(self, force_xy: np.ndarray) -> None:
+        """Push the object with ``force_xy`` ``(2,)`` [N] at the hand's height on every later
+        physics step (zero to stop); for tests of friction and contact."""
+        self._object_push = np.asarray(force_xy, dtype=float).reshape(2).copy()
+
+    def fingertip_normal_forces(self) -> np.ndarray:
+        """``(2,)`` total normal force between each fingertip and the object [N], last step."""
+        forces = np.zeros(N_FINGERS)
+        for f, tip in enumerate(self._tip_ids):
+            points = p.getContactPoints(
+                self._hand_id, self._object_id, tip, -1, physicsClientId=self._client
+            )
+            forces[f] = sum(pt[9] for pt in points)
+        return forces
+
     def joint_positions(self) -> np.ndarray:
         """``(6,)`` exact joint angles [rad]."""
         return self._joint_state()[0]
@@ -414,6 +436,11 @@ class SimWorld:
         p.setJointMotorControlArray(
             self._hand_id, self._joint_ids, p.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=c
         )
+        if np.any(self._object_push):
+            x, y = self.object_xy()
+            push = [*self._object_push, 0.0]
+            at = [x, y, self.hand.hand_height]
+            p.applyExternalForce(self._object_id, -1, push, at, p.WORLD_FRAME, physicsClientId=c)
         p.stepSimulation(physicsClientId=c)
         self.t += self._dt
         if self.fiducial.due(self.t):
