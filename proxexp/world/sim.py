@@ -262,7 +262,7 @@ class SimWorld:
         self._object_id = p.createMultiBody(
             task.object_mass_kg,
             shape,
-            basePosition=[*self.actual_start_default(), self._object_z],
+            basePosition=[*self.nominal_start(), self._object_z],
             physicsClientId=c,
         )
         p.setCollisionFilterGroupMask(
@@ -279,7 +279,7 @@ class SimWorld:
             physicsClientId=c,
         )
 
-    def actual_start_default(self) -> np.ndarray:
+    def nominal_start(self) -> np.ndarray:
         """The nominal start ``(2,)`` [m] (before the trial's placement error)."""
         return np.asarray(self.task.start_mm, dtype=float) * MM
 
@@ -298,7 +298,7 @@ class SimWorld:
         task = self.task
         rng = self._rng_trial
         error = rng.normal(0.0, task.placement_sigma_mm, 2) * MM
-        self.actual_start = self.actual_start_default() + error
+        self.actual_start = self.nominal_start() + error
         rel = rng.normal(0.0, task.friction_rel_sigma)
         self.support_friction = float(task.support_friction * max(1.0 + rel, 0.05))
         p.changeDynamics(
