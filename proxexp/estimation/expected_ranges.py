@@ -11,8 +11,10 @@ the beam would return if the object stood at a hypothesis. A beam returns the ne
 measured from the module's position and clipped to ``[hand.tof_min_range,
 hand.tof_max_range]`` (nearer returns read as the minimum range; max range is "no return"),
 as the device and the simulated world report them.
-The hand's hits do not depend on the hypothesis, so they are cast once per pose and shared by
-all ``P`` hypotheses; only the ``P x rays`` ray-circle part scales with the particle count.
+The hand's hits do not depend on the hypothesis, so they are cast once per pose (every ray
+of the fan) and shared by all ``P`` hypotheses. For the object only one ray per beam and
+hypothesis matters, the one closest in angle to the object's centre (see
+:class:`ExpectedRanges`), so the per-hypothesis work is ``P x 8`` whatever the fan's size.
 
 Two beam models, matching the simulated world's ray casts (``backend.tof``):
 
@@ -187,37 +189,6 @@ def _robot_hits(
     return np.clip(t.min(axis=-1), hand.tof_min_range, hand.tof_max_range)
 
 
-def object_ranges(
-    origins: np.ndarray, dirs: np.ndarray, object_xy: np.ndarray, object_radius: float
-) -> np.ndarray:
-    """Distance along every ray to every object hypothesis.
-
-    Args:
-        origins: ``(B, 2)`` ray origins [m].
-        dirs: ``(B, 2)`` unit ray directions.
-        object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
-        object_radius: [m].
-
-    Returns:
-        ``(P, B)`` distance [m], ``inf`` where the ray misses; 0 where the ray starts inside.
-    """
-    c = np.asarray(object_xy, dtype=float)
-    # Expand |o - c|^2 and (o - c).d with matrix products: avoids a (P, B, 2) temporary.
-    od = np.sum(origins * dirs, axis=-1)  # (B,)
-    b = od[None, :] - c @ dirs.T  # (P, B)
-    cc = (
-        np.sum(origins * origins, axis=-1)[None, :]
-        - 2.0 * (c @ origins.T)
-        + np.sum(c * c, axis=-1)[:, None]
-        - object_radius**2
-    )
-    disc = b * b - cc
-    root = np.sqrt(np.maximum(disc, 0.0))
-    t_near = np.maximum(-b - root, 0.0)
-    hit = (disc >= 0.0) & (root - b >= 0.0)
-    return np.where(hit, t_near, np.inf)
-
-
 class ExpectedRanges:
     """Expected readings for one encoder pose, reusable across many hypothesis batches.
 
@@ -251,10 +222,20 @@ class ExpectedRanges:
         offsets = fan_offsets(model, cone_half_angle, cone_rays)
         origins, dirs = beam_rays(hand, q, offsets)
         self.n_beams, self.n_rays = origins.shape[:2]
-        self._origins = origins.reshape(-1, 2)
-        self._dirs = dirs.reshape(-1, 2)
         self.capsules = hand.capsules(np.asarray(q, dtype=float))
         self.robot = _robot_hits(hand, self.capsules, origins, dirs)  # (8, R)
+        # For the object: every ray of a beam starts at the module, and along a fan from one
+        # point the nearest return from a circle comes from the ray closest in angle to the
+        # direction of its centre (the hit distance D cos(phi) - sqrt(R^2 - D^2 sin^2(phi))
+        # grows with |phi| when D > R). So one ray per beam and hypothesis is enough, and the
+        # nearest return over the fan is min(object's nearest, hand's nearest).
+        self._beam_origin = origins[:, 0, :]  # (8, 2)
+        centre_dirs = beam_rays(hand, q, np.zeros(1))[1][:, 0, :]
+        self._beam_dir = centre_dirs  # (8, 2)
+        self._beam_normal = np.stack([-centre_dirs[:, 1], centre_dirs[:, 0]], axis=-1)
+        self._offsets = offsets
+        self._cos_off, self._sin_off = np.cos(offsets), np.sin(offsets)
+        self._robot_beam = self.robot.min(axis=1)  # (8,)
 
     def __call__(self, object_xy: np.ndarray) -> np.ndarray:
         """Expected readings for a batch of hypotheses.
@@ -265,9 +246,31 @@ class ExpectedRanges:
         Returns:
             ``(P, 8)`` expected readings [m] in ``[hand.tof_min_range, hand.tof_max_range]``.
         """
-        t = object_ranges(self._origins, self._dirs, object_xy, self.object_radius)
-        t = t.reshape(-1, self.n_beams, self.n_rays)
-        t = np.minimum(t, self.robot[None]).min(axis=-1)  # robot part is capped at max range
+        c = np.asarray(object_xy, dtype=float)
+        # Centre of each hypothesis in each beam's frame: along the normal and across it.
+        o_along = np.sum(self._beam_origin * self._beam_dir, axis=-1)  # (8,)
+        o_across = np.sum(self._beam_origin * self._beam_normal, axis=-1)
+        along = c @ self._beam_dir.T - o_along  # (P, 8)
+        across = c @ self._beam_normal.T - o_across
+        if self.n_rays > 1:
+            # The fan's ray nearest in angle to the centre (evenly spaced, clipped to the fan).
+            angle = np.arctan2(across, along)
+            lo, step = self._offsets[0], self._offsets[1] - self._offsets[0]
+            k = np.clip(np.rint((angle - lo) / step), 0, self.n_rays - 1).astype(np.intp)
+            cos_k, sin_k = self._cos_off[k], self._sin_off[k]
+            along, across = along * cos_k + across * sin_k, across * cos_k - along * sin_k
+        elif self._offsets[0] != 0.0:
+            along, across = (
+                along * self._cos_off[0] + across * self._sin_off[0],
+                across * self._cos_off[0] - along * self._sin_off[0],
+            )
+        r2 = self.object_radius**2
+        half_chord2 = r2 - across * across
+        root = np.sqrt(np.maximum(half_chord2, 0.0))
+        inside = along * along + across * across <= r2
+        t = np.where(inside, 0.0, along - root)
+        t = np.where(inside | ((half_chord2 >= 0.0) & (along > 0.0)), t, np.inf)
+        t = np.minimum(t, self._robot_beam)  # the hand's part is capped at max range
         # The module reports nearer returns as its minimum range (as the world does).
         return np.maximum(t, self.hand.tof_min_range)
 
