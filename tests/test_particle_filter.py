@@ -230,5 +230,7 @@ def test_bad_input_is_rejected(hand, grasp):
         pf.update(np.zeros(7), grasp)
     with pytest.raises(ValueError, match="finite"):
         pf.update(np.full(8, np.nan), grasp)
+    with pytest.raises(ValueError, match="finite"):
+        pf.predict(np.full((pf.n, 2), np.nan))
     with pytest.raises(ValueError, match="particles"):
         _filter(hand, particles=0)

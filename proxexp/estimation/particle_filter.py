@@ -200,6 +200,8 @@ class ParticleFilter:
         """
         self._require_initialized()
         predicted = np.broadcast_to(np.asarray(predicted_xy, dtype=float), (self.n, 2))
+        if not np.all(np.isfinite(predicted)):
+            raise ValueError("predicted_xy must be finite (did the dynamics model diverge?)")
         sd = self.motion_noise if noise is None else float(noise)
         self._particles = predicted + sd * self.rng.standard_normal((self.n, 2))
 
