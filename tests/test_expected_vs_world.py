@@ -107,3 +107,29 @@ def test_expected_readings_equal_world_noise_free(setup, poses, model):
     assert np.mean(d < BULLET_CONVEX_CAST_TOL) >= 0.95
     assert np.mean(np.abs(d) < 0.05 * MM) > 0.5  # most beams agree to numerical precision
     assert np.median(np.abs(d)) < 0.5 * MM
+
+
+@pytest.mark.parametrize(("truncate", "model"), [(None, "cone"), (18 * MM, "line")])
+def test_filter_locates_static_object_from_noisy_world_readings(setup, poses, truncate, model):
+    # The world's own noise model (Gaussian, 1 mm quantisation, outliers, dropouts) on its
+    # cone casts; one second of readings at 30 Hz at the preset contact pose.
+    from proxexp.config import FilterConfig
+    from proxexp.estimation import ParticleFilter
+    from proxexp.sensing import ToFNoise
+
+    hand, task, backend, world = setup
+    radius = task.object_radius_mm * MM
+    q, nominal = poses[0]
+    rng = np.random.default_rng(21)
+    truth = nominal + np.array([1.5, -1.5]) * MM
+    world.set_state(q, truth)
+    clean = world.noise_free_ranges(backend.tof.model)
+    noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
+    half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
+    cfg = FilterConfig(expected_model=ToFModel(model))
+    pf = ParticleFilter(hand, cfg, radius, rng, truncate, half, rays)
+    pf.initialize(nominal)
+    for _ in range(30):
+        pf.predict(pf.particles)
+        pf.update(noise.apply(clean), q)
+    assert np.linalg.norm(pf.estimate() - truth) < 1.5 * MM
