@@ -89,6 +89,12 @@ def test_resampling_handles_trials_of_different_lengths():
     assert track.std[1] == pytest.approx(np.std([0.003, 0.004], ddof=1))
     assert np.isnan(track.std[3:]).all()  # one trial left: no spread to show
     assert resample_tracks([trial_with_track(np.array([]), np.array([]))], 0.1) is None
+    # The grid starts at the earliest logged error (the first estimate follows contact).
+    late = trial_with_track(np.array([0.1, 0.3]), np.array([0.001, 0.003]))
+    later = trial_with_track(np.array([0.2, 0.3]), np.array([0.002, 0.002]))
+    track = resample_tracks([late, later], dt=0.1)
+    np.testing.assert_allclose(track.t, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(track.count, [1, 2, 2])
 
 
 def test_fig6_has_one_line_per_filter_modality(results):

@@ -12,7 +12,7 @@ import pytest
 from analysis_fixtures import write_run, write_sweep
 from rich.console import Console
 
-from proxexp.analysis import NoResultsError, analyze, default_target
+from proxexp.analysis import AnalysisError, NoResultsError, analyze, default_target
 from proxexp.analysis.loading import load_results
 
 N = 4  # trials per modality
@@ -171,6 +171,7 @@ def test_nothing_usable_raises_naming_the_files(tmp_path):
     message = str(err.value)
     assert "trials.csv: missing column(s) goal_dist_mm" in message
     assert "nowhere: does not exist" in message
+    assert isinstance(err.value, AnalysisError)  # what the CLI turns into exit code 2
 
 
 def test_analyze_on_corrupted_sweep_reports_and_still_writes_everything(sweep):

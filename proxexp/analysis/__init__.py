@@ -15,6 +15,7 @@ from pathlib import Path
 import pandas as pd
 
 from proxexp.analysis.loading import (
+    AnalysisError,
     NoResultsError,
     Problem,
     Results,
@@ -27,6 +28,7 @@ from proxexp.analysis.stats import pairwise_tests, stats_markdown
 from proxexp.analysis.table import table1, table1_latex, table1_markdown
 
 __all__ = [
+    "AnalysisError",
     "AnalysisResult",
     "NoResultsError",
     "Problem",

@@ -105,7 +105,8 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
         ax.set_title(title, fontsize=10)
         ax.set_ylabel(f"{metric.label} [{metric.unit}]")
         if not present:
-            ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
+            why = "no successful trial" if metric.successful_only else "no values"
+            ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes)
             ax.set_xticks([])
             continue
         values = [metric_values(frame, metric, m) for m in present]
@@ -198,8 +199,11 @@ def resample_tracks(trials: list[Trial], dt: float) -> PoseErrorTrack | None:
     tracks = [(t, e) for t, e in tracks if len(t)]
     if not tracks:
         return None
+    # From the earliest logged error, not from 0: the first estimate after contact comes a
+    # tick later, and a grid point before every track would show zero trials running.
+    start = min(float(t[0]) for t, _ in tracks)
     end = max(float(t[-1]) for t, _ in tracks)
-    grid = np.arange(0.0, end + 0.5 * dt, dt)
+    grid = start + np.arange(0.0, end - start + 0.5 * dt, dt)
     stacked = np.full((len(tracks), len(grid)), np.nan)
     for k, (t, e) in enumerate(tracks):
         inside = (grid >= t[0] - 1e-9) & (grid <= t[-1] + 1e-9)

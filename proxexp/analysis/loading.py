@@ -32,7 +32,11 @@ EXCLUDED_STATUSES = ("aborted",)
 MODALITY_ORDER = ("fiducial", "proximity", "tactile")
 
 
-class NoResultsError(RuntimeError):
+class AnalysisError(RuntimeError):
+    """Analysis cannot go on; the message says which files and why (the CLI exits 2)."""
+
+
+class NoResultsError(AnalysisError):
     """Nothing usable was found under the paths given to analysis."""
 
 
