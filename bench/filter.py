@@ -4,11 +4,13 @@ The hand is at the preset contact pose for the task's nominal start and the obje
 few mm off it; each iteration moves the particles (motion noise on a predicted shift), weights
 them against noisy readings and resamples with roughening (forced every iteration, so the
 figure is the worst case; the filter itself resamples only when ESS < N/2). The same run
-times ``filterpy.monte_carlo.systematic_resample`` against our seeded resampler.
+times ``filterpy.monte_carlo.systematic_resample`` against our seeded resampler, and (unless
+``--accuracy-trials 0``) reports the static pose error on the PyBullet world's noisy readings.
 
 Ends with ``filter_hz=<value> paper_hz=18 ratio=<value/18>``.
 
-    /work/venv/bin/python bench/filter.py [--iterations 500] [--model line|cone]
+    /work/venv/bin/python bench/filter.py [--iterations 300] [--model line|cone]
+        [--accuracy-trials 10]
 """
 
 from __future__ import annotations
@@ -39,10 +41,53 @@ def median_seconds(fn, iterations: int, repeats: int = 5) -> float:
     return float(np.median(runs))
 
 
+def static_accuracy(hand, task, backend, q, nominal, seeds: int) -> None:
+    """Pose error after 1 s of the world's noisy cone readings, object held still.
+
+    The object sits at the nominal start plus a placement error (2 mm per axis); the filter
+    starts at the nominal start. Prints mean and max error over ``seeds`` trials for the
+    proximity filter with the line and the cone model and for the tactile filter.
+    """
+    from proxexp.sensing import ToFNoise
+    from proxexp.world.sim import SimWorld
+
+    radius = task.object_radius_mm * MM
+    half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
+    world = SimWorld(hand, task, backend, np.random.default_rng(0))
+    variants = [("proximity", None, "line"), ("proximity", None, "cone"), ("tactile", 18.0, "line")]
+    try:
+        for name, truncate_mm, model in variants:
+            errors = []
+            for seed in range(seeds):
+                rng = np.random.default_rng(seed)
+                truth = nominal + task.placement_sigma_mm * MM * rng.standard_normal(2)
+                world.set_state(q, truth)
+                clean = world.noise_free_ranges(backend.tof.model)
+                noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
+                truncate = None if truncate_mm is None else truncate_mm * MM
+                cfg = FilterConfig(expected_model=ToFModel(model))
+                pf = ParticleFilter(hand, cfg, radius, rng, truncate, half, rays)
+                pf.initialize(nominal)
+                for _ in range(int(hand.config.tof_rate_hz)):
+                    pf.predict(pf.particles)
+                    pf.update(noise.apply(clean), q)
+                errors.append(np.linalg.norm(pf.estimate() - truth) / MM)
+            print(
+                f"static_err_mm modality={name} filter_model={model} "
+                f"world_model={backend.tof.model.value} mean={np.mean(errors):.2f} "
+                f"max={np.max(errors):.2f} trials={seeds}"
+            )
+    finally:
+        world.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=300)
     parser.add_argument("--model", choices=[m.value for m in ToFModel], default="line")
+    parser.add_argument(
+        "--accuracy-trials", type=int, default=10, help="static accuracy trials (0: skip)"
+    )
     args = parser.parse_args()
 
     hand = HandDescription.from_config(HandConfig())
@@ -83,6 +128,8 @@ def main() -> None:
     t_ours = median_seconds(lambda: systematic_resample(w, res_rng), args.iterations * 4)
     t_filterpy = median_seconds(lambda: filterpy_systematic_resample(w), args.iterations * 4)
 
+    if args.accuracy_trials > 0:
+        static_accuracy(hand, task, SimBackendConfig(), q, nominal, args.accuracy_trials)
     hz = 1.0 / t_full
     print(f"model={args.model} particles={cfg.particles} beams={hand.n_sensors}")
     print(f"full_update_ms={t_full * 1e3:.3f} weights_ms={t_weights * 1e3:.3f}")
