@@ -143,6 +143,17 @@ def test_bad_config_yaml_is_named_and_modality_comes_from_trials_csv(sweep):
     assert counts(results)["tactile"] == N
 
 
+def test_missing_or_bad_run_json_is_named(sweep):
+    (sweep / "0_proximity" / "run.json").unlink()
+    (sweep / "1_tactile" / "run.json").write_text("{not json")
+    results = load_results([sweep])
+    assert any("commit" in m for m in reasons(results, sweep / "0_proximity" / "run.json"))
+    assert any("unreadable JSON" in m for m in reasons(results, sweep / "1_tactile" / "run.json"))
+    assert counts(results) == {"proximity": N, "tactile": N, "fiducial": N}
+    fiducial = next(r for r in results.runs if r.path.name == "2_fiducial")
+    assert fiducial.git_commit == "0" * 40
+
+
 def test_empty_and_in_flight_folders(sweep):
     empty = sweep / "3_proximity"
     (empty / "trials").mkdir(parents=True)
@@ -196,7 +207,10 @@ def test_analyze_on_corrupted_sweep_reports_and_still_writes_everything(sweep):
     table1_md = (out / "table1.md").read_text()
     assert re.search(rf"\| Proximity \| [^|]+ \| \d/{N - 1} \|", table1_md), table1_md
     assert re.search(rf"\| Tactile \| [^|]+ \| \d/{N} \|", table1_md), table1_md
-    assert f"`{sweep / '0_proximity'}` (proximity: {N - 1})" in report
+    assert (
+        f"`{sweep / '0_proximity'}` (proximity: {N - 1}; backend sim; commit {'0' * 40}" in report
+    )
+    assert "| Proximity | ours (sim) |" in report
 
 
 def test_several_paths_write_to_their_common_parent(tmp_path, pristine):

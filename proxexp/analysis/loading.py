@@ -72,6 +72,7 @@ class Trial:
         avg_pose_err: mean estimate error from first contact to the end [m]; NaN without a
             filter.
         avg_pose_err_fid: the same against the fiducial tracker's reading [m].
+        backend: ``sim`` or ``real`` ("" if not recorded).
         trial_dir: ``trials/trial_NNNN`` or None when the folder is missing.
         pose_err_t: ``(S,)`` time since first contact of each logged pose error [s], or None.
         pose_err: ``(S,)`` pose error at those times [m], or None.
@@ -87,6 +88,7 @@ class Trial:
     exec_time: float
     avg_pose_err: float
     avg_pose_err_fid: float
+    backend: str = ""
     trial_dir: Path | None = None
     pose_err_t: np.ndarray | None = None
     pose_err: np.ndarray | None = None
@@ -98,11 +100,16 @@ class Trial:
 
 @dataclass
 class Run:
-    """One run folder: its config (None when unreadable) and its usable trials."""
+    """One run folder: its config (None when unreadable), ``run.json`` and usable trials."""
 
     path: Path
     config: DictConfig | None
     trials: list[Trial] = field(default_factory=list)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def git_commit(self) -> str:
+        return str(self.info.get("git_commit", "unknown"))
 
 
 @dataclass
@@ -296,7 +303,7 @@ def load_run(run_dir: Path, problems: list[Problem]) -> Run:
             row["_source"] = str(summary)
             rows[number] = row
 
-    run = Run(path=run_dir, config=cfg)
+    run = Run(path=run_dir, config=cfg, info=_read_run_info(run_dir / "run.json", problems))
     for number in sorted(rows):
         source = Path(rows[number].get("_source", table))
         trial = _parse_trial(rows[number], run_dir, fallback_modality, source, problems)
@@ -320,6 +327,22 @@ def load_run(run_dir: Path, problems: list[Problem]) -> Run:
             _attach_pose_track(trial, problems)
         run.trials.append(trial)
     return run
+
+
+def _read_run_info(path: Path, problems: list[Problem]) -> dict[str, Any]:
+    """``run.json`` (git commit, version, start time, overrides); {} when missing or bad."""
+    if not path.is_file():
+        problems.append(Problem(path, "missing; the run's commit and overrides are unknown"))
+        return {}
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        problems.append(Problem(path, f"unreadable JSON ({type(err).__name__}: {err})"))
+        return {}
+    if not isinstance(info, dict):
+        problems.append(Problem(path, "is not a JSON object"))
+        return {}
+    return info
 
 
 def _trial_folders(trials_dir: Path, problems: list[Problem]) -> dict[int, Path]:
@@ -467,6 +490,7 @@ def _parse_trial(
         seed=seed,
         modality=modality,
         status=(row.get("status") or "ok").strip(),
+        backend=(row.get("backend") or "").strip(),
         success=success,
         goal_dist=goal_dist,
         exec_time=exec_time,

@@ -21,6 +21,11 @@ def _rel(path: Path, start: Path) -> str:
         return Path(path).as_posix()
 
 
+def _source_label(results: Results) -> str:
+    backends = sorted({t.backend for t in results.trials if t.backend})
+    return f"ours ({'/'.join(backends)})" if backends else "ours"
+
+
 def report_markdown(
     results: Results,
     table: pd.DataFrame,
@@ -55,7 +60,7 @@ def report_markdown(
         table1_markdown(table),
         "### Beside the paper (real robot, Table I)",
         "",
-        comparison_markdown(table),
+        comparison_markdown(table, _source_label(results)),
         "## Statistics",
         "",
         "Also in [stats.csv](stats.csv) and [stats.md](stats.md).",
@@ -81,13 +86,22 @@ def report_markdown(
     else:
         lines.append("None: every file found was whole.")
     lines += ["", "## Folders analysed", ""]
-    used = {run.path for run in results.runs}
+    runs = {run.path: run for run in results.runs}
     for folder in results.scanned:
-        counts = {}
-        for run in results.runs:
-            if run.path == folder:
-                for t in run.trials:
-                    counts[t.modality] = counts.get(t.modality, 0) + 1
-        detail = ", ".join(f"{k}: {v}" for k, v in counts.items()) if folder in used else "unusable"
+        run = runs.get(folder)
+        if run is None:
+            lines.append(f"- `{folder}` (unusable)")
+            continue
+        counts: dict[str, int] = {}
+        for t in run.trials:
+            counts[t.modality] = counts.get(t.modality, 0) + 1
+        detail = ", ".join(f"{k}: {v}" for k, v in counts.items())
+        backends = sorted({t.backend for t in run.trials if t.backend})
+        if backends:
+            detail += f"; backend {'/'.join(backends)}"
+        detail += f"; commit {run.git_commit}"
+        overrides = run.info.get("overrides")
+        if overrides:
+            detail += "; overrides `" + " ".join(str(o) for o in overrides) + "`"
         lines.append(f"- `{folder}` ({detail})")
     return "\n".join(lines) + "\n"

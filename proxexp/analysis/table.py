@@ -141,8 +141,13 @@ def table1_latex(table: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def comparison_markdown(table: pd.DataFrame) -> str:
-    """Our Table I beside the paper's, row by row (the paper's only for its modalities)."""
+def comparison_markdown(table: pd.DataFrame, source: str = "ours") -> str:
+    """Our Table I beside the paper's, row by row (the paper's only for its modalities).
+
+    Args:
+        table: :func:`table1`.
+        source: how our rows are labelled (for instance ``ours (sim)``).
+    """
     lines = [
         "| Modality | source | Avg. Pose Err. (mm) | Success | Goal Dist (mm) | Exec. Time (s) |",
         "|---|---|---|---|---|---|",
@@ -151,7 +156,7 @@ def comparison_markdown(table: pd.DataFrame) -> str:
     for modality in dict.fromkeys([*PAPER_TABLE1, *ours]):
         if modality in ours:
             cells = _display_cells(ours[modality])
-            lines.append(f"| {cells[0]} | ours | " + " | ".join(cells[1:]) + " |")
+            lines.append(f"| {cells[0]} | {source} | " + " | ".join(cells[1:]) + " |")
         paper = PAPER_TABLE1.get(modality)
         if paper is not None:
             pose = format_mean_std(*paper.pose_err_mm) if paper.pose_err_mm else DASH
