@@ -6,6 +6,7 @@ import pytest
 from proxexp.config import HandConfig, SimBackendConfig, TaskConfig
 from proxexp.control.approach import JointPositionApproach
 from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose
 from proxexp.world.base import Action, Observation
 from proxexp.world.sim import SimWorld
 
@@ -72,7 +73,7 @@ def test_approach_reaches_the_target_pose_in_the_world(hand, target_deg):
     world.set_state(np.zeros(6), FAR)
     obs = world.step(Action(np.zeros(2), np.ones(6, dtype=bool)))
     target = np.radians(target_deg)
-    ap = JointPositionApproach(hand, target)
+    ap = JointPositionApproach(hand, target, close_max_rad=0.0)  # nothing to close onto
     while not ap.done(obs) and obs.t < 10.0:
         obs = world.step(ap.action(obs))
     assert ap.done(obs)
@@ -82,3 +83,45 @@ def test_approach_reaches_the_target_pose_in_the_world(hand, target_deg):
     world.close()
     err = np.degrees(np.abs(obs.true_joint_angles - target))
     assert err.max() < 2.0, err
+
+
+def test_guarded_close_stops_at_contact_and_gives_up_after_its_range(hand):
+    target = np.radians([20, 10, 5, 15, 0, 30])
+    ap = JointPositionApproach(hand, target, settle_samples=1, close_max_rad=np.radians(6.0))
+    q = target.copy()
+    obs = fake_obs(0.0, q)
+    ap.action(obs)  # joint 0 of each finger settles
+    for k in range(1, 3):
+        ap.action(fake_obs(k / 30, q))
+    assert ap.stage.tolist() == [3, 3]
+    # closing: the last joint the preset pose moves is free (left j2, right j2)
+    a = ap.action(fake_obs(3 / 30, q))
+    assert a.brakes.tolist() == [True, True, False, True, True, False]
+    touching = Observation(**{**fake_obs(4 / 30, q).__dict__, "contacts": np.array([True, False])})
+    ap.action(touching)
+    assert ap.stage.tolist() == [4, 3]
+    assert ap.active_target(1) > target[5]
+    for k in range(5, 40):  # 6 deg at 10 deg/s: gives up within a second
+        ap.action(fake_obs(k / 30, q))
+    assert ap.done()
+    assert ap.active_target is not None
+
+
+def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand):
+    task = TaskConfig()
+    start = np.asarray(task.start_mm) * 1e-3
+    radius = task.object_radius_mm * 1e-3
+    target = contact_pose(hand, start, radius)
+    touched = []
+    for offset in ([0.0, 0.0], [-0.003, -0.003], [0.003, -0.003]):
+        world = SimWorld(hand, task, SimBackendConfig(), np.random.default_rng(0))
+        obs = world.reset()
+        world.set_state(np.zeros(6), start + np.asarray(offset))
+        ap = JointPositionApproach(hand, target)
+        while not ap.done(obs) and not obs.contacts.all() and obs.t < task.approach_timeout_s:
+            obs = world.step(ap.action(obs))
+        touched.append(obs.contacts.all())
+        # the object was touched, not shoved away
+        assert np.linalg.norm(obs.true_xy - start - offset) < 0.005
+        world.close()
+    assert all(touched), touched

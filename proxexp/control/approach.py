@@ -10,6 +10,11 @@ The motor command is a feedforward from the shared tendon/spring model (the tend
 that balances the joint's spring at the target, with the braked joints at their encoder
 readings) plus an integral term on the encoder error, which absorbs what the model misses
 (friction, contact, the brakes' creep).
+
+The preset pose touches the object at its *nominal* start; the actual start differs by the
+placement error, so a finger can arrive short of the object. A guarded close follows: a
+finger not yet touching keeps flexing its last-moved joint slowly until it touches or has
+closed ``close_max_rad`` further.
 """
 
 from __future__ import annotations
@@ -19,9 +24,12 @@ import numpy as np
 from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
 from proxexp.world.base import Action, Observation
 
+CLOSING = JOINTS_PER_FINGER  # stage of a finger in its guarded close
+DONE = JOINTS_PER_FINGER + 1
+
 
 class JointPositionApproach:
-    """Bring the joints to ``target_q`` one joint per finger at a time.
+    """Bring the joints to ``target_q`` one joint per finger at a time, then close to contact.
 
     Args:
         hand: the hand description (tendon, spring and motor constants).
@@ -33,9 +41,13 @@ class JointPositionApproach:
         still_rad_s: the integral only accumulates while the active joint moves slower than
             this: while it is still travelling the error says nothing about the model's bias,
             and integrating it would overshoot (integrator wind-up).
+        close_speed_rad_s: how fast the guarded close moves the joint's target.
+        close_max_rad: how far past its target the guarded close may go; 0 disables it.
 
     Attributes:
-        stage: ``(2,)`` per finger the joint (0-2) being moved, 3 when the finger is done.
+        stage: ``(2,)`` per finger the joint (0-2) being moved, 3 while closing to contact,
+            4 when the finger is done. The guarded close uses the most distal joint the
+            preset pose moves that is not at its upper limit.
     """
 
     def __init__(
@@ -46,6 +58,8 @@ class JointPositionApproach:
         settle_samples: int = 3,
         integral_time_s: float = 0.5,
         still_rad_s: float = np.radians(5.0),
+        close_speed_rad_s: float = np.radians(10.0),
+        close_max_rad: float = np.radians(15.0),
     ) -> None:
         self.hand = hand
         self.target_q = hand.clip_joints(np.asarray(target_q, dtype=float).reshape(N_JOINTS))
@@ -53,23 +67,61 @@ class JointPositionApproach:
         self.settle_samples = int(settle_samples)
         self.integral_time = float(integral_time_s)
         self.still = float(still_rad_s)
+        self.close_speed = float(close_speed_rad_s)
+        self.close_max = float(close_max_rad)
         cfg = hand.config
         self._k_tendon = cfg.tendon_stiffness_n_per_m
         self._preload = cfg.spring_preload_nm
         self._motor_lo, self._motor_hi = cfg.motor_min_rad, cfg.motor_max_rad
         self.stage = np.zeros(N_FINGERS, dtype=int)
+        self._close_joint = np.array(
+            [
+                self._pick_close_joint(
+                    self.target_q[f * JOINTS_PER_FINGER : (f + 1) * JOINTS_PER_FINGER]
+                )
+                for f in range(N_FINGERS)
+            ]
+        )
+        self._closed = np.zeros(N_FINGERS)
         self._settled = np.zeros(N_FINGERS, dtype=int)
         self._integral = np.zeros(N_FINGERS)
         self._last_t: float | None = None
         self._last_q: np.ndarray | None = None
         self._command = np.zeros(N_FINGERS)
 
+    def _pick_close_joint(self, targets: np.ndarray) -> int:
+        """The joint (0-2) a finger closes with: the most distal one its preset pose moves
+        that still has room to flex (else the most distal with room); -1 if none has."""
+        room = targets < self.hand.joint_max - np.radians(1.0)
+        moving = room & (targets > self.hand.joint_min)
+        for pick in (moving, room):
+            if pick.any():
+                return int(np.flatnonzero(pick)[-1])
+        return -1
+
+    def active_joint(self, finger: int) -> int | None:
+        """Index (0-2) within ``finger`` of the joint being moved, None when it is done."""
+        if self.stage[finger] < JOINTS_PER_FINGER:
+            return int(self.stage[finger])
+        if self.stage[finger] == CLOSING:
+            return int(self._close_joint[finger])
+        return None
+
+    def active_target(self, finger: int) -> float:
+        """Target [rad] of ``finger``'s active joint (grows during the guarded close)."""
+        k = self.active_joint(finger)
+        target = self.target_q[finger * JOINTS_PER_FINGER + k]
+        if self.stage[finger] == CLOSING:
+            target = min(target + self._closed[finger], self.hand.joint_max)
+        return float(target)
+
     def brakes(self) -> np.ndarray:
         """``(6,)`` brake states for the current stages: only each finger's active joint free."""
         brakes = np.ones(N_JOINTS, dtype=bool)
         for f in range(N_FINGERS):
-            if self.stage[f] < JOINTS_PER_FINGER:
-                brakes[f * JOINTS_PER_FINGER + self.stage[f]] = False
+            k = self.active_joint(f)
+            if k is not None:
+                brakes[f * JOINTS_PER_FINGER + k] = False
         return brakes
 
     def feedforward(self, finger: int, q: np.ndarray) -> float:
@@ -80,10 +132,10 @@ class JointPositionApproach:
             q: ``(6,)`` encoder readings [rad]; the braked joints are taken as they read.
         """
         hand = self.hand
-        k = int(self.stage[finger])
+        k = self.active_joint(finger)
         sl = slice(finger * JOINTS_PER_FINGER, (finger + 1) * JOINTS_PER_FINGER)
         q_f = np.array(q[sl], dtype=float)
-        q_t = self.target_q[sl][k]
+        q_t = self.active_target(finger)
         q_f[k] = q_t
         arm = hand.tendon_moment_arms[k]
         if q_t <= hand.joint_min:
@@ -97,35 +149,51 @@ class JointPositionApproach:
     def _gain(self, finger: int) -> float:
         """Motor radians per joint radian of the active joint at equilibrium."""
         hand = self.hand
-        k = int(self.stage[finger])
+        k = self.active_joint(finger)
         arm = hand.tendon_moment_arms[k]
         stiff = hand.spring_stiffness[k] + arm**2 * self._k_tendon
         return float(stiff / (arm * self._k_tendon * hand.motor_pulley_radius))
 
+    def _advance(self, finger: int) -> None:
+        self.stage[finger] += 1
+        no_room = self._close_joint[finger] < 0
+        if self.stage[finger] == CLOSING and (self.close_max <= 0.0 or no_room):
+            self.stage[finger] = DONE
+        self._settled[finger] = 0
+        self._integral[finger] = 0.0
+
     def action(self, obs: Observation) -> Action:
-        """The next command, from the newest observation's encoder readings."""
+        """The next command, from the newest observation's encoders and contact flags."""
         q = np.asarray(obs.joint_angles, dtype=float)
         dt = 0.0 if self._last_t is None else max(obs.t - self._last_t, 0.0)
         qdot = np.zeros(N_JOINTS) if dt == 0.0 else (q - self._last_q) / dt
         self._last_t, self._last_q = obs.t, q.copy()
         for f in range(N_FINGERS):
-            if self.stage[f] >= JOINTS_PER_FINGER:
-                continue
-            j = f * JOINTS_PER_FINGER + self.stage[f]
-            error = self.target_q[j] - q[j]
-            self._settled[f] = self._settled[f] + 1 if abs(error) <= self.tol else 0
-            if self._settled[f] >= self.settle_samples:
-                self.stage[f] += 1
-                self._settled[f] = 0
-                self._integral[f] = 0.0
-                if self.stage[f] >= JOINTS_PER_FINGER:
-                    continue  # hold the last command: the brakes now carry the pose
-            elif abs(qdot[j]) < self.still:
+            if self.stage[f] == CLOSING:
+                touching = bool(np.asarray(obs.contacts)[f])
+                if touching or self._closed[f] >= self.close_max:
+                    self._advance(f)
+                else:
+                    self._closed[f] = min(self._closed[f] + self.close_speed * dt, self.close_max)
+            if self.stage[f] == DONE:
+                continue  # hold the last command: the brakes now carry the pose
+            j = f * JOINTS_PER_FINGER + self.active_joint(f)
+            error = self.active_target(f) - q[j]
+            if self.stage[f] < JOINTS_PER_FINGER:
+                self._settled[f] = self._settled[f] + 1 if abs(error) <= self.tol else 0
+                if self._settled[f] >= self.settle_samples:
+                    self._advance(f)
+                    if self.stage[f] == DONE:
+                        continue
+                    j = f * JOINTS_PER_FINGER + self.active_joint(f)
+                    error = self.active_target(f) - q[j]
+            if abs(qdot[j]) < self.still:
                 self._integral[f] += self._gain(f) * error * dt / self.integral_time
             self._command[f] = self.feedforward(f, q) + self._integral[f]
         command = np.clip(self._command, self._motor_lo, self._motor_hi)
         return Action(motor_targets=command.copy(), brakes=self.brakes())
 
     def done(self, obs: Observation | None = None) -> bool:
-        """True once every joint of both fingers has been brought to target and braked."""
-        return bool(np.all(self.stage >= JOINTS_PER_FINGER))
+        """True once both fingers have reached their targets and closed to contact (or given
+        up closing after ``close_max_rad``)."""
+        return bool(np.all(self.stage == DONE))
