@@ -358,3 +358,8 @@ def test_two_worlds_in_one_process_are_independent(hand):
     a.close()
     assert b.step(Action(np.zeros(2), ALL_BRAKED)).t > 0
     b.close()
+
+
+def test_too_many_cone_rays_for_one_ray_batch_is_refused(hand):
+    with pytest.raises(ValueError, match="cone_rays"):
+        SimWorld(hand, TaskConfig(), quiet_backend(cone_rays=5000), np.random.default_rng(0))

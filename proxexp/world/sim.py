@@ -46,6 +46,8 @@ GROUP_ALL = 0xFFFF
 # manifold fills to its 4 points; each point gets a quarter so the contact as a whole has the
 # configured stiffness (tests/test_world_sim.py measures it).
 FINGERTIP_MANIFOLD_POINTS = 4
+# rayTestBatch silently returns nothing for more rays than this in one call.
+MAX_RAYS_PER_BATCH = 16383
 
 
 def _origin(xyz, rpy=(0.0, 0.0, 0.0)) -> str:
@@ -163,6 +165,12 @@ class SimWorld:
             self._rng_encoders,
         )
         self.fiducial = FiducialTracker(backend.fiducial, self._rng_fiducial)
+        rays_per_call = (hand.n_sensors // N_FINGERS) * max(1, backend.tof.cone_rays)
+        if rays_per_call > MAX_RAYS_PER_BATCH:
+            raise ValueError(
+                f"backend.tof.cone_rays={backend.tof.cone_rays} casts {rays_per_call} rays per "
+                f"rayTestBatch call; PyBullet returns nothing above {MAX_RAYS_PER_BATCH}"
+            )
 
         cfg = hand.config
         self._dt = float(backend.timestep_s)
@@ -465,7 +473,8 @@ class SimWorld:
         fractions = np.ones(ray_from.shape[0])
         finger = hand.sensor_finger()
         for f in range(N_FINGERS):
-            # A module sits inside its own fingertip's PDMS: its rays skip that disc only.
+            # A module sits inside its own fingertip's PDMS: its rays skip that disc only
+            # (Bullet also ignores a convex shape a ray starts in; the mask does not rely on it).
             mask = GROUP_ALL & ~GROUP_TIP[f]
             rows = np.repeat(finger == f, n_rays)
             hits = p.rayTestBatch(
