@@ -45,9 +45,11 @@ class HandConfig:
     name: str = "paper"
     # Geometry (ours; chosen so the paper's task is feasible, see tests/test_hand.py).
     base_half_spacing_mm: float = 100.0
-    link_lengths_mm: list[float] = field(default_factory=lambda: [70.0, 50.0, 30.0])
+    link_lengths_mm: list[float] = field(default_factory=lambda: [60.0, 30.0, 30.0])
     link_radius_mm: float = 8.0
-    palm_thickness_mm: float = 20.0  # the palm's surface lies on the line y = 0
+    palm_thickness_mm: float = 20.0
+    # The finger bases stand on knuckles this far above the palm's surface (y = -palm_gap).
+    palm_gap_mm: float = 0.0
     hand_height_mm: float = 40.0  # height of the hand's plane above the support
     # Fingertip sensors (paper): 4 modules on a 15 mm arc at 25 deg, PDMS 15 mm beyond them.
     sensors_per_finger: int = 4

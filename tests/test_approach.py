@@ -113,7 +113,8 @@ def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand
     radius = task.object_radius_mm * 1e-3
     target = contact_pose(hand, start, radius)
     touched = []
-    for offset in ([0.0, 0.0], [-0.003, -0.003], [0.003, -0.003]):
+    # one placement sigma (2 mm) off nominal in the directions that matter most
+    for offset in ([0.0, 0.0], [-0.002, -0.002], [0.002, -0.002], [-0.002, 0.002]):
         world = SimWorld(hand, task, SimBackendConfig(), np.random.default_rng(0))
         obs = world.reset()
         world.set_state(np.zeros(6), start + np.asarray(offset))

@@ -15,16 +15,20 @@ def hand() -> HandDescription:
 
 def test_zero_pose_points_straight_along_y(hand):
     points = hand.joint_points(np.zeros(6))
-    np.testing.assert_allclose(points[0, :, 0], -0.1)
-    np.testing.assert_allclose(points[1, :, 0], 0.1)
-    np.testing.assert_allclose(points[0, :, 1], [0.0, 0.07, 0.12, 0.15])
+    b = hand.config.base_half_spacing_mm * 1e-3
+    lengths = np.asarray(hand.config.link_lengths_mm) * 1e-3
+    np.testing.assert_allclose(points[0, :, 0], -b)
+    np.testing.assert_allclose(points[1, :, 0], b)
+    np.testing.assert_allclose(points[0, :, 1], np.concatenate([[0.0], np.cumsum(lengths)]))
 
 
 def test_first_joint_at_90_deg_points_left_finger_at_the_midline(hand):
     q = np.radians([90, 0, 0, 0, 0, 0])
     tip = hand.fingertip_centers(q)
-    np.testing.assert_allclose(tip[0], [-0.1 + 0.15, 0.0], atol=1e-12)
-    np.testing.assert_allclose(tip[1], [0.1, 0.15], atol=1e-12)
+    b = hand.config.base_half_spacing_mm * 1e-3
+    length = sum(hand.config.link_lengths_mm) * 1e-3
+    np.testing.assert_allclose(tip[0], [-b + length, 0.0], atol=1e-12)
+    np.testing.assert_allclose(tip[1], [b, length], atol=1e-12)
 
 
 def test_fingers_mirror_each_other(hand):
@@ -33,10 +37,14 @@ def test_fingers_mirror_each_other(hand):
     np.testing.assert_allclose(tip[0], tip[1] * [-1, 1], atol=1e-12)
 
 
-def test_known_bent_pose(hand):
-    # j1 at 90 deg turns link 2 and 3 toward +x for the left finger.
+def test_known_bent_pose():
+    # On a hand of links 70/50/30 mm, j1 at 90 deg turns links 2 and 3 toward +x (left finger)
+    # and j2 at 90 deg more turns link 3 down (-y).
+    hand = HandDescription.from_config(HandConfig(link_lengths_mm=[70.0, 50.0, 30.0]))
     q = np.radians([0, 90, 0, 0, 0, 0])
     np.testing.assert_allclose(hand.fingertip_centers(q)[0], [-0.1 + 0.08, 0.07], atol=1e-12)
+    q = np.radians([0, 90, 90, 0, 0, 0])
+    np.testing.assert_allclose(hand.fingertip_centers(q)[0], [-0.1 + 0.05, 0.04], atol=1e-12)
 
 
 def test_sensors_on_15mm_arc_at_25_deg_pointing_outward(hand):

@@ -1,8 +1,8 @@
 """The one description of the hand that the world, the dynamics model and the filter read.
 
 Everything here is in SI units (metres, radians) in the hand's planar frame: x across the
-hand (left negative), y from the palm along the fingers; the palm's surface is the line
-y = 0 and the finger bases sit on it at x = ±base_half_spacing.
+hand (left negative), y from the palm along the fingers; the finger bases sit on the line
+y = 0 at x = ±base_half_spacing, and the palm's surface is the line y = palm_surface_y.
 
 Joint order everywhere is ``[left j0, left j1, left j2, right j0, right j1, right j2]``;
 sensor order is ``[left s0..s3, right s0..s3]``. All kinematics are vectorised over any
@@ -57,7 +57,8 @@ class HandDescription:
         sensor_angles: ``(4,)`` angle of each module's normal from the distal link's axis,
             measured toward flexion [rad].
         joint_min, joint_max: joint limits [rad].
-        palm_thickness: the palm is a slab ``-palm_thickness <= y <= 0`` between the bases [m].
+        palm_thickness: thickness of the palm [m].
+        palm_surface_y: the palm's upper surface, ``-palm_gap`` below the bases' line [m].
     """
 
     config: HandConfig
@@ -71,6 +72,7 @@ class HandDescription:
     joint_min: float
     joint_max: float
     palm_thickness: float
+    palm_surface_y: float
     hand_height: float
     tof_max_range: float
     tof_min_range: float
@@ -97,6 +99,7 @@ class HandDescription:
             joint_min=np.radians(cfg.joint_min_deg),
             joint_max=np.radians(cfg.joint_max_deg),
             palm_thickness=cfg.palm_thickness_mm * MM,
+            palm_surface_y=-cfg.palm_gap_mm * MM,
             hand_height=cfg.hand_height_mm * MM,
             tof_max_range=cfg.tof_max_range_mm * MM,
             tof_min_range=cfg.tof_min_range_mm * MM,
@@ -164,7 +167,8 @@ class HandDescription:
     def capsules(self, q: np.ndarray) -> Capsules:
         """The hand's solid shapes in pose ``q``: 3 links and a fingertip per finger, the palm.
 
-        The palm is a capsule whose upper surface is the line y = 0 between the bases.
+        The palm is a capsule whose upper surface is the line y = palm_surface_y between the
+        bases.
         """
         pts = self.joint_points(q)  # (..., 2, 4, 2)
         batch = pts.shape[:-3]
@@ -172,8 +176,9 @@ class HandDescription:
         ends = [pts[..., f, k + 1, :] for f in range(N_FINGERS) for k in range(3)]
         tips = [pts[..., f, 3, :] for f in range(N_FINGERS)]
         r_palm = self.palm_thickness / 2
-        palm_a = np.broadcast_to(self.base_xy[0] + [0.0, -r_palm], (*batch, 2))
-        palm_b = np.broadcast_to(self.base_xy[1] + [0.0, -r_palm], (*batch, 2))
+        palm_y = self.palm_surface_y - r_palm
+        palm_a = np.broadcast_to(self.base_xy[0] + [0.0, palm_y], (*batch, 2))
+        palm_b = np.broadcast_to(self.base_xy[1] + [0.0, palm_y], (*batch, 2))
         start = np.stack(starts + tips + [palm_a], axis=-2)
         end = np.stack(ends + tips + [palm_b], axis=-2)
         radius = np.array([self.link_radius] * 6 + [self.fingertip_radius] * 2 + [r_palm])

@@ -53,7 +53,7 @@ def finger_contacts(
     penetration: float = 1e-3,
     tolerance: float = 0.75e-3,
     step_deg: float = 2.0,
-    approach_margin: float = 4e-3,
+    approach_margin: float = 2e-3,
 ) -> FingerContacts:
     """All grid configurations of ``finger`` that touch the object with no link inside it.
 
@@ -90,9 +90,12 @@ def finger_contacts(
     mean_dir = directions[:, sensors].mean(axis=1)
     mean_dir /= np.linalg.norm(mean_dir, axis=-1, keepdims=True)
     facing = np.sum(mean_dir * (-offset / np.maximum(dist[:, None], 1e-12)), axis=-1)
-    # Nothing of the finger may dip into the palm, whose surface is the line y = 0.
+    # Nothing of the finger may dip into the palm.
     points = hand.joint_points(q)[:, finger]
-    above_palm = (points[:, 1:, 1].min(axis=-1) >= 0.0) & (tip[:, 1] >= hand.fingertip_radius)
+    floor = hand.palm_surface_y
+    above_palm = (points[:, 1:, 1].min(axis=-1) >= floor + hand.link_radius) & (
+        tip[:, 1] >= floor + hand.fingertip_radius
+    )
     keep = touching & (clearance >= 0.0) & above_palm
     keep[keep] = (
         approach_clearance(hand, finger, grid[keep], center, object_radius) >= approach_margin
