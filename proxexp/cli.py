@@ -17,6 +17,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from proxexp.config import register_configs
+from proxexp.viz.show import show_command
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
 PRECHECK_MAX_JOBS = 256
@@ -186,14 +187,11 @@ def analyze(
         raise typer.Exit(code=2) from None
 
 
+app.command("show")(show_command)
+
+
 def main() -> None:
     """Console-script entry point."""
-    try:
-        from proxexp.viz.show import show_command
-    except ImportError:
-        show_command = None
-    if show_command is not None and "show" not in {c.name for c in app.registered_commands}:
-        app.command("show")(show_command)
     app()
 
 
