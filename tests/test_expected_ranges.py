@@ -111,16 +111,31 @@ def test_beam_sees_other_fingertip_disc(hand):
 
 
 def test_beam_sees_palm(hand):
-    # A curled right finger with its modules facing the palm: the first return is the palm's
-    # surface y = 0 at -o_y / d_y along the beam.
-    q = np.radians([0.0, 12.0, 90.0, 14.0, 88.0, 54.0])
-    origins, dirs = hand.sensor_poses(q)
-    j = 4
-    assert dirs[j, 1] < 0
-    t = -origins[j, 1] / dirs[j, 1]
-    hit_x = origins[j, 0] + t * dirs[j, 0]
-    assert abs(hit_x) < hand.base_xy[1, 0]
-    assert robot_ranges(hand, q)[j, 0] == pytest.approx(t, abs=1e-9)
+    # Curl the right finger until a module faces the palm with nothing else nearer (checked by
+    # the marched reference): the first return is the palm's flat top at -(o_y - top) / d_y.
+    caps0 = hand.capsules(np.zeros(6))
+    palm = int(np.flatnonzero(caps0.finger == -1)[0])
+    top = caps0.start[palm, 1] + caps0.radius[palm]
+    found = 0
+    for q1 in np.radians(np.arange(0.0, 91.0, 10.0)):
+        for q2 in np.radians(np.arange(0.0, 91.0, 10.0)):
+            q = np.array([0.0, 0.0, 0.0, 0.0, q1, q2])
+            origins, dirs = hand.sensor_poses(q)
+            for j in range(4, 8):
+                if dirs[j, 1] > -0.3:
+                    continue
+                t = (top - origins[j, 1]) / dirs[j, 1]
+                hit_x = origins[j, 0] + t * dirs[j, 0]
+                if not (abs(hit_x) < hand.base_xy[1, 0] and 0.02 < t < hand.tof_max_range):
+                    continue
+                ref = _marched_range(hand, q, origins[j], dirs[j], np.array([5.0, 5.0]))
+                if abs(ref - t) > 1e-4:
+                    continue  # something else is nearer on this beam
+                assert robot_ranges(hand, q)[j, 0] == pytest.approx(t, abs=1e-9)
+                found += 1
+                if found == 3:
+                    return
+    pytest.fail(f"only {found} palm-facing beams found")
 
 
 def test_robot_hits_do_not_depend_on_hypothesis_and_nearer_wins(hand):
@@ -191,3 +206,11 @@ def test_shapes_and_reuse(hand):
     np.testing.assert_array_equal(z, expected_ranges(hand, q, centers, R))
     assert np.all((z >= hand.tof_min_range) & (z <= hand.tof_max_range))
     assert expected_ranges(hand, q, centers[0], R).shape == (1, 8)
+
+
+def test_zero_width_cone_equals_line(hand):
+    q = np.radians([0.0, 20.0, 60.0, 0.0, 20.0, 60.0])
+    centers = np.random.default_rng(4).normal([0.0, 0.07], 0.02, (200, 2))
+    np.testing.assert_allclose(
+        expected_ranges(hand, q, centers, R, "cone", 0.0, 5), expected_ranges(hand, q, centers, R)
+    )

@@ -233,8 +233,9 @@ class ExpectedRanges:
         centre_dirs = beam_rays(hand, q, np.zeros(1))[1][:, 0, :]
         self._beam_dir = centre_dirs  # (8, 2)
         self._beam_normal = np.stack([-centre_dirs[:, 1], centre_dirs[:, 0]], axis=-1)
-        self._offsets = offsets
-        self._cos_off, self._sin_off = np.cos(offsets), np.sin(offsets)
+        # A fan of zero width is one ray (and would divide by a zero spacing below).
+        self._offsets = offsets if np.ptp(offsets) > 0.0 else offsets[:1]
+        self._cos_off, self._sin_off = np.cos(self._offsets), np.sin(self._offsets)
         self._robot_beam = self.robot.min(axis=1)  # (8,)
 
     def __call__(self, object_xy: np.ndarray) -> np.ndarray:
@@ -252,11 +253,12 @@ class ExpectedRanges:
         o_across = np.sum(self._beam_origin * self._beam_normal, axis=-1)
         along = c @ self._beam_dir.T - o_along  # (P, 8)
         across = c @ self._beam_normal.T - o_across
-        if self.n_rays > 1:
+        if len(self._offsets) > 1:
             # The fan's ray nearest in angle to the centre (evenly spaced, clipped to the fan).
             angle = np.arctan2(across, along)
             lo, step = self._offsets[0], self._offsets[1] - self._offsets[0]
-            k = np.clip(np.rint((angle - lo) / step), 0, self.n_rays - 1).astype(np.intp)
+            last = len(self._offsets) - 1
+            k = np.clip(np.rint((angle - lo) / step), 0, last).astype(np.intp)
             cos_k, sin_k = self._cos_off[k], self._sin_off[k]
             along, across = along * cos_k + across * sin_k, across * cos_k - along * sin_k
         elif self._offsets[0] != 0.0:
