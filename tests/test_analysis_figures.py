@@ -41,7 +41,7 @@ def test_fig5_has_three_panels_with_one_bar_per_modality_with_values(results):
     assert len(fig.axes) == 3
     assert [p.metric.label for p in panels] == ["Avg. pose error", "Goal dist", "Exec. time"]
     pose, goal, exec_time = panels
-    assert pose.modalities == ["proximity", "tactile"]  # fiducial has no estimate
+    assert pose.groups == ["proximity", "tactile"]  # fiducial has no estimate
     assert len(pose.bars.patches) == 2
     assert len(goal.bars.patches) == 3
     frame = results.frame()
@@ -54,7 +54,7 @@ def test_fig5_has_three_panels_with_one_bar_per_modality_with_values(results):
     # One bracket per pair (3 pairs: all drawn), labelled with the test's stars.
     expected = stats[stats.metric == "Goal dist"]
     assert sorted(goal.brackets) == sorted(
-        zip(expected.modality_1, expected.modality_2, expected.stars, strict=True)
+        zip(expected.group_1, expected.group_2, expected.stars, strict=True)
     )
     assert len(pose.brackets) == 1
     texts = {t.get_text() for t in goal.ax.texts}

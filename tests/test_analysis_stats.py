@@ -92,19 +92,19 @@ def test_pairwise_tests_cover_every_pair_with_values(sweep_results):
     stats = pairwise_tests(sweep_results)
     pose = stats[stats["metric"] == "Avg. pose error"]
     # The fiducial modality has no pose error: only proximity vs tactile is tested.
-    assert list(zip(pose.modality_1, pose.modality_2, strict=True)) == [("proximity", "tactile")]
+    assert list(zip(pose.group_1, pose.group_2, strict=True)) == [("proximity", "tactile")]
     goal = stats[stats["metric"] == "Goal dist"]
     assert len(goal) == 3
     exec_rows = stats[stats["metric"] == "Exec. time"]
     frame = sweep_results.frame()
     n_tactile_success = int(frame[(frame.modality == "tactile")].success.sum())
-    tactile_rows = exec_rows[exec_rows.modality_2 == "tactile"]
+    tactile_rows = exec_rows[exec_rows.group_2 == "tactile"]
     if n_tactile_success:
         assert set(tactile_rows.n2) == {n_tactile_success}  # successful trials only
     # Recompute one row from the loaded values: the table must not drift from the data.
     row = goal.iloc[0]
-    x = frame[frame.modality == row.modality_1].goal_dist_m.to_numpy() * 1e3
-    y = frame[frame.modality == row.modality_2].goal_dist_m.to_numpy() * 1e3
+    x = frame[frame.modality == row.group_1].goal_dist_m.to_numpy() * 1e3
+    y = frame[frame.modality == row.group_2].goal_dist_m.to_numpy() * 1e3
     again = mann_whitney(x, y)
     assert row.U == again.u and row.p == pytest.approx(again.p)
     assert row.r_rank_biserial == pytest.approx(1 - 2 * again.u / (len(x) * len(y)))
@@ -112,5 +112,5 @@ def test_pairwise_tests_cover_every_pair_with_values(sweep_results):
 
 def test_stats_markdown_states_conventions(sweep_results):
     text = stats_markdown(pairwise_tests(sweep_results))
-    assert "r > 0 means modality 1 tends to have the smaller values" in text
+    assert "r > 0 means group 1 tends to have the smaller values" in text
     assert "| Avg. pose error (mm) | proximity | tactile |" in text

@@ -88,6 +88,7 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
         NoResultsError: when no usable trial is found; the message names every problem.
     """
     from proxexp.analysis import figures as figs
+    from proxexp.analysis.grouping import slug
     from proxexp.analysis.report import report_markdown
 
     if console is None:
@@ -129,23 +130,24 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
 
     draw("fig5", lambda: figs.figure5(results, stats))
     draw("fig6", lambda: figs.figure6(results))
-    for modality in results.modalities():
+    for group in results.groups():
+        name = f"fig4_{slug(group)}"
         candidates = [
             t for run in results.runs if run.config is not None for t in run.trials
-            if t.modality == modality
+            if t.group == group
         ]  # fmt: skip
         trial = figs.representative_trial(candidates)
         if trial is None:
             problems.append(
                 Problem(
-                    out / f"fig4_{modality}.png",
-                    f"no {modality} trial has both a readable config.yaml and steps.csv; "
+                    out / f"{name}.png",
+                    f"no {group} trial has both a readable config.yaml and steps.csv; "
                     "strip not drawn",
                 )
             )
             continue
         cfg = next(run.config for run in results.runs if run.path == trial.run_dir)
-        draw(f"fig4_{modality}", lambda t=trial, c=cfg: figs.figure4_strip(t, c, problems))
+        draw(name, lambda t=trial, c=cfg: figs.figure4_strip(t, c, problems))
 
     result.problems = problems
     files["report.md"] = _write(

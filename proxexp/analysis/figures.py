@@ -1,5 +1,5 @@
 """The paper's figures from logged results: Fig. 5 (bars), Fig. 6 (pose error over time) and
-Fig. 4-style top-down strips of one trial per modality.
+Fig. 4-style top-down strips of one trial per group (modality, or modality and condition).
 
 Each ``figure*`` function returns the matplotlib Figure and the artists it drew, grouped, so
 callers (and tests) can check what is on the page without parsing pixels. Nothing here
@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.container import BarContainer  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
@@ -45,6 +46,39 @@ def modality_color(modality: str, others: list[str] | None = None) -> str:
     return _EXTRA_COLORS[index % len(_EXTRA_COLORS)]
 
 
+def group_color(group: str, results: Results) -> tuple[float, float, float]:
+    """The group's modality colour, darker to lighter across that modality's conditions."""
+    modality = results.modality_of(group)
+    base = np.array(to_rgb(modality_color(modality, results.modalities())))
+    siblings = [g for g in results.groups() if results.modality_of(g) == modality]
+    if len(siblings) == 1:
+        return tuple(base)
+    # From 30 % darker to 45 % lighter: conditions stay distinguishable, modality stays clear.
+    f = np.linspace(-0.3, 0.45, len(siblings))[siblings.index(group)]
+    shade = base * (1 + f) if f < 0 else base + (1 - base) * f
+    return tuple(np.clip(shade, 0.0, 1.0))
+
+
+def group_tick_label(results: Results, group: str, n: int) -> str:
+    """``Proximity\n(n=10)``; with a condition its values only (``Proximity\n3.0\n(n=5)``),
+    the keys going once into the axis label (:func:`condition_axis_label`)."""
+    lines = [results.modality_of(group).capitalize()]
+    condition = results.conditions.get(group, {})
+    if condition:
+        lines.append(", ".join(_short_value(v) for v in condition.values()))
+    return "\n".join(lines + [f"(n={n})"])
+
+
+def condition_axis_label(results: Results) -> str:
+    """The names of the condition values under the bars, or "" for a plain sweep."""
+    keys = next((list(c) for c in results.conditions.values() if c), [])
+    return ", ".join(keys)
+
+
+def _short_value(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
     """Write ``stem.png`` (150 dpi) and ``stem.pdf`` and close the figure."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -65,20 +99,20 @@ class BarPanel:
     Attributes:
         ax: its axes.
         metric: the metric it shows.
-        modalities: one per bar, left to right.
-        bars: the bar container (one rectangle per modality).
-        brackets: ``(modality_1, modality_2, stars)`` of each significance bracket drawn.
+        groups: one per bar, left to right.
+        bars: the bar container (one rectangle per group).
+        brackets: ``(group_1, group_2, stars)`` of each significance bracket drawn.
     """
 
     ax: Axes
     metric: Metric
-    modalities: list[str]
+    groups: list[str]
     bars: BarContainer | None
     brackets: list[tuple[str, str, str]] = field(default_factory=list)
 
 
 def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
-    """Fig. 5: mean ± 1 std bars per modality, one panel per metric, with U-test brackets.
+    """Fig. 5: mean ± 1 std bars per group, one panel per metric, with U-test brackets.
 
     Individual trials are drawn as dots over the bars, so n and spread are visible.
 
@@ -92,12 +126,13 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
         ``(figure, panels)`` with one :class:`BarPanel` per metric.
     """
     frame = results.frame()
-    modalities = results.modalities()
-    fig, axes = plt.subplots(1, len(METRICS), figsize=(4.0 * len(METRICS), 4.2))
+    groups = results.groups()
+    panel_width = max(4.0, 0.8 * len(groups) + 1.2)
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(panel_width * len(METRICS), 4.4))
     panels = []
     for i, (ax, metric) in enumerate(zip(np.atleast_1d(axes), METRICS, strict=True)):
-        present = [m for m in modalities if len(metric_values(frame, metric, m))]
-        panel = BarPanel(ax=ax, metric=metric, modalities=present, bars=None)
+        present = [g for g in groups if len(metric_values(frame, metric, g))]
+        panel = BarPanel(ax=ax, metric=metric, groups=present, bars=None)
         panels.append(panel)
         title = f"{PANEL_LETTERS[i]}) {metric.label}"
         if metric.successful_only:
@@ -119,7 +154,7 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
             yerr=stds,
             capsize=5,
             width=0.6,
-            color=[modality_color(m, modalities) for m in present],
+            color=[group_color(g, results) for g in present],
             alpha=0.8,
             edgecolor="black",
             linewidth=0.6,
@@ -130,26 +165,25 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
             offsets = np.linspace(-0.15, 0.15, len(v)) if len(v) > 1 else np.zeros(1)
             ax.scatter(xi + offsets, v, s=9, color="black", alpha=0.6, zorder=3, linewidths=0)
         ax.set_xticks(
-            x, [f"{m.capitalize()}\n(n={len(v)})" for m, v in zip(present, values, strict=True)]
+            x, [group_tick_label(results, g, len(v)) for g, v in zip(present, values, strict=True)]
         )
+        ax.set_xlabel(condition_axis_label(results))
         top = max(float(np.max(means + stds)), max(float(v.max()) for v in values))
         rows = stats[stats["metric"] == metric.label] if len(stats) else stats
         pairs = [
-            r
-            for r in rows.itertuples(index=False)
-            if r.modality_1 in present and r.modality_2 in present
+            r for r in rows.itertuples(index=False) if r.group_1 in present and r.group_2 in present
         ]
         if len(pairs) > all_brackets_up_to:
             pairs = [r for r in pairs if r.stars not in ("n.s.", "n/a")]
         step = 0.09 * top if top > 0 else 1.0
         # Narrow brackets first, so wider ones stack above without crossing them.
-        pairs.sort(key=lambda r: abs(present.index(r.modality_2) - present.index(r.modality_1)))
+        pairs.sort(key=lambda r: abs(present.index(r.group_2) - present.index(r.group_1)))
         for level, r in enumerate(pairs):
-            a, b = present.index(r.modality_1), present.index(r.modality_2)
+            a, b = present.index(r.group_1), present.index(r.group_2)
             y = top + step * (0.6 + level)
             ax.plot([a, a, b, b], [y - step * 0.25, y, y, y - step * 0.25], color="black", lw=0.9)
             ax.text((a + b) / 2, y, r.stars, ha="center", va="bottom", fontsize=9)
-            panel.brackets.append((r.modality_1, r.modality_2, r.stars))
+            panel.brackets.append((r.group_1, r.group_2, r.stars))
         ax.set_ylim(0, top + step * (1.2 + len(pairs)))
         ax.grid(axis="y", linewidth=0.3, alpha=0.6)
         ax.set_axisbelow(True)
@@ -167,7 +201,7 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
 
 @dataclass
 class PoseErrorTrack:
-    """Pose error of one modality's trials on a common time grid.
+    """Pose error of one group's trials on a common time grid.
 
     Attributes:
         t: ``(G,)`` time since first contact [s].
@@ -219,7 +253,7 @@ def resample_tracks(trials: list[Trial], dt: float) -> PoseErrorTrack | None:
 
 @dataclass
 class Fig6Artists:
-    """What Fig. 6 drew: per modality its mean line, its ±1 std band and its count line."""
+    """What Fig. 6 drew: per group its mean line, its ±1 std band and its count line."""
 
     ax: Axes
     count_ax: Axes
@@ -230,7 +264,7 @@ class Fig6Artists:
 
 
 def figure6(results: Results, dt: float = 0.1):
-    """Fig. 6: pose error over time since first contact, mean ± std, one line per modality.
+    """Fig. 6: pose error over time since first contact, mean ± std, one line per group.
 
     A lower panel shows how many trials are still running, since late parts of the curves
     rest on fewer trials (successful ones end early).
@@ -240,24 +274,24 @@ def figure6(results: Results, dt: float = 0.1):
         dt: resampling grid step [s].
 
     Returns:
-        ``(figure, artists)``; only modalities with a logged estimate get a line.
+        ``(figure, artists)``; only groups with a logged estimate (filter modalities) get a
+        line.
     """
     fig, (ax, count_ax) = plt.subplots(
         2, 1, figsize=(7.0, 5.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
     )
     art = Fig6Artists(ax=ax, count_ax=count_ax)
-    modalities = results.modalities()
-    for modality in modalities:
-        track = resample_tracks([t for t in results.trials if t.modality == modality], dt)
+    for group in results.groups():
+        track = resample_tracks([t for t in results.trials if t.group == group], dt)
         if track is None:
             continue
-        color = modality_color(modality, modalities)
+        color = group_color(group, results)
         n = int(track.count.max())
-        (art.lines[modality],) = ax.plot(
-            track.t, track.mean * 1e3, color=color, lw=1.6, label=f"{modality} (n={n})"
+        (art.lines[group],) = ax.plot(
+            track.t, track.mean * 1e3, color=color, lw=1.6, label=f"{group} (n={n})"
         )
         band = np.isfinite(track.std)
-        art.bands[modality] = ax.fill_between(
+        art.bands[group] = ax.fill_between(
             track.t,
             (track.mean - np.where(band, track.std, 0.0)) * 1e3,
             (track.mean + np.where(band, track.std, 0.0)) * 1e3,
@@ -266,10 +300,10 @@ def figure6(results: Results, dt: float = 0.1):
             alpha=0.2,
             linewidth=0,
         )
-        (art.counts[modality],) = count_ax.step(
+        (art.counts[group],) = count_ax.step(
             track.t, track.count, where="post", color=color, lw=1.2
         )
-        art.tracks[modality] = track
+        art.tracks[group] = track
     ax.set_title("Pose error over time (mean ± 1 std across trials)", fontsize=10)
     ax.set_ylabel("pose error ‖estimate − truth‖ [mm]")
     ax.set_ylim(bottom=0)
@@ -302,7 +336,7 @@ def task_of(cfg: DictConfig) -> TaskConfig:
 
 
 def representative_trial(trials: list[Trial]) -> Trial | None:
-    """The trial closest to the modality's median result, among those with a log.
+    """The trial closest to the group's median result, among those with a log.
 
     The median of the average pose error for filter modalities, else of the goal distance,
     so the strip shows a typical trial rather than the best or the worst.
@@ -455,7 +489,8 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
         else ""
     )
     fig.suptitle(
-        f"{trial.modality.capitalize()}: trial {trial.trial} of {trial.run_dir.name}{err}, "
+        f"{trial.group[:1].upper() + trial.group[1:]}: trial {trial.trial} of "
+        f"{trial.run_dir.name}{err}, "
         f"final goal distance {trial.goal_dist * 1e3:.1f} mm",
         fontsize=10,
     )

@@ -73,6 +73,8 @@ class Trial:
             filter.
         avg_pose_err_fid: the same against the fiducial tracker's reading [m].
         backend: ``sim`` or ``real`` ("" if not recorded).
+        group: what the trial is pooled with: its modality, plus the config values that
+            vary between the analysed runs (see :mod:`proxexp.analysis.grouping`).
         trial_dir: ``trials/trial_NNNN`` or None when the folder is missing.
         pose_err_t: ``(S,)`` time since first contact of each logged pose error [s], or None.
         pose_err: ``(S,)`` pose error at those times [m], or None.
@@ -89,9 +91,14 @@ class Trial:
     avg_pose_err: float
     avg_pose_err_fid: float
     backend: str = ""
+    group: str = ""
     trial_dir: Path | None = None
     pose_err_t: np.ndarray | None = None
     pose_err: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not self.group:
+            self.group = self.modality
 
     @property
     def steps_path(self) -> Path | None:
@@ -120,11 +127,13 @@ class Results:
         runs: the run folders that yielded at least one trial.
         problems: every file that could not be (fully) used.
         scanned: every run folder found, usable or not.
+        conditions: group -> the config values that set it apart (``{}``: a plain modality).
     """
 
     runs: list[Run]
     problems: list[Problem]
     scanned: list[Path]
+    conditions: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def trials(self) -> list[Trial]:
@@ -134,15 +143,27 @@ class Results:
         """Modalities present, in the paper's order (fiducial, proximity, tactile), then others."""
         return order_modalities({t.modality for t in self.trials})
 
+    def groups(self) -> list[str]:
+        """Groups present: by condition, then modality in the paper's order."""
+        from proxexp.analysis.grouping import order_groups
+
+        modality_of = {t.group: t.modality for t in self.trials}
+        conditions = {g: self.conditions.get(g, {}) for g in modality_of}
+        return order_groups(conditions, modality_of)
+
+    def modality_of(self, group: str) -> str:
+        return next(t.modality for t in self.trials if t.group == group)
+
     def frame(self) -> pd.DataFrame:
-        """One row per trial: ``run_dir, trial, seed, modality, status, success, goal_dist_m,
-        exec_time_s, avg_pose_err_m, avg_pose_err_fid_m``."""
+        """One row per trial: ``run_dir, trial, seed, modality, group, status, success,
+        goal_dist_m, exec_time_s, avg_pose_err_m, avg_pose_err_fid_m``."""
         rows = [
             {
                 "run_dir": str(t.run_dir),
                 "trial": t.trial,
                 "seed": t.seed,
                 "modality": t.modality,
+                "group": t.group,
                 "status": t.status,
                 "success": t.success,
                 "goal_dist_m": t.goal_dist,
@@ -160,6 +181,7 @@ _FRAME_COLUMNS = (
     "trial",
     "seed",
     "modality",
+    "group",
     "status",
     "success",
     "goal_dist_m",
@@ -242,7 +264,38 @@ def load_results(paths: list[Path], problems: list[Problem] | None = None) -> Re
         detail = "\n".join(f"  - {p}" for p in problems) or "  (no problems recorded)"
         where = ", ".join(str(p) for p in paths) or "(no paths)"
         raise NoResultsError(f"no usable trials found under {where}:\n{detail}")
-    return Results(runs=runs, problems=problems, scanned=folders)
+    from proxexp.analysis.grouping import assign_groups
+
+    conditions = assign_groups(runs)
+    _flag_repeated_seeds(runs, problems)
+    return Results(runs=runs, problems=problems, scanned=folders, conditions=conditions)
+
+
+def _flag_repeated_seeds(runs: list[Run], problems: list[Problem]) -> None:
+    """Name simulated trials that repeat another run's (same group, seed and backend).
+
+    A simulated trial is reproducible bit for bit from its seed, so two copies are one
+    trial counted twice (two overlapping sweeps, a run copied into a sweep). They are kept,
+    since analysis cannot know which copy the user meant, but the report says so.
+    """
+    first_seen: dict[tuple[str, int], Path] = {}
+    repeats: dict[tuple[Path, Path], int] = {}
+    for run in runs:
+        for t in run.trials:
+            if t.seed is None or t.backend != "sim":
+                continue
+            key = (t.group, t.seed)
+            where = first_seen.setdefault(key, run.path)
+            if where != run.path:
+                repeats[(where, run.path)] = repeats.get((where, run.path), 0) + 1
+    for (first, again), n in repeats.items():
+        problems.append(
+            Problem(
+                again,
+                f"{n} simulated trial(s) repeat the condition and seed of trials in {first}; "
+                "each copy is counted (analyse one of the two folders to avoid it)",
+            )
+        )
 
 
 def load_config(run_dir: Path, problems: list[Problem]) -> DictConfig | None:

@@ -94,7 +94,7 @@ def report_markdown(
             continue
         counts: dict[str, int] = {}
         for t in run.trials:
-            counts[t.modality] = counts.get(t.modality, 0) + 1
+            counts[t.group] = counts.get(t.group, 0) + 1
         detail = ", ".join(f"{k}: {v}" for k, v in counts.items())
         backends = sorted({t.backend for t in run.trials if t.backend})
         if backends:

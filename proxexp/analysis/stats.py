@@ -1,10 +1,13 @@
 """Two-sided Mann–Whitney U tests between modalities, with stars and effect sizes (SPEC §6).
 
+Tests compare groups (:mod:`proxexp.analysis.grouping`): in a Table I sweep, the modalities;
+in a sweep over other config values, the modalities *within* each condition.
+
 Effect size is the rank-biserial correlation ``r = 1 - 2 U / (n1 n2)``, where ``U`` is the
-statistic of the *first* modality of the pair (the number of pairs in which the first
-modality's value is the larger, ties counting one half). Sign convention: ``r > 0`` means the
-first modality tends to have the *smaller* values (for errors and times: the better one);
-``r = 1`` when every value of the first is below every value of the second.
+statistic of the *first* group of the pair (the number of pairs in which the first group's
+value is the larger, ties counting one half). Sign convention: ``r > 0`` means the first
+group tends to have the *smaller* values (for errors and times: the better one); ``r = 1``
+when every value of the first is below every value of the second.
 """
 
 from __future__ import annotations
@@ -47,8 +50,8 @@ METRICS = (POSE_ERROR, GOAL_DIST, EXEC_TIME)
 STATS_COLUMNS = (
     "metric",
     "unit",
-    "modality_1",
-    "modality_2",
+    "group_1",
+    "group_2",
     "n1",
     "n2",
     "median_1",
@@ -61,18 +64,18 @@ STATS_COLUMNS = (
 )
 
 
-def metric_values(frame: pd.DataFrame, metric: Metric, modality: str) -> np.ndarray:
-    """Finite values of ``metric`` for one modality, in the metric's display unit.
+def metric_values(frame: pd.DataFrame, metric: Metric, group: str) -> np.ndarray:
+    """Finite values of ``metric`` for one group, in the metric's display unit.
 
     Args:
         frame: :meth:`Results.frame`.
         metric: which metric.
-        modality: which modality's trials.
+        group: which group's trials (a modality, possibly with a condition).
 
     Returns:
         ``(n,)`` values, NaN (not applicable) entries dropped.
     """
-    rows = frame[frame["modality"] == modality]
+    rows = frame[frame["group"] == group]
     if metric.successful_only:
         rows = rows[rows["success"].astype(bool)]
     values = rows[metric.key].to_numpy(dtype=float) * metric.scale
@@ -143,9 +146,9 @@ def mann_whitney(x: np.ndarray, y: np.ndarray) -> UTest:
 
 
 def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
-    """Mann–Whitney U between every pair of modalities, for every metric.
+    """Mann–Whitney U between every pair of groups of the same condition, for every metric.
 
-    Pairs where either modality has no value of the metric (the fiducial modality has no
+    Pairs where either group has no value of the metric (the fiducial modality has no
     pose error) are left out.
 
     Args:
@@ -157,10 +160,12 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
         display unit.
     """
     frame = results.frame()
-    modalities = results.modalities()
+    groups = results.groups()
+    condition = {g: results.conditions.get(g, {}) for g in groups}
+    pairs = [(a, b) for a, b in combinations(groups, 2) if condition[a] == condition[b]]
     rows = []
     for metric in metrics:
-        for first, second in combinations(modalities, 2):
+        for first, second in pairs:
             x = metric_values(frame, metric, first)
             y = metric_values(frame, metric, second)
             if len(x) == 0 or len(y) == 0:
@@ -170,8 +175,8 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
                 {
                     "metric": metric.label,
                     "unit": metric.unit,
-                    "modality_1": first,
-                    "modality_2": second,
+                    "group_1": first,
+                    "group_2": second,
                     "n1": test.n1,
                     "n2": test.n2,
                     "median_1": float(np.median(x)),
@@ -189,24 +194,25 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
 def stats_markdown(stats: pd.DataFrame) -> str:
     """The tests as a Markdown table with a note on the conventions."""
     lines = [
-        "| metric | modality 1 | modality 2 | n1 | n2 | median 1 | median 2 | U | p | sig. | r |",
+        "| metric | group 1 | group 2 | n1 | n2 | median 1 | median 2 | U | p | sig. | r |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in stats.itertuples(index=False):
         lines.append(
-            f"| {row.metric} ({row.unit}) | {row.modality_1} | {row.modality_2} | {row.n1} | "
+            f"| {row.metric} ({row.unit}) | {row.group_1} | {row.group_2} | {row.n1} | "
             f"{row.n2} | {row.median_1:.2f} | {row.median_2:.2f} | {row.U:g} | "
             f"{_format_p(row.p)} | {row.stars} | {row.r_rank_biserial:+.2f} |"
         )
     if stats.empty:
-        lines.append("| (no pair of modalities has values to compare) ||||||||||| ")
+        lines.append("| (no pair of groups has values to compare) ||||||||||| ")
     lines += [
         "",
         "Two-sided Mann–Whitney U tests (scipy.stats.mannwhitneyu; exact for small samples "
         "without ties, else the normal approximation with continuity correction), no "
-        "correction for multiple comparisons. U is the statistic of modality 1. "
+        "correction for multiple comparisons; groups are compared only within one condition. "
+        "U is the statistic of group 1. "
         "Stars: * p < 0.05, ** p < 0.01, *** p < 0.001, n.s. otherwise. "
-        "r is the rank-biserial correlation 1 − 2U/(n1·n2): r > 0 means modality 1 tends to "
+        "r is the rank-biserial correlation 1 − 2U/(n1·n2): r > 0 means group 1 tends to "
         "have the smaller values (lower error, shorter time), r = ±1 complete separation. "
         "Exec. time compares successful trials only.",
     ]

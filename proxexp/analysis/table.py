@@ -36,6 +36,7 @@ PAPER_TABLE1 = {
 }
 
 TABLE1_COLUMNS = (
+    "group",
     "modality",
     "n_trials",
     "n_success",
@@ -72,7 +73,7 @@ def format_mean_std(mean: float, std: float, digits: int = 1) -> str:
 
 
 def table1(results: Results) -> pd.DataFrame:
-    """Table I's numbers, one row per modality in the paper's order.
+    """Table I's numbers, one row per group (modality, or modality and condition).
 
     Returns:
         Columns :data:`TABLE1_COLUMNS`: counts, ``success`` as ``"k/n"``, and per metric its
@@ -80,17 +81,18 @@ def table1(results: Results) -> pd.DataFrame:
     """
     frame = results.frame()
     rows = []
-    for modality in results.modalities():
-        trials = frame[frame["modality"] == modality]
+    for group in results.groups():
+        trials = frame[frame["group"] == group]
         n_success = int(trials["success"].astype(bool).sum())
         row = {
-            "modality": modality,
+            "group": group,
+            "modality": results.modality_of(group),
             "n_trials": len(trials),
             "n_success": n_success,
             "success": f"{n_success}/{len(trials)}",
         }
         for metric in METRICS:
-            values = metric_values(frame, metric, modality)
+            values = metric_values(frame, metric, group)
             mean, std = mean_std(values)
             prefix = _PREFIX[metric.key]
             unit = metric.unit
@@ -103,7 +105,7 @@ def table1(results: Results) -> pd.DataFrame:
 
 def _display_cells(row) -> list[str]:
     return [
-        str(row.modality).capitalize(),
+        str(row.group)[:1].upper() + str(row.group)[1:],
         format_mean_std(row.pose_err_mean_mm, row.pose_err_std_mm),
         row.success,
         format_mean_std(row.goal_dist_mean_mm, row.goal_dist_std_mm),
@@ -152,10 +154,12 @@ def comparison_markdown(table: pd.DataFrame, source: str = "ours") -> str:
         "| Modality | source | Avg. Pose Err. (mm) | Success | Goal Dist (mm) | Exec. Time (s) |",
         "|---|---|---|---|---|---|",
     ]
-    ours = {row.modality: row for row in table.itertuples(index=False)}
+    ours: dict[str, list] = {}
+    for row in table.itertuples(index=False):
+        ours.setdefault(row.modality, []).append(row)
     for modality in dict.fromkeys([*PAPER_TABLE1, *ours]):
-        if modality in ours:
-            cells = _display_cells(ours[modality])
+        for row in ours.get(modality, []):
+            cells = _display_cells(row)
             lines.append(f"| {cells[0]} | {source} | " + " | ".join(cells[1:]) + " |")
         paper = PAPER_TABLE1.get(modality)
         if paper is not None:
