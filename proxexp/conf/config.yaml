@@ -23,3 +23,7 @@ hydra:
     subdir: ${hydra.job.num}_${modality.name}
   job:
     chdir: false
+  callbacks:
+    # When a sweep ends, its folder gets jobs.csv and analysis/ (tables, statistics, figures).
+    analyze:
+      _target_: proxexp.analysis.callback.AnalyzeOnMultirunEnd
