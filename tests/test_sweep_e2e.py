@@ -1,0 +1,73 @@
+"""A sweep end to end: three modalities x 2 trials on both cores, then `proxexp analyze`."""
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+
+from proxexp.cli import CONF_DIR
+
+
+def proxexp(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True
+    )
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    sweep_dir = tmp_path_factory.mktemp("sweep") / "sweep"
+    result = proxexp(
+        "run", "-m", "modality=proximity,tactile,fiducial", "trials=2", "task.timeout_s=4",
+        f"hydra.sweep.dir={sweep_dir}",
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return sweep_dir
+
+
+def test_sweep_writes_one_run_folder_per_job_and_says_which_ran_what(sweep):
+    jobs = pd.read_csv(sweep / "jobs.csv")
+    assert len(jobs) == 3
+    for _, job in jobs.iterrows():
+        run = sweep / job["run_dir"]
+        modality = job["overrides"].split("modality=")[1].split()[0]
+        assert run.name.endswith(modality)
+        trials = pd.read_csv(run / "trials.csv")
+        assert trials["trial"].tolist() == [0, 1]
+        assert set(trials["modality"]) == {modality}
+        assert set(trials["controller"]) == {"mppi"}
+
+
+def test_sweep_end_leaves_the_analysis_in_the_sweep_folder(sweep):
+    analysis = sweep / "analysis"
+    for name in ["table1.md", "table1.csv", "table1.tex", "stats.csv", "stats.md",
+                 "fig5.png", "fig5.pdf", "fig6.png", "fig6.pdf", "report.md"]:
+        assert (analysis / name).is_file(), name
+    table = pd.read_csv(analysis / "table1.csv")
+    assert len(table) == 3
+
+
+def test_analyze_redoes_it_on_the_sweep_folder(sweep, tmp_path):
+    out = tmp_path / "again"
+    result = proxexp("analyze", str(sweep), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    report = (out / "report.md").read_text()
+    assert "Table I" in report and "Proximity" in report and "Tactile" in report
+    assert (out / "fig4_proximity.png").is_file()
+
+
+def test_table1_experiment_composes_to_three_modalities_of_ten_trials():
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=table1"],
+                      return_hydra_config=True)
+    assert cfg.hydra.mode.name == "MULTIRUN"
+    assert cfg.trials == 10
+    params = dict(cfg.hydra.sweeper.params)
+    (sweep_override,) = OverridesParser.create().parse_overrides(
+        [f"{key}={value}" for key, value in params.items()]
+    )
+    assert sweep_override.get_key_element() == "modality"
+    assert sorted(sweep_override.sweep_string_iterator()) == ["fiducial", "proximity", "tactile"]
