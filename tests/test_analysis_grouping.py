@@ -79,6 +79,8 @@ def test_analyze_draws_one_bar_line_and_strip_per_group(noise_sweep, tmp_path):
     result = analyze([noise_sweep], out_dir=out, console=Console(file=io.StringIO()))
     for group in GROUPS:
         assert f"fig4_{slug(group)}" in result.figures
-    assert slug(GROUPS[0]) == "proximity_sigma_mm=0.5"
+    assert slug(GROUPS[0]) == "proximity_sigma_mm_0p5"
+    assert (out / "fig4_proximity_sigma_mm_0p5.pdf").is_file()
+    assert slug("tactile") == "tactile"
     md = (out / "table1.md").read_text()
     assert "| Proximity (sigma_mm=0.5) |" in md and "| Tactile (sigma_mm=3.0) |" in md

@@ -119,5 +119,9 @@ def order_groups(conditions: dict[str, dict[str, Any]], modality_of: dict[str, s
 
 
 def slug(group: str) -> str:
-    """A file-name-safe form of a group label: ``proximity_sigma_mm=3.0``."""
-    return re.sub(r"[^A-Za-z0-9._=-]+", "_", group).strip("_")
+    """A file-name form of a group label: ``tactile (sigma_mm=3.0)`` -> ``tactile_sigma_mm_3p0``.
+
+    Only letters, digits, ``_`` and ``-``: LaTeX's graphicx misreads a second dot in a
+    file name as the extension, and the figures are meant to be included in papers.
+    """
+    return re.sub(r"[^A-Za-z0-9-]+", "_", group.replace(".", "p")).strip("_")
