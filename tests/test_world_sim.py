@@ -1,5 +1,7 @@
 """The PyBullet world: geometry, ToF ray casts, actuation, brakes, limits, reproducibility."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -76,32 +78,105 @@ def test_reading_against_a_cylinder_in_front_of_a_sensor_is_the_analytic_distanc
     assert cone[sensor] == pytest.approx(d, abs=1e-3)
 
 
-def marched_ranges(hand, q, object_xy, object_radius, pad=0.0, step=5e-5):
-    """Reference readings ``(8,)`` by marching each beam through the hand's capsules and the
-    object's circle (everything but the beam's own fingertip), independent of PyBullet.
-    ``pad`` [m] grows (or shrinks, negative) every shape by that much."""
-    origins, dirs = hand.sensor_poses(q)
+def marched_hits(hand, q, object_xy, object_radius, pad=0.0, step=5e-5):
+    """Reference readings by marching each beam through the hand's capsules and the object's
+    circle (everything but the beam's own fingertip), independent of PyBullet.
+
+    ``q`` is ``(6,)`` or a batch ``(P, 6)``; ``pad`` [m] grows (or shrinks, negative) every
+    shape by that much.
+
+    Returns:
+        ranges ``(..., 8)`` [m] (max range where nothing is met) and the index of the shape
+        met first ``(..., 8)``: a capsule of ``hand.capsules``, ``len(caps.radius)`` for the
+        object, -1 for nothing.
+    """
+    q = np.asarray(q, dtype=float)
+    origins, dirs = hand.sensor_poses(q)  # (..., 8, 2)
     caps = hand.capsules(q)
     s = np.arange(0.0, hand.tof_max_range, step)
-    out = np.full(8, hand.tof_max_range)
-    for j in range(8):
-        pts = origins[j] + s[:, None] * dirs[j]
-        own_tip = caps.is_fingertip & (caps.finger == hand.sensor_finger()[j])
-        inside = np.linalg.norm(pts - object_xy, axis=1) <= object_radius + pad
-        for c in np.flatnonzero(~own_tip):
-            d = segment_point_distance(caps.start[c], caps.end[c], pts)
-            inside |= d <= caps.radius[c] + pad
-        if inside.any():
-            out[j] = max(s[np.argmax(inside)], hand.tof_min_range)
-    return out
+    pts = origins[..., None, :] + s[:, None] * dirs[..., None, :]  # (..., 8, S, 2)
+    n_caps = len(caps.radius)
+    first = np.full(pts.shape[:-1], n_caps + 1)  # (..., 8, S): nearest shape so far
+    inside = np.linalg.norm(pts - object_xy, axis=-1) <= object_radius + pad
+    first[inside] = n_caps
+    own_finger = hand.sensor_finger()[:, None]  # (8, 1)
+    for c in range(n_caps):
+        a = caps.start[..., None, None, c, :]
+        b = caps.end[..., None, None, c, :]
+        hit = segment_point_distance(a, b, pts) <= caps.radius[c] + pad
+        if caps.is_fingertip[c]:
+            hit &= own_finger != caps.finger[c]  # a module sees through its own PDMS
+        first = np.where(hit & (first > n_caps), c, first)
+    met = first <= n_caps
+    any_met = met.any(axis=-1)
+    k = np.argmax(met, axis=-1)
+    ranges = np.where(any_met, np.maximum(s[k], hand.tof_min_range), hand.tof_max_range)
+    shape = np.where(any_met, np.take_along_axis(first, k[..., None], axis=-1)[..., 0], -1)
+    return ranges, shape
 
 
-@pytest.mark.parametrize(
-    "q_deg",
-    [[0] * 6, [0, 90, 90, 0, 0, 0], [0, 0, 0, 0, 90, 90], [20, 30, 40, 10, 10, 10]],
-)
-def test_beams_see_the_other_finger_and_the_palm_but_not_their_own_fingertip(world, hand, q_deg):
-    q = np.radians(q_deg)
+def marched_ranges(hand, q, object_xy, object_radius, pad=0.0, step=5e-5):
+    """``(8,)`` reference readings of :func:`marched_hits`."""
+    return marched_hits(hand, q, object_xy, object_radius, pad, step)[0]
+
+
+PALM = -1  # caps.finger of the palm
+
+
+@functools.cache
+def palm_facing_pose(palm_gap_mm: float, finger: int) -> tuple[np.ndarray, int]:
+    """A pose of ``finger`` (the other straight) in which one of its beams looks down at the
+    palm's flat top from more than 20 mm, found on a 10 deg joint grid of the hand with this
+    ``palm_gap_mm``, so the pose follows the hand's geometry.
+
+    Every beam of the pose meets its first shape beyond 17 mm (a beam that saw its own
+    fingertip would read under 15 mm), and no part of the hand dips into the palm.
+
+    Returns:
+        ``(6,)`` joint angles [rad] and the beam that sees the palm.
+    """
+    hand = HandDescription.from_config(HandConfig(palm_gap_mm=palm_gap_mm))
+    axis = np.radians(np.arange(0.0, 91.0, 10.0))
+    grid = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    q = np.zeros((len(grid), 6))
+    q[:, 3 * finger : 3 * finger + 3] = grid
+    points = hand.joint_points(q)[:, finger]  # (P, 4, 2)
+    floor = hand.palm_surface_y + hand.palm_thickness / 2  # clear of the palm capsule's top
+    above = (points[:, 1:3, 1].min(axis=-1) >= floor + hand.link_radius) & (
+        points[:, 3, 1] >= floor + hand.fingertip_radius
+    )
+    q = q[above]
+    ranges, shape = marched_hits(hand, q, FAR, 0.0, step=1e-3)
+    origins, dirs = hand.sensor_poses(q)
+    palm = int(np.flatnonzero(hand.capsules(np.zeros(6)).finger == PALM)[0])
+    hit_x = origins[..., 0] + ranges * dirs[..., 0]
+    own = hand.sensor_finger() == finger
+    sees_palm = (
+        own
+        & (shape == palm)
+        & (ranges > 0.020)
+        & (dirs[..., 1] < -0.5)  # head-on enough for an exact reading
+        & (np.abs(hit_x) < hand.base_xy[1, 0] - 0.010)  # on the flat top, not a rounded end
+    )
+    clear = np.all(ranges > 0.017, axis=-1)
+    ok = sees_palm & clear[:, None]
+    assert ok.any(), "no pose of this hand lets a beam look down at the palm"
+    # The most nearly vertical look at the palm, for the cleanest reading.
+    i, j = np.unravel_index(np.argmin(np.where(ok, dirs[..., 1], np.inf)), ok.shape)
+    return q[i], int(j)
+
+
+POSES = {
+    "zero": lambda: np.zeros(6),
+    "left_looks_at_palm": lambda: palm_facing_pose(0.0, 0)[0],
+    "right_looks_at_palm": lambda: palm_facing_pose(0.0, 1)[0],
+    "mixed": lambda: np.radians([20, 30, 40, 10, 10, 10]),
+}
+
+
+@pytest.mark.parametrize("pose", POSES)
+def test_beams_see_the_other_finger_and_the_palm_but_not_their_own_fingertip(world, hand, pose):
+    q = POSES[pose]()
     world.set_state(q, FAR)
     z = world.noise_free_ranges("line")
     radius = world.task.object_radius_mm * 1e-3
@@ -112,33 +187,43 @@ def test_beams_see_the_other_finger_and_the_palm_but_not_their_own_fingertip(wor
     far = marched_ranges(hand, q, FAR, radius, pad=-1e-3)
     assert np.all(z >= near - 1e-4) and np.all(z <= far + 1e-4), (z, near, far)
     head_on = np.abs(far - near) < 3e-3  # beams that meet a surface near its normal
-    ref = marched_ranges(hand, q, FAR, radius)
+    ref, shape = marched_hits(hand, q, FAR, radius)
     np.testing.assert_allclose(z[head_on], ref[head_on], atol=1e-3)
     # every sensor sits inside its own PDMS disc: seeing it would read under 15 mm
     assert np.all(z > 0.015)
+    # The pose shows what it is chosen for (else the checks above would prove less).
+    caps = hand.capsules(q)
+    if pose == "zero":
+        left, right = caps.finger[shape[:4]], caps.finger[shape[4:]]
+        assert 1 in left[shape[:4] >= 0] and 0 in right[shape[4:] >= 0]
+    elif pose.endswith("looks_at_palm"):
+        f = 0 if pose.startswith("left") else 1
+        mine = shape[4 * f : 4 * f + 4]
+        assert PALM in caps.finger[mine[mine >= 0]]
+    else:
+        assert np.any(shape >= 0)
 
 
-def test_nothing_in_range_reads_255_and_sensor_3_sees_across_the_hand(world, hand):
-    world.set_state(np.zeros(6), FAR)
-    z = world.noise_free_ranges("line")
-    # at zero angles sensors 0-2 of each finger look past everything ...
-    np.testing.assert_array_equal(z[[0, 1, 2, 4, 5, 6]], hand.tof_max_range)
-    # ... and sensor 3 looks across the hand at the other finger
-    assert 0.1 < z[3] < hand.tof_max_range and 0.1 < z[7] < hand.tof_max_range
-    obs = hold(world, 1)
-    assert obs.ranges[0] == hand.tof_max_range
-    z_model = world.noise_free_ranges(world.backend.tof.model)
-    assert obs.ranges[3] == pytest.approx(round(z_model[3] * 1e3) * 1e-3, abs=1e-9)
-
-
-def test_palm_is_seen(world, hand):
-    q = np.radians([0, 90, 90, 0, 0, 0])  # left fingertip curled to face the palm
-    world.set_state(q, FAR)
-    z = world.noise_free_ranges("line")
+@pytest.mark.parametrize("palm_gap_mm", [0.0, 12.0])
+def test_world_palm_surface_follows_the_hand_description(palm_gap_mm):
+    hand = HandDescription.from_config(HandConfig(palm_gap_mm=palm_gap_mm))
+    assert hand.palm_surface_y == pytest.approx(-palm_gap_mm * 1e-3)
+    q, s = palm_facing_pose(palm_gap_mm, 0)
+    w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    try:
+        w.reset()
+        w.set_state(q, FAR)
+        z = w.noise_free_ranges("line")
+    finally:
+        w.close()
     origins, dirs = hand.sensor_poses(q)
-    s = 0
-    assert dirs[s, 1] < -0.5  # points at the palm's surface y = 0
-    assert z[s] == pytest.approx(origins[s, 1] / -dirs[s, 1], abs=1e-3)
+    # The beam ends on the line y = palm_surface_y, wherever the configured gap puts it.
+    assert dirs[s, 1] < -0.5
+    expected = (origins[s, 1] - hand.palm_surface_y) / -dirs[s, 1]
+    assert z[s] == pytest.approx(expected, abs=1e-3)
+    # ... and not on the bases' line, where a palm placed by hand used to sit.
+    if palm_gap_mm:
+        assert abs(z[s] - origins[s, 1] / -dirs[s, 1]) > 0.005
 
 
 def test_cone_reads_nearer_than_line_when_the_object_grazes_the_cone_edge(hand):

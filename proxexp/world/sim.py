@@ -62,59 +62,90 @@ def _inertial(mass: float, inertia: float) -> str:
     )
 
 
+def _capsule_collision(start: np.ndarray, end: np.ndarray, radius: float) -> str:
+    """A URDF collision capsule swept along the planar segment ``start``-``end``.
+
+    Args:
+        start, end: ``(2,)`` segment end points in the link's frame [m].
+        radius: [m].
+
+    URDF capsules lie along their local z axis with ``length`` between the two cap centres:
+    pitch by pi/2 turns z onto x, yaw then turns x onto the segment's heading.
+    """
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    axis = end - start
+    mid = (start + end) / 2
+    yaw = float(np.arctan2(axis[1], axis[0]))
+    return (
+        "<collision>"
+        + _origin((float(mid[0]), float(mid[1]), 0.0), (0.0, np.pi / 2, yaw))
+        + f'<geometry><capsule radius="{float(radius)}" '
+        f'length="{float(np.linalg.norm(axis))}"/></geometry>'
+        "</collision>"
+    )
+
+
 def hand_urdf(hand: HandDescription, backend: SimBackendConfig) -> str:
     """The hand as a URDF document, in the hand's planar frame (the base sits at the plane).
 
     Link order (PyBullet link indices): for each finger, its three links then its fingertip:
     ``[L0, L1, L2, Ltip, R0, R1, R2, Rtip]``; joint ``j`` of finger ``f`` is link ``4*f + j``.
     Every link frame starts at its joint and is aligned with the world at zero angles, when
-    each finger points along +y. Capsules lie along URDF z, hence the rotations.
+    each finger points along +y.
+
+    Every shape is the hand description's own capsule (:meth:`HandDescription.capsules`) at
+    zero angles, expressed in its link's frame, so the world's palm, links and fingertips are
+    exactly what the filter's expected readings and the drawings use.
     """
-    r_palm = hand.palm_thickness / 2
-    half = float(hand.base_xy[1, 0])
+    q0 = np.zeros(N_JOINTS)
+    caps = hand.capsules(q0)
+    joints = hand.joint_points(q0)  # (2, 4, 2): link frame origins at zero angles
+    palm = int(np.flatnonzero(caps.finger == -1)[0])
     parts = [
         '<?xml version="1.0"?><robot name="proxexp_hand">',
         '<link name="palm">',
         _inertial(1.0, 1e-2),
-        "<collision>",
-        _origin((0.0, -r_palm, 0.0), (0.0, np.pi / 2, 0.0)),
-        f'<geometry><capsule radius="{r_palm}" length="{2 * half}"/></geometry>',
-        "</collision></link>",
+        _capsule_collision(caps.start[palm], caps.end[palm], caps.radius[palm]),
+        "</link>",
     ]
-    lengths = hand.link_lengths
     for f, side in enumerate(("left", "right")):
-        parent = "palm"
-        origin = (float(hand.base_xy[f, 0]), float(hand.base_xy[f, 1]), 0.0)
+        links = np.flatnonzero((caps.finger == f) & ~caps.is_fingertip)
+        tip = int(np.flatnonzero((caps.finger == f) & caps.is_fingertip)[0])
+        parent, parent_origin = "palm", np.zeros(2)
         for k in range(JOINTS_PER_FINGER):
             name = f"{side}_link{k}"
+            frame = joints[f, k]
+            c = links[k]
+            origin = frame - parent_origin
             parts += [
                 f'<link name="{name}">',
                 _inertial(backend.link_mass_kg, backend.link_inertia_kg_m2),
-                "<collision>",
-                _origin((0.0, lengths[k] / 2, 0.0), (-np.pi / 2, 0.0, 0.0)),
-                f'<geometry><capsule radius="{hand.link_radius}" '
-                f'length="{lengths[k]}"/></geometry>',
-                "</collision></link>",
+                _capsule_collision(caps.start[c] - frame, caps.end[c] - frame, caps.radius[c]),
+                "</link>",
                 f'<joint name="{side}_j{k}" type="revolute">',
                 f'<parent link="{parent}"/><child link="{name}"/>',
-                _origin(origin),
+                _origin((float(origin[0]), float(origin[1]), 0.0)),
                 f'<axis xyz="0 0 {hand.flex_sign[f]:.0f}"/>',
                 f'<limit lower="{hand.joint_min}" upper="{hand.joint_max}" '
                 'effort="100" velocity="100"/>',
                 "</joint>",
             ]
-            parent, origin = name, (0.0, float(lengths[k]), 0.0)
+            parent, parent_origin = name, frame
+        # The fingertip is a disc (a capsule of zero length): an upright cylinder in 3-D.
+        tip_frame = joints[f, JOINTS_PER_FINGER]
+        centre = caps.start[tip] - tip_frame
+        origin = tip_frame - parent_origin
         parts += [
             f'<link name="{side}_tip">',
             _inertial(backend.fingertip_mass_kg, backend.link_inertia_kg_m2),
             "<collision>",
-            _origin((0.0, 0.0, 0.0)),
-            f'<geometry><cylinder radius="{hand.fingertip_radius}" '
+            _origin((float(centre[0]), float(centre[1]), 0.0)),
+            f'<geometry><cylinder radius="{float(caps.radius[tip])}" '
             f'length="{backend.fingertip_height_mm * MM}"/></geometry>',
             "</collision></link>",
             f'<joint name="{side}_tip_mount" type="fixed">',
             f'<parent link="{parent}"/><child link="{side}_tip"/>',
-            _origin(origin),
+            _origin((float(origin[0]), float(origin[1]), 0.0)),
             "</joint>",
         ]
     parts.append("</robot>")
