@@ -87,6 +87,7 @@ def test_table1_numbers_on_a_fixed_table():
     assert tactile.exec_time_std_s == pytest.approx(math.sqrt(50.0))
     assert tactile.exec_time_n == 2
     assert table.loc["fiducial"].pose_err_n == 0
+    assert table.loc["tactile"].pose_err_fid_n == 0  # SMALL logs no tracker-relative error
     assert math.isnan(table.loc["fiducial"].pose_err_mean_mm)
 
 
@@ -125,3 +126,6 @@ def test_table1_from_fixture_files_agrees_with_trials_csv(tmp_path):
     assert table.loc["fiducial"].success == f"{k}/{len(rows)}"
     assert table.loc["fiducial"].goal_dist_mean_mm == pytest.approx(goal.mean())
     assert table.loc["fiducial"].goal_dist_std_mm == pytest.approx(goal.std(ddof=1))
+    with (sweep / "1_tactile" / "trials.csv").open() as fh:
+        fid = np.array([float(r["avg_pose_err_fid_mm"]) for r in csv.DictReader(fh)])
+    assert table.loc["tactile"].pose_err_fid_mean_mm == pytest.approx(fid.mean())

@@ -55,6 +55,8 @@ def report_markdown(
         "",
         "Mean ± sample std (ddof = 1). Goal distance over all trials, execution time over "
         "successful trials only; “–”: not applicable (no estimate) or no value. "
+        "Avg. pose error is against the exact simulated pose; table1.csv also has it against "
+        "the fiducial tracker's reading (pose_err_fid_*), as the paper measured it. "
         "Files: [table1.md](table1.md), [table1.csv](table1.csv), [table1.tex](table1.tex).",
         "",
         table1_markdown(table),

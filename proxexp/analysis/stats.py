@@ -46,6 +46,8 @@ POSE_ERROR = Metric("avg_pose_err_m", "Avg. pose error", "mm", 1e3)
 GOAL_DIST = Metric("goal_dist_m", "Goal dist", "mm", 1e3)
 EXEC_TIME = Metric("exec_time_s", "Exec. time", "s", 1.0, successful_only=True)
 METRICS = (POSE_ERROR, GOAL_DIST, EXEC_TIME)
+# Against the tracker's reading, as the paper measured it on the real hand (table1.csv only).
+POSE_ERROR_FID = Metric("avg_pose_err_fid_m", "Avg. pose error vs. fiducial", "mm", 1e3)
 
 STATS_COLUMNS = (
     "metric",

@@ -14,7 +14,14 @@ import numpy as np
 import pandas as pd
 
 from proxexp.analysis.loading import Results
-from proxexp.analysis.stats import EXEC_TIME, GOAL_DIST, METRICS, POSE_ERROR, metric_values
+from proxexp.analysis.stats import (
+    EXEC_TIME,
+    GOAL_DIST,
+    METRICS,
+    POSE_ERROR,
+    POSE_ERROR_FID,
+    metric_values,
+)
 
 DASH = "–"
 
@@ -50,8 +57,16 @@ TABLE1_COLUMNS = (
     "exec_time_mean_s",
     "exec_time_std_s",
     "exec_time_n",
+    "pose_err_fid_mean_mm",
+    "pose_err_fid_std_mm",
+    "pose_err_fid_n",
 )
-_PREFIX = {POSE_ERROR.key: "pose_err", GOAL_DIST.key: "goal_dist", EXEC_TIME.key: "exec_time"}
+_PREFIX = {
+    POSE_ERROR.key: "pose_err",
+    GOAL_DIST.key: "goal_dist",
+    EXEC_TIME.key: "exec_time",
+    POSE_ERROR_FID.key: "pose_err_fid",
+}
 HEADERS = ("Modality", "Avg. Pose Err. (mm)", "Success", "Goal Dist (mm)", "Exec. Time (s)")
 
 
@@ -77,7 +92,8 @@ def table1(results: Results) -> pd.DataFrame:
 
     Returns:
         Columns :data:`TABLE1_COLUMNS`: counts, ``success`` as ``"k/n"``, and per metric its
-        mean, sample std and number of values (mm for lengths, s for times).
+        mean, sample std and number of values (mm for lengths, s for times); the pose error
+        against the fiducial tracker (the paper's measure) rides along for the CSV.
     """
     frame = results.frame()
     rows = []
@@ -91,7 +107,7 @@ def table1(results: Results) -> pd.DataFrame:
             "n_success": n_success,
             "success": f"{n_success}/{len(trials)}",
         }
-        for metric in METRICS:
+        for metric in (*METRICS, POSE_ERROR_FID):
             values = metric_values(frame, metric, group)
             mean, std = mean_std(values)
             prefix = _PREFIX[metric.key]
