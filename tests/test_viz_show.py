@@ -15,16 +15,19 @@ from omegaconf import OmegaConf
 from typer.testing import CliRunner
 
 from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
-from proxexp.estimation.expected_ranges import expected_ranges
-from proxexp.hand import HandDescription
+from proxexp.estimation.expected_ranges import expected_ranges, robot_ranges
+from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.hand.poses import contact_pose
 from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene, show_command
 from proxexp.viz.topdown import FINGERTIP_COLOR
 
 HAND = HandDescription.from_config(HandConfig())
 START = np.array([-0.045, 0.045])
 RADIUS = 0.040
-# Both fingertip discs touch the object at its start (see tests/test_viz_topdown.py).
-Q_CONTACT_DEG = "0,12,88,6,74,2"
+# A grasp on this hand's geometry: both fingertip discs touch the object at its start (a
+# zero-penetration grasp: just touching, which show must not call an overlap).
+Q_CONTACT = contact_pose(HAND, START, RADIUS, penetration=0.0)
+Q_CONTACT_DEG = ",".join(f"{v:.6f}" for v in np.degrees(Q_CONTACT))
 
 app = typer.Typer()
 app.command("show")(show_command)
@@ -84,13 +87,25 @@ def test_pose_readings_come_from_the_simulated_sensor_and_stop_at_the_object():
     finally:
         world.close()
     np.testing.assert_allclose(scene.ranges, direct)
-    # In this grasp beams 1-6 look at the object and end on its surface (beam 0 passes it
-    # at a grazing angle, beam 7 sees the palm).
+    # Which beams meet the object before any part of the hand, from the filter's numpy
+    # caster and a ray-circle intersection (no PyBullet): those end on the object's surface.
     origins, dirs = HAND.sensor_poses(scene.q)
+    along = np.sum((START - origins) * dirs, axis=1)
+    miss_sq = np.sum((START - origins) ** 2, axis=1) - along**2
+    t_object = np.where(
+        (miss_sq < RADIUS**2) & (along > 0),
+        along - np.sqrt(np.maximum(RADIUS**2 - miss_sq, 0.0)),
+        np.inf,
+    )
+    robot = robot_ranges(HAND, scene.q)[:, 0]
+    object_first = t_object < robot - 1e-3
+    assert object_first.sum() >= 3, "a grasp's sensors should see the object"
     ends = origins + scene.ranges[:, None] * dirs
     from_centre = np.linalg.norm(ends - START, axis=1)
-    np.testing.assert_allclose(from_centre[1:7], RADIUS, atol=1.5e-3)
-    assert from_centre[7] > RADIUS + 0.02
+    np.testing.assert_allclose(from_centre[object_first], RADIUS, atol=1.5e-3)
+    # No beam reads past the object, and the others end elsewhere than on its surface.
+    assert np.all(scene.ranges <= t_object + 1.5e-3)
+    assert np.all(from_centre[~object_first] > RADIUS + 1e-3)
     np.testing.assert_allclose(scene.goal_xy, [0.045, 0.045])
 
 
@@ -122,15 +137,19 @@ def test_contact_keyword_draws_the_approachs_grasp():
 
 
 def test_overlap_is_reported_not_hidden(tmp_path):
-    assert (
-        overlapping_parts(
-            HAND, np.radians([float(v) for v in Q_CONTACT_DEG.split(",")]), START, RADIUS
-        )
-        == []
-    )
-    parts = overlapping_parts(HAND, np.zeros(6), np.array([-0.09, 0.06]), RADIUS)
+    # Touching is not overlapping: the grasp's fingertips are within the 1 mm of compliance.
+    caps = HAND.capsules(Q_CONTACT)
+    xy = np.broadcast_to(START, caps.start.shape)
+    gap = segment_point_distance(caps.start, caps.end, xy) - caps.radius - RADIUS
+    assert np.all(np.abs(gap[caps.is_fingertip]) < 1e-3)
+    assert overlapping_parts(HAND, Q_CONTACT, START, RADIUS) == []
+    # The object 10 mm beside the middle of the straight left finger's first link.
+    caps = HAND.capsules(np.zeros(6))
+    on_link = (caps.start[0] + caps.end[0]) / 2 + np.array([0.010, 0.0])
+    parts = overlapping_parts(HAND, np.zeros(6), on_link, RADIUS)
     assert "left link 0" in parts and "right link 0" not in parts
-    res = _invoke("--object", "-90,60", "--out", str(tmp_path / "o.png"))
+    object_mm = ",".join(f"{v:.3f}" for v in on_link * 1e3)
+    res = _invoke("--object", object_mm, "--out", str(tmp_path / "o.png"))
     assert res.exit_code == 0
     assert "overlaps the left link 0" in _flat(res.output)
 

@@ -8,14 +8,15 @@ from matplotlib.figure import Figure
 
 from proxexp.config import HandConfig
 from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.hand.poses import contact_pose
 from proxexp.viz import capsule_outline, draw_scene
 
 HAND = HandDescription.from_config(HandConfig())
-# A grasp of the paper's object at its start (found by a grid search over joint angles: both
-# 30 mm fingertip discs touch the 40 mm cylinder at (-45, 45) mm).
-Q_CONTACT = np.radians([0.0, 12.0, 88.0, 6.0, 74.0, 2.0])
 OBJECT = np.array([-0.045, 0.045])
 RADIUS = 0.040
+# A grasp of the paper's object at its start on this hand's geometry: both fingertip discs
+# touch the cylinder.
+Q_CONTACT = contact_pose(HAND, OBJECT, RADIUS, penetration=0.0)
 
 
 def _axes():
