@@ -149,3 +149,24 @@ def test_fig4_strip_without_particles_file_is_drawn_and_reported(results, tmp_pa
         backup.rename(moved)
     assert [p.path for p in problems] == [moved]
     assert all(s.particles is None for s in strip.scenes)
+
+
+def test_a_figure_that_fails_is_a_problem_and_the_rest_is_written(tmp_path, monkeypatch):
+    import io
+
+    from rich.console import Console
+
+    import proxexp.analysis.figures as figs
+    from proxexp.analysis import analyze
+
+    def broken(results, dt=0.1):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(figs, "figure6", broken)
+    sweep = write_sweep(tmp_path / "sweep", n_trials=2, seed=1, modalities=("proximity",))
+    result = analyze([sweep], console=Console(file=io.StringIO()))
+    assert "fig6" not in result.figures and "fig5" in result.figures
+    (problem,) = [p for p in result.problems if p.path.name == "fig6.png"]
+    assert "RuntimeError: boom" in problem.reason
+    assert (result.out_dir / "table1.md").is_file()
+    assert "RuntimeError: boom" in (result.out_dir / "report.md").read_text()

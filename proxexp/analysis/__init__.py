@@ -120,6 +120,7 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
         except Exception as err:  # noqa: BLE001 - reported as a problem, never swallowed
             reason = f"not drawn ({type(err).__name__}: {err})"
             problems.append(Problem(out / f"{name}.png", reason))
+            figs.plt.close("all")  # whatever the failed figure left open
             return
         if made is None:
             return
@@ -166,7 +167,7 @@ def _write(path: Path, text: str) -> Path:
 def _print_summary(console, result: AnalysisResult) -> None:
     from rich.table import Table
 
-    from proxexp.analysis.table import HEADERS, _display_cells
+    from proxexp.analysis.table import HEADERS, display_cells
 
     if result.problems:
         console.print(f"[yellow]{len(result.problems)} problem(s) found:[/yellow]")
@@ -176,7 +177,7 @@ def _print_summary(console, result: AnalysisResult) -> None:
     for header in HEADERS:
         view.add_column(header)
     for row in result.table.itertuples(index=False):
-        view.add_row(*_display_cells(row))
+        view.add_row(*display_cells(row))
     console.print(view)
     n_runs = len(result.results.runs)
     console.print(

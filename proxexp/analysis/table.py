@@ -119,7 +119,8 @@ def table1(results: Results) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(TABLE1_COLUMNS))
 
 
-def _display_cells(row) -> list[str]:
+def display_cells(row) -> list[str]:
+    """One row of :func:`table1` as the five display cells (label, pose, success, goal, time)."""
     return [
         str(row.group)[:1].upper() + str(row.group)[1:],
         format_mean_std(row.pose_err_mean_mm, row.pose_err_std_mm),
@@ -133,7 +134,7 @@ def table1_markdown(table: pd.DataFrame) -> str:
     """Table I as Markdown, formatted as in the paper (one decimal, mean ± std)."""
     lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
     for row in table.itertuples(index=False):
-        lines.append("| " + " | ".join(_display_cells(row)) + " |")
+        lines.append("| " + " | ".join(display_cells(row)) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -154,7 +155,7 @@ def table1_latex(table: pd.DataFrame) -> str:
         r"\midrule",
     ]
     for row in table.itertuples(index=False):
-        lines.append(" & ".join(tex(c) for c in _display_cells(row)) + r" \\")
+        lines.append(" & ".join(tex(c) for c in display_cells(row)) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 
@@ -175,7 +176,7 @@ def comparison_markdown(table: pd.DataFrame, source: str = "ours") -> str:
         ours.setdefault(row.modality, []).append(row)
     for modality in dict.fromkeys([*PAPER_TABLE1, *ours]):
         for row in ours.get(modality, []):
-            cells = _display_cells(row)
+            cells = display_cells(row)
             lines.append(f"| {cells[0]} | {source} | " + " | ".join(cells[1:]) + " |")
         paper = PAPER_TABLE1.get(modality)
         if paper is not None:
