@@ -204,6 +204,21 @@ def test_beams_see_the_other_finger_and_the_palm_but_not_their_own_fingertip(wor
         assert np.any(shape >= 0)
 
 
+def test_nothing_in_range_reads_255_and_sensor_3_sees_across_the_hand(world, hand):
+    world.set_state(np.zeros(6), FAR)
+    z = world.noise_free_ranges("line")
+    # at zero angles sensors 0-2 of each finger look past everything ...
+    np.testing.assert_array_equal(z[[0, 1, 2, 4, 5, 6]], hand.tof_max_range)
+    # ... and sensor 3 looks across the hand at the other finger
+    assert 0.1 < z[3] < hand.tof_max_range and 0.1 < z[7] < hand.tof_max_range
+    _, shape = marched_hits(hand, np.zeros(6), FAR, 0.0, step=1e-3)
+    assert hand.capsules(np.zeros(6)).finger[shape[[3, 7]]].tolist() == [1, 0]
+    obs = hold(world, 1)
+    assert obs.ranges[0] == hand.tof_max_range
+    z_model = world.noise_free_ranges(world.backend.tof.model)
+    assert obs.ranges[3] == pytest.approx(round(z_model[3] * 1e3) * 1e-3, abs=1e-9)
+
+
 @pytest.mark.parametrize("palm_gap_mm", [0.0, 12.0])
 def test_world_palm_surface_follows_the_hand_description(palm_gap_mm):
     hand = HandDescription.from_config(HandConfig(palm_gap_mm=palm_gap_mm))
