@@ -241,18 +241,24 @@ def pose_scene(
     return Scene(q, object_xy, radius, ranges, goal_xy, title=title)
 
 
+PDMS_CONTACT_DEPTH = 3e-3
+RIGID_CONTACT_DEPTH = 0.5e-3
+
+
 def overlapping_parts(
     hand: HandDescription, q: np.ndarray, object_xy: np.ndarray, object_radius: float
 ) -> list[str]:
     """Names of the hand's shapes that the object (a disc) penetrates in pose ``q``.
 
-    Touching (within 1 mm, the PDMS is compliant) is not overlapping.
+    Pressing up to 3 mm into a fingertip's compliant PDMS is contact, not overlap (the preset
+    grasp presses about 1 mm in); the links and the palm are rigid (0.5 mm).
     """
     caps = hand.capsules(q)
     xy = np.broadcast_to(np.asarray(object_xy, dtype=float), caps.start.shape)
     gap = segment_point_distance(caps.start, caps.end, xy) - caps.radius - object_radius
     names = []
-    for i in np.flatnonzero(gap < -1e-3):
+    tolerance = np.where(caps.is_fingertip, PDMS_CONTACT_DEPTH, RIGID_CONTACT_DEPTH)
+    for i in np.flatnonzero(gap < -tolerance):
         if caps.finger[i] < 0:
             names.append("palm")
             continue
