@@ -170,3 +170,26 @@ def test_a_figure_that_fails_is_a_problem_and_the_rest_is_written(tmp_path, monk
     assert "RuntimeError: boom" in problem.reason
     assert (result.out_dir / "table1.md").is_file()
     assert "RuntimeError: boom" in (result.out_dir / "report.md").read_text()
+
+
+def test_strips_of_an_earlier_analysis_are_replaced_not_left_behind(tmp_path):
+    import io
+
+    from rich.console import Console
+
+    from proxexp.analysis import analyze
+
+    sweep = write_sweep(tmp_path / "sweep", n_trials=1, seed=1, modalities=("proximity",))
+    out = sweep / "analysis"
+    out.mkdir()
+    (out / "fig4_gone.png").write_text("stale")
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "fig4_keep.png").write_text("not ours")
+    analyze([sweep], console=Console(file=io.StringIO()))  # first run: no report.md yet
+    assert (out / "fig4_gone.png").exists()
+    analyze([sweep], console=Console(file=io.StringIO()))  # a rerun over our own analysis
+    assert not (out / "fig4_gone.png").exists()
+    assert (out / "fig4_proximity.png").is_file()
+    analyze([sweep], out_dir=foreign, console=Console(file=io.StringIO()))
+    assert (foreign / "fig4_keep.png").read_text() == "not ours"

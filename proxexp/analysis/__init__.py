@@ -100,6 +100,7 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     results = load_results(paths, problems)
     out = Path(out_dir) if out_dir is not None else default_output_dir(paths)
     out.mkdir(parents=True, exist_ok=True)
+    _remove_stale_strips(out)
 
     table = table1(results)
     stats = pairwise_tests(results)
@@ -157,6 +158,19 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     )
     _print_summary(console, result)
     return result
+
+
+def _remove_stale_strips(out: Path) -> None:
+    """Delete the Fig. 4 strips of an earlier analysis in ``out``.
+
+    Every other output is overwritten, but strips are named per group, so a group that is
+    gone (or renamed) would leave a strip that no longer belongs to the report. Only a
+    folder holding our ``report.md`` is touched, so ``--out`` on a foreign folder is safe.
+    """
+    if not (out / "report.md").is_file():
+        return
+    for old in [*out.glob("fig4_*.png"), *out.glob("fig4_*.pdf")]:
+        old.unlink()
 
 
 def _write(path: Path, text: str) -> Path:
