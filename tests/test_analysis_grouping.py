@@ -54,6 +54,10 @@ def test_groups_split_by_the_varying_config_value(noise_sweep):
     sizes = {g: sum(t.group == g for t in results.trials) for g in GROUPS}
     assert sizes == {GROUPS[0]: 6, GROUPS[1]: 3, GROUPS[2]: 3, GROUPS[3]: 3}
     assert results.conditions[GROUPS[2]] == {"sigma_mm": 3.0}
+    # The fixture reuses trial seeds in every run: only job 4 repeats a run of its own
+    # condition (job 2); equal seeds under another sigma are different trials.
+    repeats = [p.path.name for p in results.problems if "repeat" in p.reason]
+    assert repeats == ["4_proximity"]
     table = table1(results)
     assert list(table.group) == GROUPS
     assert list(table.modality) == ["proximity", "tactile"] * 2

@@ -213,6 +213,14 @@ def test_analyze_on_corrupted_sweep_reports_and_still_writes_everything(sweep):
     assert "| Proximity | ours (sim) |" in report
 
 
+def test_the_same_simulated_trials_twice_are_flagged(sweep, tmp_path):
+    copy = Path(shutil.copytree(sweep / "1_tactile", tmp_path / "elsewhere" / "1_tactile"))
+    results = load_results([sweep, copy])
+    assert counts(results)["tactile"] == 2 * N  # kept: analysis cannot know which is meant
+    assert any(f"{N} simulated trial(s) repeat" in m for m in reasons(results, copy))
+    assert not reasons(results, sweep / "1_tactile")
+
+
 def test_several_paths_write_to_their_common_parent(tmp_path, pristine):
     import numpy as np
 
