@@ -133,6 +133,21 @@ def test_missing_and_empty_steps_csv_are_named(sweep):
     assert counts(results)["proximity"] == N
 
 
+def test_garbled_line_in_steps_csv_is_skipped_and_named(sweep):
+    steps = sweep / "1_tactile" / "trials" / "trial_0000" / "steps.csv"
+    lines = steps.read_text().splitlines()
+    n_rows = len(lines) - 1
+    lines.insert(40, "1,2,3," * 40)  # far more fields than the header
+    steps.write_text("\n".join(lines) + "\n")
+    results = load_results([sweep])
+    assert any("malformed line(s) skipped" in m for m in reasons(results, steps))
+    trial = next(t for t in results.trials if t.modality == "tactile" and t.trial == 0)
+    # Rows after contact (t_contact_s set), less the garbled line, which also "has" one.
+    n_control = sum(1 for line in lines[1:] if line.split(",")[1] != "")
+    assert trial.pose_err is not None and len(trial.pose_err) == n_control - 1
+    assert n_rows > 40
+
+
 def test_bad_config_yaml_is_named_and_modality_comes_from_trials_csv(sweep):
     cfg = sweep / "1_tactile" / "config.yaml"
     cfg.write_text("hand: [unclosed\n  : :\n")

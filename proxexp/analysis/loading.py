@@ -568,7 +568,12 @@ def read_steps(path: Path, problems: list[Problem], columns=None) -> pd.DataFram
         problems.append(Problem(path, "missing; the trial is left out of the figures"))
         return None
     try:
-        steps = pd.read_csv(path, on_bad_lines="error")
+        try:
+            steps = pd.read_csv(path, on_bad_lines="error")
+        except pd.errors.ParserError as err:
+            # One garbled line should not cost the whole log: keep the well-formed rows.
+            steps = pd.read_csv(path, on_bad_lines="skip")
+            problems.append(Problem(path, f"malformed line(s) skipped ({err})".strip()))
     except pd.errors.EmptyDataError:
         problems.append(Problem(path, "empty (no header); left out of the figures"))
         return None
