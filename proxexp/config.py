@@ -129,7 +129,10 @@ class SimBackendConfig(BackendConfig):
     link_inertia_kg_m2: float = 5e-4
     fingertip_mass_kg: float = 0.02
     fingertip_height_mm: float = 30.0  # the PDMS disc's extent along z, centred on the plane
-    link_friction: float = 0.3  # rigid links and palm against the object
+    # Rigid links and palm against the object: a smooth (e.g. PTFE-faced) palm. At 0.3 the
+    # fingertips, which can only reach the object's upper half, press it onto the palm and
+    # its friction jams every push across the hand (docs in proxexp/dynamics/model.py).
+    link_friction: float = 0.05
     contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
 
 
@@ -210,6 +213,12 @@ class MPPIConfig(ControllerConfig):
 
 
 @dataclass
+    # The model's belief of the palm-object Coulomb coefficient (the world's link_friction).
+    model_palm_friction: float = 0.05
+    # ...and of the fingertips against the object sliding across them; null: the hand's.
+    # 0: a pushing fingertip moves with the object (closed loop 3/3 vs 2/2 slower at 0.3,
+    # and the model at the hand's 0.8 predicts no push ever moves the object).
+    model_tip_friction: Optional[float] = 0.0
 class ScriptedStep:
     """Hold one braking configuration and motor targets for a while."""
 

@@ -70,7 +70,8 @@ def test_brakes_hold_below_and_slip_above_the_holding_torque(model):
 def test_object_untouched_does_not_move(model):
     # Fingers flex a little but never reach an object resting in the middle of the hand.
     start = make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.05])
-    action = make_action([0.7, 0.7], BRAKE_CONFIGS[0])
+    # With the 60/30/30 mm fingers, 0.5 rad flexes j0 to ~20 deg: the tips stay ~16 mm clear.
+    action = make_action([0.5, 0.5], BRAKE_CONFIGS[0])
     x = run(model, start, action, 10)
     assert np.all(x[0, OBJ_XY] == start[OBJ_XY])
     assert not x[0, CONTACT].any()
@@ -163,3 +164,25 @@ def test_motor_limits_keep_free_joints_within_limits(model):
             25,
         )
         assert np.all(under[0, Q][free] < HAND.joint_max - 0.05)
+
+
+def test_palm_friction_resists_pushing_the_object_along_the_palm():
+    # The left fingertip presses on an object resting on the palm from above-left, ~61 deg
+    # below horizontal, while j0 flexes. Tip friction off to isolate the palm: frictionless,
+    # the object slides right along the palm; at 0.3 (cos 61 > 0.3 sin 61) it slides less;
+    # at 1 (cos 61 < sin 61) the along-palm part of the push cannot beat the friction.
+    q = np.radians([10.0, 0.0, 58.0, 0.0, 0.0, 0.0])
+    tip = HAND.fingertip_centers(q)[0]
+    dy = tip[1] - R_OBJ
+    dx = np.sqrt((HAND.fingertip_radius + R_OBJ - 1.5e-3) ** 2 - dy**2)
+    obj = np.array([tip[0] + dx, R_OBJ])
+    slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
+    state = make_state(q, slack, obj)
+    action = make_action(slack + [1.5, 0.0], ONLY_L0_FREE)
+    moved = {}
+    for mu in (0.0, 0.3, 1.0):
+        x = run(HandDynamics(HAND, TASK, palm_friction=mu, tip_friction=0.0), state, action, 3)
+        assert x[0, 13] >= R_OBJ - 1e-9  # never into the palm
+        moved[mu] = x[0, 12] - obj[0]
+    assert moved[0.0] > moved[0.3] > 3e-3
+    assert abs(moved[1.0]) < 0.1e-3

@@ -301,6 +301,8 @@ class HandMPPI:
             dt=self.period,
             substep=cfg.model_substep_s,
             contact_tolerance=cfg.contact_tolerance_mm * MM,
+            palm_friction=cfg.model_palm_friction,
+            tip_friction=cfg.model_tip_friction,
         )
         if goal_xy is None:
             goal_xy = goal_of(task)

@@ -18,7 +18,10 @@ to what matters at 5 Hz:
   (``mu * m * g``) plus the fingertips' friction (``mu_tip * N``) against the object sliding
   across them, so a finger pressing on an object it cannot move (squeezed against the other
   fingertip) stops;
-- links and palm are rigid: the object is projected out of them.
+- links and palm are rigid: the object is projected out of them; an object resting on the
+  palm and pushed into it slides along it only with the part of the push that beats the
+  palm's Coulomb friction on the pressing force (the fingertips reach only the object's
+  upper half, so every push across the hand presses it onto the palm).
 
 Not modelled: fingertip friction dragging the object along with a fingertip's tangential
 motion, finger-finger contact, object rotation.
@@ -118,6 +121,11 @@ class HandDynamics:
             squared lever, so a softer model contact pushes faster per sub-step (the world's
             push is limited by the motor, not by the contact) at the price of a deeper
             penetration (``mu m g / k``) in the prediction.
+        palm_friction: Coulomb coefficient between the palm and the object (the world's
+            ``link_friction``): an object pressed onto the palm slides along it only with the
+            part of the push that beats this friction on the pressing force.
+        tip_friction: Coulomb coefficient against the object sliding across a pressing
+            fingertip; the PDMS's (``fingertip_friction``) if None.
     """
 
     def __init__(
@@ -129,6 +137,8 @@ class HandDynamics:
         support_friction: float | None = None,
         contact_tolerance: float = 0.5e-3,
         contact_stiffness: float | None = None,
+        palm_friction: float = 0.3,
+        tip_friction: float | None = None,
     ) -> None:
         cfg = hand.config
         self.hand = hand
@@ -150,7 +160,7 @@ class HandDynamics:
             if contact_stiffness is None
             else contact_stiffness
         )
-        self.tip_friction = cfg.fingertip_friction
+        self.tip_friction = cfg.fingertip_friction if tip_friction is None else tip_friction
         self.motor_speed = cfg.motor_max_speed_rad_s
         self.motor_lo = cfg.motor_min_rad
         self.motor_hi = cfg.motor_max_rad
@@ -163,6 +173,9 @@ class HandDynamics:
         self.palm_b = caps.end[palm]
         self.palm_radius = float(caps.radius[palm])
         self.link_radius = hand.link_radius
+        self.palm_surface = hand.palm_surface_y
+        self.palm_friction = float(palm_friction)
+        self.palm_tolerance = float(contact_tolerance)
         # Constants shaped to broadcast against joint-major arrays (3, 2, B).
         self.flex_jm = hand.flex_sign[None, :, None]
         self.lengths_jm = hand.link_lengths[:, None, None]
@@ -267,6 +280,11 @@ class HandDynamics:
         force = self.k_contact * np.maximum(pen, 0.0)
         fx = force[0] * nx[0] + force[1] * nx[1]
         fy = force[0] * ny[0] + force[1] * ny[1]
+        # An object resting on the palm and pushed into it: the palm carries the push's normal
+        # part, and its Coulomb friction resists the object sliding along it.
+        on_palm = oy - self.palm_surface <= self.object_radius + self.palm_tolerance
+        palm_load = np.where(on_palm, np.maximum(-fy, 0.0), 0.0)
+        fy = fy + palm_load
         fmag = np.maximum(np.sqrt(fx * fx + fy * fy), 1e-12)
         ux, uy = fx / fmag, fy / fmag
         # Stiffness of the contacts along the push direction: moving by excess / k_dir brings
@@ -276,7 +294,11 @@ class HandDynamics:
         # Resistance: the support's Coulomb friction plus the fingertips' friction against
         # the object sliding across them (the tangential part of the motion at each contact).
         slide = np.sqrt(np.maximum(1.0 - align * align, 0.0))
-        resist = self.support_force + self.tip_friction * np.sum(force * slide, axis=0)
+        resist = (
+            self.support_force
+            + self.tip_friction * np.sum(force * slide, axis=0)
+            + self.palm_friction * palm_load
+        )
         move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
         ox = ox + move * ux
         oy = oy + move * uy
