@@ -100,8 +100,21 @@ def main() -> None:
     )
     print(summary("world's own object motion per 0.2 s", moved))
     print(summary("zero-motion predictor, 1 step", moved))
+    ten_moved = np.concatenate(
+        [np.linalg.norm(s[10:, OBJ_XY] - s[:-10, OBJ_XY], axis=1) for s, _ in episodes]
+    )
+    print(summary("zero-motion predictor, 10 steps", ten_moved))
     for k in args.contact_stiffness:
-        model = HandDynamics(hand, task, dt=period, substep=args.substep, contact_stiffness=k)
+        cfg = MPPIConfig()
+        model = HandDynamics(
+            hand,
+            task,
+            dt=period,
+            substep=args.substep,
+            contact_stiffness=k,
+            palm_friction=cfg.model_palm_friction,
+            tip_friction=cfg.model_tip_friction,
+        )
         one = np.concatenate([errors(model, s, a, 1) for s, a in episodes])
         ten = np.concatenate([errors(model, s, a, 10) for s, a in episodes])
         label = f"k_contact={model.k_contact:g}"
