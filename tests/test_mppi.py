@@ -201,3 +201,21 @@ def test_hand_commands_never_leave_joint_limits():
 def test_rollouts_must_split_evenly():
     with pytest.raises(ValueError, match="multiple of 9"):
         HandMPPI(HAND, TASK, MPPIConfig(rollouts=100), np.random.default_rng(0))
+
+
+def test_hand_mppi_pushes_the_object_toward_the_goal_in_its_own_model():
+    # Closed loop on the controller's own model from the preset contact pose, the object
+    # resting on the palm (where the world's fingers press it): with the paper's numbers the
+    # hybrid MPPI must find pushes that carry the object across the hand toward the goal.
+    start = np.asarray(TASK.start_mm) * 1e-3
+    q = contact_pose(HAND, start, TASK.object_radius_mm * 1e-3)
+    slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
+    ctrl = HandMPPI(HAND, TASK, MPPIConfig(), np.random.default_rng(0))
+    x = make_state(q, slack + 0.05, [start[0], 0.040])
+    x[CONTACT] = ctrl.model.contacts(x)[0]
+    for _ in range(15):  # 3 s at 5 Hz
+        cmd = ctrl.command(x)
+        x = ctrl.model.step(x[None], make_action(cmd.motor_targets, cmd.brakes))[0]
+    before = abs(start[0] - ctrl.goal_xy[0])
+    after = abs(x[12] - ctrl.goal_xy[0])
+    assert after < before - 0.03
