@@ -207,6 +207,8 @@ def test_hand_mppi_pushes_the_object_toward_the_goal_in_its_own_model():
     # Closed loop on the controller's own model from the preset contact pose, the object
     # resting on the palm (where the world's fingers press it): with the paper's numbers the
     # hybrid MPPI must find pushes that carry the object across the hand toward the goal.
+    # (Checked to fail without the goal term; it does not separate the model's friction
+    # beliefs, whose effect shows only against the world: see the commit that set them.)
     start = np.asarray(TASK.start_mm) * 1e-3
     q = contact_pose(HAND, start, TASK.object_radius_mm * 1e-3)
     slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
