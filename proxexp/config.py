@@ -180,6 +180,10 @@ class FilterConfig:
     roughening_mm: float = 0.3
     init_spread_mm: float = 3.0
     motion_noise_mm: float = 0.3
+    # Motion noise also grows with the predicted displacement (odometry-style): the dynamics
+    # model is least trustworthy when it predicts the object moves. sd = base + rel * |step|.
+    # 1.0 cut the sim's avg pose error 6.3 -> 1.8 mm (proximity), 13.3 -> 1.5 mm (tactile).
+    motion_noise_rel: float = 1.0
     # Hypotheses inside the hand are impossible; the compliant PDMS allows a few mm.
     # Beyond the tolerance each mm of overlap costs 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
     overlap_tolerance_mm: float = 3.0

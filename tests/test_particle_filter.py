@@ -170,6 +170,19 @@ def test_predict_moves_to_prediction_plus_noise(hand):
     np.testing.assert_array_equal(pf.particles, target)
 
 
+def test_motion_noise_grows_with_predicted_displacement(hand):
+    pf = _filter(hand, particles=4000, motion_noise_mm=0.2, motion_noise_rel=0.5)
+    pf.initialize([0.0, 0.05], 0.0)
+    step = np.zeros((4000, 2))
+    step[2000:, 0] = 0.004  # half the particles are predicted to move 4 mm
+    target = pf.particles + step
+    pf.predict(target)
+    d = pf.particles - target
+    np.testing.assert_allclose(d[:2000].std(axis=0), 0.0002, rtol=0.08)
+    np.testing.assert_allclose(d[2000:].std(axis=0), 0.0002 + 0.5 * 0.004, rtol=0.08)
+    np.testing.assert_allclose(d.mean(axis=0), 0.0, atol=4 * 0.0022 / np.sqrt(2000))
+
+
 def test_estimate_and_covariance_are_weighted(hand):
     pf = _filter(hand, particles=300)
     pf.initialize([0.0, 0.05], 0.01)

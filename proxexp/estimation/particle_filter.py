@@ -96,6 +96,7 @@ class ParticleFilter:
         self.w_rand = float(cfg.w_rand)
         self.z_max = float(hand.tof_max_range)
         self.motion_noise = cfg.motion_noise_mm * MM
+        self.motion_noise_rel = float(cfg.motion_noise_rel)
         self.roughening = cfg.roughening_mm * MM
         self.overlap_tolerance = cfg.overlap_tolerance_mm * MM
         self.overlap_sigma = cfg.overlap_sigma_mm * MM
@@ -195,14 +196,19 @@ class ParticleFilter:
         Args:
             predicted_xy: ``(N, 2)`` each particle's position after the executed action as
                 the dynamics model predicts it [m] (``(2,)`` broadcasts one position to all).
-            noise: standard deviation of the added noise per axis [m];
-                ``cfg.motion_noise_mm`` by default.
+            noise: standard deviation of the added noise per axis [m]; by default
+                ``cfg.motion_noise_mm`` plus ``cfg.motion_noise_rel`` times each particle's
+                predicted displacement.
         """
         self._require_initialized()
         predicted = np.broadcast_to(np.asarray(predicted_xy, dtype=float), (self.n, 2))
         if not np.all(np.isfinite(predicted)):
             raise ValueError("predicted_xy must be finite (did the dynamics model diverge?)")
-        sd = self.motion_noise if noise is None else float(noise)
+        if noise is not None:
+            sd = float(noise)
+        else:
+            step = np.linalg.norm(predicted - self._particles, axis=1, keepdims=True)  # (N, 1)
+            sd = self.motion_noise + self.motion_noise_rel * step
         self._particles = predicted + sd * self.rng.standard_normal((self.n, 2))
 
     def log_likelihood(self, ranges: np.ndarray, q: np.ndarray) -> np.ndarray:
