@@ -43,7 +43,7 @@ def _groups_epilog() -> str:
     lines.append(
         "  hydra/launcher: basic, joblib (sweeps' default), submitit_slurm, submitit_local"
     )
-    lines.append("Top-level keys: trials=N (>= 1), seed=S (>= 0).")
+    lines.append("Top-level keys: trials=N (>= 1), seed=S (>= 0), first_trial=K (>= 0).")
     lines.append("Examples: proxexp run modality=tactile trials=10;")
     lines.append("proxexp run -m modality=proximity,tactile,fiducial;  proxexp run --cfg job")
     return "\n\n".join(lines)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Optional
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -146,7 +146,7 @@ class TaskConfig:
     object_mass_kg: float = 0.15
     start_mm: list[float] = field(default_factory=lambda: [-45.0, 45.0])
     # The goal; null mirrors the start across the plane that bisects the hand.
-    goal_mm: Optional[list[float]] = None
+    goal_mm: list[float] | None = None
     support_friction: float = 0.3
     # Trial-to-trial variation (ours): placement error and friction drawn around nominal.
     placement_sigma_mm: float = 2.0
@@ -163,7 +163,7 @@ class ModalityConfig:
     name: str = MISSING
     estimator: Estimator = Estimator.particle_filter
     # Tactile mode truncates real and expected readings above this range; null = no truncation.
-    truncate_mm: Optional[float] = None
+    truncate_mm: float | None = None
 
 
 @dataclass
@@ -214,15 +214,15 @@ class MPPIConfig(ControllerConfig):
     # which a fingertip counts as touching the object for the cost's indicator I.
     model_substep_s: float = 0.1  # 2 per 0.2 s step: as close to SimWorld as 0.05 (bench)
     contact_tolerance_mm: float = 0.5
-
-
-@dataclass
     # The model's belief of the palm-object Coulomb coefficient (the world's link_friction).
     model_palm_friction: float = 0.05
     # ...and of the fingertips against the object sliding across them; null: the hand's.
     # 0: a pushing fingertip moves with the object (closed loop 3/3 vs 2/2 slower at 0.3,
     # and the model at the hand's 0.8 predicts no push ever moves the object).
-    model_tip_friction: Optional[float] = 0.0
+    model_tip_friction: float | None = 0.0
+
+
+@dataclass
 class ScriptedStep:
     """Hold one braking configuration and motor targets for a while."""
 
@@ -262,6 +262,9 @@ class ProxexpConfig:
     filter: FilterConfig = MISSING
     controller: ControllerConfig = MISSING
     trials: int = 10
+    # Index of the run's first trial: a sweep can split one condition's trials into shards
+    # (first_trial=0 and 5 with trials=5) that run on different cores with the same seeds.
+    first_trial: int = 0
     seed: int = 0
 
 

@@ -36,6 +36,11 @@ def validate(cfg: DictConfig) -> None:
 
     _require(cfg.trials >= 1, "trials", f"must be a whole number >= 1, got {cfg.trials}")
     _require(cfg.seed >= 0, "seed", f"must be a whole number >= 0, got {cfg.seed}")
+    _require(
+        cfg.first_trial >= 0,
+        "first_trial",
+        f"must be a whole number >= 0, got {cfg.first_trial}",
+    )
 
     hand_cfg = to_dataclass(cfg.hand, HandConfig)
     _require(

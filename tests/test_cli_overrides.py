@@ -46,8 +46,12 @@ def test_bad_value_inside_a_sweep_fails_before_any_job(tmp_path):
 def test_run_help_lists_config_groups_and_options():
     result = runner.invoke(app, ["run", "--help"])
     assert result.exit_code == 0
-    for text in ["modality: fiducial, proximity, tactile", "controller: mppi, scripted",
-                 "backend: sim", "hydra/launcher"]:
+    for text in [
+        "modality: fiducial, proximity, tactile",
+        "controller: mppi, scripted",
+        "backend: sim",
+        "hydra/launcher",
+    ]:
         assert text in result.output
 
 
@@ -56,7 +60,16 @@ def test_cfg_job_prints_the_composed_config():
     import sys
 
     out = subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", "run", "--cfg", "job", "modality=tactile", "trials=3"],
+        [
+            sys.executable,
+            "-m",
+            "proxexp.cli",
+            "run",
+            "--cfg",
+            "job",
+            "modality=tactile",
+            "trials=3",
+        ],
         capture_output=True,
         text=True,
         check=True,

@@ -18,10 +18,21 @@ def _cfg(*overrides):
 
 def _record(trial: int) -> TrialRecord:
     summary = {key: None for key in TRIAL_COLUMNS}
-    summary.update(trial=trial, seed=trial, modality="proximity", success=1, goal_dist_mm=0.5,
-                   status="ok", avg_pose_err_mm=np.float64(2.5))
+    summary.update(
+        trial=trial,
+        seed=trial,
+        modality="proximity",
+        success=1,
+        goal_dist_mm=0.5,
+        status="ok",
+        avg_pose_err_mm=np.float64(2.5),
+    )
     steps = pd.DataFrame({"t_s": [0.0, 1 / 30], "phase": ["approach", "control"]})
-    particles = {"t_s": np.zeros(1), "particles_mm": np.zeros((1, 3, 2)), "weights": np.ones((1, 3))}
+    particles = {
+        "t_s": np.zeros(1),
+        "particles_mm": np.zeros((1, 3, 2)),
+        "weights": np.ones((1, 3)),
+    }
     return TrialRecord(summary, steps, particles)
 
 

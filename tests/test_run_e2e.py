@@ -92,3 +92,16 @@ def test_resuming_into_a_folder_of_another_modality_is_refused(tmp_path):
     result = proxexp("run", *SHORT, "modality=tactile", "trials=1", f"hydra.run.dir={run_dir}")
     assert result.returncode == 2
     assert "modality" in result.stderr
+
+
+def test_a_shard_of_trials_reproduces_the_same_trials_of_a_whole_run(tmp_path):
+    shard, alone = tmp_path / "shard", tmp_path / "alone"
+    result = proxexp("run", *SHORT, "trials=1", "first_trial=3", f"hydra.run.dir={shard}")
+    assert result.returncode == 0
+    assert proxexp("run", *SHORT, "trials=1", "seed=3", f"hydra.run.dir={alone}").returncode == 0
+    table = pd.read_csv(shard / "trials.csv")
+    assert table["trial"].tolist() == [3] and table["seed"].tolist() == [3]
+    pd.testing.assert_frame_equal(
+        pd.read_csv(shard / "trials" / "trial_0003" / "steps.csv"),
+        pd.read_csv(alone / "trials" / "trial_0000" / "steps.csv"),
+    )

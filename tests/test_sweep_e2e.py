@@ -21,7 +21,11 @@ def proxexp(*args: str) -> subprocess.CompletedProcess:
 def sweep(tmp_path_factory):
     sweep_dir = tmp_path_factory.mktemp("sweep") / "sweep"
     result = proxexp(
-        "run", "-m", "modality=proximity,tactile,fiducial", "trials=2", "task.timeout_s=4",
+        "run",
+        "-m",
+        "modality=proximity,tactile,fiducial",
+        "trials=2",
+        "task.timeout_s=4",
         f"hydra.sweep.dir={sweep_dir}",
     )
     assert result.returncode == 0, result.stderr[-3000:]
@@ -43,8 +47,18 @@ def test_sweep_writes_one_run_folder_per_job_and_says_which_ran_what(sweep):
 
 def test_sweep_end_leaves_the_analysis_in_the_sweep_folder(sweep):
     analysis = sweep / "analysis"
-    for name in ["table1.md", "table1.csv", "table1.tex", "stats.csv", "stats.md",
-                 "fig5.png", "fig5.pdf", "fig6.png", "fig6.pdf", "report.md"]:
+    for name in [
+        "table1.md",
+        "table1.csv",
+        "table1.tex",
+        "stats.csv",
+        "stats.md",
+        "fig5.png",
+        "fig5.pdf",
+        "fig6.png",
+        "fig6.pdf",
+        "report.md",
+    ]:
         assert (analysis / name).is_file(), name
     table = pd.read_csv(analysis / "table1.csv")
     assert len(table) == 3
@@ -61,13 +75,17 @@ def test_analyze_redoes_it_on_the_sweep_folder(sweep, tmp_path):
 
 def test_table1_experiment_composes_to_three_modalities_of_ten_trials():
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=table1"],
-                      return_hydra_config=True)
+        cfg = compose(
+            config_name="config", overrides=["+experiment=table1"], return_hydra_config=True
+        )
     assert cfg.hydra.mode.name == "MULTIRUN"
-    assert cfg.trials == 10
     params = dict(cfg.hydra.sweeper.params)
-    (sweep_override,) = OverridesParser.create().parse_overrides(
-        [f"{key}={value}" for key, value in params.items()]
-    )
-    assert sweep_override.get_key_element() == "modality"
-    assert sorted(sweep_override.sweep_string_iterator()) == ["fiducial", "proximity", "tactile"]
+    sweeps = {
+        o.get_key_element(): list(o.sweep_string_iterator())
+        for o in OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
+    }
+    assert sorted(sweeps["modality"]) == ["fiducial", "proximity", "tactile"]
+    trials = [
+        first + k for first in map(int, sweeps.get("first_trial", ["0"])) for k in range(cfg.trials)
+    ]
+    assert sorted(trials) == list(range(10)), "each modality runs trials 0-9 exactly once"

@@ -17,10 +17,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from proxexp.analysis.loading import MODALITY_ORDER, Run
 
-# Never a condition: the modality is the group's first part; more trials or other base
-# seeds of the same config are more samples of the same condition.
+# Never a condition: the modality is the group's first part; more trials, other base seeds
+# or another shard of trials (first_trial) of the same config are more samples of it.
 IGNORED_PREFIXES = ("modality.", "hydra.")
-IGNORED_KEYS = ("trials", "seed", "modality")
+IGNORED_KEYS = ("trials", "first_trial", "seed", "modality")
 
 
 def flatten(cfg: DictConfig) -> dict[str, Any]:

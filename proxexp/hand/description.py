@@ -81,7 +81,7 @@ class HandDescription:
     motor_pulley_radius: float
 
     @classmethod
-    def from_config(cls, cfg: HandConfig) -> "HandDescription":
+    def from_config(cls, cfg: HandConfig) -> HandDescription:
         """Convert the config's mm and degrees to SI once."""
         b = cfg.base_half_spacing_mm * MM
         n = cfg.sensors_per_finger

@@ -201,4 +201,3 @@ def contact_pose(
     score = opposition + 0.25 * (left.facing[:, None] + right.facing[None, :])
     i, j = np.unravel_index(np.argmax(score), score.shape)
     return np.concatenate([left.q[i], right.q[j]])
-

@@ -41,7 +41,7 @@ TRIAL_COLUMNS = [
 ]
 
 # Keys that may differ when a run folder is resumed: more trials, where it is written.
-_RESUMABLE_KEYS = {"trials"}
+_RESUMABLE_KEYS = {"trials", "first_trial"}
 
 
 class RunFolderError(RuntimeError):

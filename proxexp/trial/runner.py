@@ -40,12 +40,13 @@ def run_experiment(
     folder = RunFolder(run_dir)
     folder.start(cfg, overrides or [])
     done = folder.finished_trials()
+    wanted = range(cfg.first_trial, cfg.first_trial + cfg.trials)
     console.print(
         f"[bold]proxexp[/] {cfg.modality.name} / {cfg.controller.name} / {cfg.backend.name}: "
         f"{cfg.trials} trials -> {folder.path}"
     )
-    if done & set(range(cfg.trials)):
-        console.print(f"resuming: {len(done & set(range(cfg.trials)))} trials already finished")
+    if done & set(wanted):
+        console.print(f"resuming: {len(done & set(wanted))} trials already finished")
     with Progress(
         TextColumn("{task.description}"),
         BarColumn(),
@@ -55,7 +56,7 @@ def run_experiment(
         transient=True,
     ) as progress:
         bar = progress.add_task("trials", total=cfg.trials)
-        for trial in range(cfg.trials):
+        for trial in wanted:
             if trial in done:
                 progress.advance(bar)
                 continue
@@ -64,7 +65,7 @@ def run_experiment(
             progress.console.print(_trial_line(record.summary))
             progress.advance(bar)
     table = folder.write_index()
-    table = table[table["trial"] < cfg.trials]
+    table = table[table["trial"].isin(wanted)]
     console.print(summary_text(table))
     return table
 

@@ -154,7 +154,8 @@ def run_trial(
         "final_y_mm": obs.true_xy[1] * M_TO_MM,
         "control_time_s": obs.t - t_contact,
         "wall_time_s": time.perf_counter() - wall_start,
-        "status": "ok" if bool(steps["contact_left"].any() and steps["contact_right"].any())
+        "status": "ok"
+        if bool(steps["contact_left"].any() and steps["contact_right"].any())
         else "no_contact",
     }
     snapshots = (

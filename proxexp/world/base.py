@@ -8,7 +8,7 @@ estimators and the controllers see nothing else of the world.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -52,7 +52,7 @@ class Observation:
     joint_angles: np.ndarray
     motor_positions: np.ndarray
     ranges: np.ndarray
-    fiducial_xy: Optional[np.ndarray]
+    fiducial_xy: np.ndarray | None
     true_xy: np.ndarray
     true_joint_angles: np.ndarray
     contacts: np.ndarray
