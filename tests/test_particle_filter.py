@@ -159,7 +159,7 @@ def test_resampling_roughens_copies(hand):
 
 
 def test_predict_moves_to_prediction_plus_noise(hand):
-    pf = _filter(hand, particles=4000, motion_noise_mm=0.5)
+    pf = _filter(hand, particles=4000, motion_noise_mm=0.5, motion_noise_rel=0.0)
     pf.initialize([0.0, 0.05], 0.0)
     target = np.random.default_rng(1).normal([0.01, 0.06], 0.002, (4000, 2))
     pf.predict(target)
