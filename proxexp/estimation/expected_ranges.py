@@ -30,6 +30,7 @@ import numpy as np
 
 from proxexp.config import ToFModel
 from proxexp.hand import Capsules, HandDescription
+from proxexp.sensing import beam_fan
 
 # Guards the unit axis of a zero-length capsule (a disc).
 _EPS = 1e-12
@@ -73,8 +74,14 @@ def beam_rays(
         origins ``(8, R, 2)`` [m] and unit directions ``(8, R, 2)``.
     """
     origins, directions = hand.sensor_poses(np.asarray(q, dtype=float))
-    heading = np.arctan2(directions[:, 1], directions[:, 0])[:, None] + offsets[None, :]
-    dirs = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+    return _fan(origins, directions, offsets)
+
+
+def _fan(
+    origins: np.ndarray, directions: np.ndarray, offsets: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    # The world's own rotation (proxexp.sensing.beam_fan), so both cast the very same rays.
+    dirs = beam_fan(directions, offsets)
     return np.broadcast_to(origins[:, None, :], dirs.shape).copy(), dirs
 
 
@@ -220,7 +227,8 @@ class ExpectedRanges:
         self.hand = hand
         self.object_radius = float(object_radius)
         offsets = fan_offsets(model, cone_half_angle, cone_rays)
-        origins, dirs = beam_rays(hand, q, offsets)
+        beam_origins, centre_dirs = hand.sensor_poses(np.asarray(q, dtype=float))
+        origins, dirs = _fan(beam_origins, centre_dirs, offsets)
         self.n_beams, self.n_rays = origins.shape[:2]
         self.capsules = hand.capsules(np.asarray(q, dtype=float))
         self.robot = _robot_hits(hand, self.capsules, origins, dirs)  # (8, R)
@@ -229,8 +237,7 @@ class ExpectedRanges:
         # direction of its centre (the hit distance D cos(phi) - sqrt(R^2 - D^2 sin^2(phi))
         # grows with |phi| when D > R). So one ray per beam and hypothesis is enough, and the
         # nearest return over the fan is min(object's nearest, hand's nearest).
-        self._beam_origin = origins[:, 0, :]  # (8, 2)
-        centre_dirs = beam_rays(hand, q, np.zeros(1))[1][:, 0, :]
+        self._beam_origin = beam_origins  # (8, 2)
         self._beam_dir = centre_dirs  # (8, 2)
         self._beam_normal = np.stack([-centre_dirs[:, 1], centre_dirs[:, 0]], axis=-1)
         # A fan of zero width is one ray (and would divide by a zero spacing below).
