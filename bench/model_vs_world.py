@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from proxexp.config import HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
+from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import OBJ_XY, HandDynamics, make_action, make_state
 from proxexp.hand import HandDescription
@@ -79,7 +79,7 @@ def main() -> None:
     parser.add_argument("--sigma", type=float, default=0.3, help="motor target spread [rad]")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--contact-stiffness", type=float, nargs="*", default=[None])
-    parser.add_argument("--substep", type=float, default=MPPIConfig().model_substep_s)
+    parser.add_argument("--substep", type=float, default=DynamicsConfig().substep_s)
     args = parser.parse_args()
 
     hand = HandDescription.from_config(HandConfig())
@@ -105,15 +105,15 @@ def main() -> None:
     )
     print(summary("zero-motion predictor, 10 steps", ten_moved))
     for k in args.contact_stiffness:
-        cfg = MPPIConfig()
+        cfg = DynamicsConfig()
         model = HandDynamics(
             hand,
             task,
             dt=period,
             substep=args.substep,
             contact_stiffness=k,
-            palm_friction=cfg.model_palm_friction,
-            tip_friction=cfg.model_tip_friction,
+            palm_friction=cfg.palm_friction,
+            tip_friction=cfg.tip_friction,
         )
         one = np.concatenate([errors(model, s, a, 1) for s, a in episodes])
         ten = np.concatenate([errors(model, s, a, 10) for s, a in episodes])

@@ -94,7 +94,7 @@ def main() -> None:
     ctrl = HandMPPI(hand, task, cfg, np.random.default_rng(0))
     state = start_state(hand, task)
     hz = time_ours(ctrl, state, args.steps)
-    print(f"K={ctrl.mppi.rollouts} T={cfg.horizon} substep={cfg.model_substep_s}s")
+    print(f"K={ctrl.mppi.rollouts} T={cfg.horizon} substep={ctrl.model.substep}s")
     peer = time_pytorch_mppi(ctrl, state, args.steps)
     if peer.startswith("pytorch_mppi_hz="):
         peer_hz = float(peer.split("=")[1])

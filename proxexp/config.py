@@ -191,6 +191,23 @@ class FilterConfig:
 
 
 @dataclass
+class DynamicsConfig:
+    """The batched dynamics model that MPPI's rollouts and the filter's motion model share."""
+
+    name: str = "quasistatic"
+    # Longest internal sub-step: 2 per 0.2 s control step, as close to SimWorld as 0.05 s.
+    substep_s: float = 0.1
+    # A fingertip within this gap of the object counts as touching (the cost's indicator I).
+    contact_tolerance_mm: float = 0.5
+    # The model's belief of the palm-object Coulomb coefficient (the world's link_friction).
+    palm_friction: float = 0.05
+    # ...and of the fingertips against the object sliding across them; null: the hand's.
+    # 0: a pushing fingertip moves with the object (closed loop 3/3 vs 2/2 slower at 0.3,
+    # and the model at the hand's 0.8 predicts no push ever moves the object).
+    tip_friction: float | None = 0.0
+
+
+@dataclass
 class ControllerConfig:
     """Which controller drives the hand after first contact."""
 
@@ -210,16 +227,6 @@ class MPPIConfig(ControllerConfig):
     switch_threshold: float = 0.25
     rate_hz: float = 5.0
     motor_noise_sigma_rad: float = 0.3
-    # The batched model (proxexp.dynamics): longest internal sub-step, and the gap within
-    # which a fingertip counts as touching the object for the cost's indicator I.
-    model_substep_s: float = 0.1  # 2 per 0.2 s step: as close to SimWorld as 0.05 (bench)
-    contact_tolerance_mm: float = 0.5
-    # The model's belief of the palm-object Coulomb coefficient (the world's link_friction).
-    model_palm_friction: float = 0.05
-    # ...and of the fingertips against the object sliding across them; null: the hand's.
-    # 0: a pushing fingertip moves with the object (closed loop 3/3 vs 2/2 slower at 0.3,
-    # and the model at the hand's 0.8 predicts no push ever moves the object).
-    model_tip_friction: float | None = 0.0
 
 
 @dataclass
@@ -251,6 +258,7 @@ class ProxexpConfig:
             {"task": "paper"},
             {"modality": "proximity"},
             {"filter": "pf"},
+            {"dynamics": "quasistatic"},
             {"controller": "mppi"},
             "_self_",
         ]
@@ -260,6 +268,7 @@ class ProxexpConfig:
     task: TaskConfig = MISSING
     modality: ModalityConfig = MISSING
     filter: FilterConfig = MISSING
+    dynamics: DynamicsConfig = MISSING
     controller: ControllerConfig = MISSING
     trials: int = 10
     # Index of the run's first trial: a sweep can split one condition's trials into shards
@@ -273,6 +282,7 @@ SCHEMAS = {
     "task": TaskConfig,
     "modality": ModalityConfig,
     "filter": FilterConfig,
+    "dynamics": DynamicsConfig,
 }
 
 

@@ -7,6 +7,7 @@ defaults:
   - task: paper
   - modality: proximity
   - filter: pf
+  - dynamics: quasistatic
   - controller: mppi
   # Sweeps use every core of this machine; see hydra/launcher/ for a Slurm cluster.
   - override hydra/launcher: joblib

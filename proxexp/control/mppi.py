@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from proxexp.config import MPPIConfig, TaskConfig
+from proxexp.config import DynamicsConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics.model import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q
 from proxexp.hand import HandDescription
@@ -276,8 +276,10 @@ class HandMPPI:
         task: object and goal; the goal is ``task.goal_mm`` or the start mirrored in x.
         cfg: rollouts (a multiple of 9), horizon, lambda, costs, threshold, rate, noise.
         rng: the generator for the perturbations.
-        model: the dynamics model; built from hand and task with the controller period if None.
+        model: the dynamics model; built from hand, task and ``dynamics`` with the controller
+            period if None.
         goal_xy: ``(2,)`` goal [m], overriding the task's.
+        dynamics: the ``dynamics`` group (the model's sub-step and friction beliefs).
     """
 
     def __init__(
@@ -288,6 +290,7 @@ class HandMPPI:
         rng: np.random.Generator,
         model: HandDynamics | None = None,
         goal_xy: np.ndarray | None = None,
+        dynamics: DynamicsConfig | None = None,
     ) -> None:
         n_modes = len(BRAKE_CONFIGS)
         if cfg.rollouts % n_modes:
@@ -295,14 +298,8 @@ class HandMPPI:
         self.hand = hand
         self.cfg = cfg
         self.period = 1.0 / cfg.rate_hz
-        self.model = model or HandDynamics(
-            hand,
-            task,
-            dt=self.period,
-            substep=cfg.model_substep_s,
-            contact_tolerance=cfg.contact_tolerance_mm * MM,
-            palm_friction=cfg.model_palm_friction,
-            tip_friction=cfg.model_tip_friction,
+        self.model = model or HandDynamics.from_config(
+            hand, task, dynamics or DynamicsConfig(), dt=self.period
         )
         if goal_xy is None:
             goal_xy = goal_of(task)

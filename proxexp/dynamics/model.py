@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from proxexp.config import TaskConfig
+from proxexp.config import DynamicsConfig, TaskConfig
 from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
 
 MM = 1e-3
@@ -184,6 +184,25 @@ class HandDynamics:
         self.arms_jm = self.arms[:, None, None]
         self.springs_jm = self.springs[:, None, None]
         self.k_tendon_arms2_jm = self.k_tendon * self.arms_jm**2
+
+    @classmethod
+    def from_config(
+        cls, hand: HandDescription, task: TaskConfig, cfg: DynamicsConfig, dt: float
+    ) -> HandDynamics:
+        """The model a run's ``dynamics`` group describes, stepping ``dt`` [s] per call.
+
+        MPPI builds it with the control period, the filter's motion model with the sensor
+        period; both read the same config, so they believe the same physics.
+        """
+        return cls(
+            hand,
+            task,
+            dt=dt,
+            substep=cfg.substep_s,
+            contact_tolerance=cfg.contact_tolerance_mm * MM,
+            palm_friction=cfg.palm_friction,
+            tip_friction=cfg.tip_friction,
+        )
 
     # ------------------------------------------------------------------ geometry
     # Internally arrays are joint-major, ``(3, 2, B)`` (joint, finger, batch) and ``(2, B)``,

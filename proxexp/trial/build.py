@@ -15,6 +15,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from proxexp.config import (
+    DynamicsConfig,
     Estimator,
     FilterConfig,
     HandConfig,
@@ -75,6 +76,7 @@ class Components:
         task: the task config as a dataclass.
         nominal_start: ``(2,)`` [m]; goal_xy: ``(2,)`` [m].
         contact_q: ``(6,)`` the preset pose of the approach [rad].
+        dynamics: the model config shared by MPPI and the filter's motion model.
     """
 
     cfg: DictConfig
@@ -83,6 +85,7 @@ class Components:
     nominal_start: np.ndarray
     goal_xy: np.ndarray
     contact_q: np.ndarray
+    dynamics: DynamicsConfig
     _motion_model: Any = None
 
     @classmethod
@@ -92,7 +95,8 @@ class Components:
         start = np.asarray(task.start_mm, dtype=float) * MM
         goal = goal_of(task)
         q = contact_pose(hand, start, task.object_radius_mm * MM)
-        return cls(cfg, hand, task, start, goal, q)
+        dynamics = to_dataclass(cfg.dynamics, DynamicsConfig)
+        return cls(cfg, hand, task, start, goal, q, dynamics)
 
     def make_world(self, rng: np.random.Generator) -> World:
         return WORLDS[self.cfg.backend.name](self, rng)
@@ -113,8 +117,8 @@ class Components:
         if self._motion_model is None:
             from proxexp.dynamics.model import HandDynamics
 
-            self._motion_model = HandDynamics(
-                self.hand, self.task, dt=1.0 / self.hand.config.tof_rate_hz
+            self._motion_model = HandDynamics.from_config(
+                self.hand, self.task, self.dynamics, dt=1.0 / self.hand.config.tof_rate_hz
             )
         return self._motion_model
 
@@ -229,7 +233,9 @@ class MPPIControl:
         from proxexp.control.mppi import HandMPPI
 
         cfg = to_dataclass(parts.cfg.controller, MPPIConfig)
-        self._mppi = HandMPPI(parts.hand, parts.task, cfg, rng, goal_xy=parts.goal_xy)
+        self._mppi = HandMPPI(
+            parts.hand, parts.task, cfg, rng, goal_xy=parts.goal_xy, dynamics=parts.dynamics
+        )
         self.rate_hz = cfg.rate_hz
 
     def reset(self, handover: Action) -> None:
