@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
 
+import numpy as np
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
@@ -154,6 +155,13 @@ class TaskConfig:
     success_tol_mm: float = 1.0
     timeout_s: float = 60.0
     approach_timeout_s: float = 10.0
+
+
+def goal_of(task: TaskConfig) -> np.ndarray:
+    """``(2,)`` the task's goal [m]: ``goal_mm``, or the start mirrored across x = 0."""
+    if task.goal_mm is not None:
+        return np.asarray(task.goal_mm, dtype=float) * 1e-3
+    return np.asarray(task.start_mm, dtype=float) * 1e-3 * np.array([-1.0, 1.0])
 
 
 @dataclass

@@ -4,12 +4,11 @@ and the hand controller's joint limits."""
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import HandConfig, MPPIConfig, TaskConfig, goal_of
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import (
     HandMPPI,
     HybridMPPI,
-    goal_of,
     paper_cost,
     per_mode_average,
     select_mode,

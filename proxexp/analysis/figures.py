@@ -420,7 +420,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     Returns:
         ``(figure, artists)``, or None when the trial's log is unusable.
     """
-    from proxexp.trial.build import goal_of  # the runner's own rule for the goal
+    from proxexp.config import goal_of  # the runner's own rule for the goal
     from proxexp.viz.topdown import draw_scene
 
     steps = read_steps(trial.steps_path, problems, ("t_s", "t_contact_s", "true_x_mm"))

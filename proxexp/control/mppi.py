@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from proxexp.config import DynamicsConfig, MPPIConfig, TaskConfig
+from proxexp.config import DynamicsConfig, MPPIConfig, TaskConfig, goal_of
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics.model import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q
 from proxexp.hand import HandDescription
@@ -350,11 +350,3 @@ class HandMPPI:
             action=Action(motor_targets=targets.copy(), brakes=brakes.copy()),
             mode_costs=self.mppi.mode_costs.copy(),
         )
-
-
-def goal_of(task: TaskConfig) -> np.ndarray:
-    """``(2,)`` the task's goal [m]: ``goal_mm``, or the start mirrored across x = 0."""
-    if task.goal_mm is not None:
-        return np.asarray(task.goal_mm, dtype=float) * MM
-    start = np.asarray(task.start_mm, dtype=float) * MM
-    return np.array([-start[0], start[1]])

@@ -25,6 +25,7 @@ from proxexp.config import (
     SimBackendConfig,
     TaskConfig,
     ToFNoiseConfig,
+    goal_of,
 )
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
@@ -121,13 +122,6 @@ class Components:
                 self.hand, self.task, self.dynamics, dt=1.0 / self.hand.config.tof_rate_hz
             )
         return self._motion_model
-
-
-def goal_of(task: TaskConfig) -> np.ndarray:
-    """The goal [m]: ``goal_mm``, or the start mirrored across the hand's bisecting plane."""
-    if task.goal_mm is not None:
-        return np.asarray(task.goal_mm, dtype=float) * MM
-    return np.asarray(task.start_mm, dtype=float) * MM * np.array([-1.0, 1.0])
 
 
 def _sim_world(parts: Components, rng: np.random.Generator) -> World:

@@ -28,9 +28,14 @@ from matplotlib.figure import Figure
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import (
+    HandConfig,
+    SimBackendConfig,
+    TaskConfig,
+    ToFModel,
+    goal_of,  # the runner's rule, so the picture agrees
+)
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
-from proxexp.trial.build import goal_of  # the runner's rule, so the picture agrees
 from proxexp.viz.topdown import draw_scene
 
 MM = 1e-3
