@@ -196,6 +196,9 @@ class FilterConfig:
     # Beyond the tolerance each mm of overlap costs 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
     overlap_tolerance_mm: float = 3.0
     overlap_sigma_mm: float = 1.0
+    # A motion-model prediction this deep inside the hand is the model's error: the particle
+    # stays where it was (null: keep every prediction).
+    overlap_reject_mm: float | None = 10.0
 
 
 @dataclass

@@ -212,6 +212,35 @@ def test_hypotheses_inside_the_hand_lose_weight(hand):
     assert pf.weights[2] < 1e-6 * pf.weights[1]
 
 
+def test_predictions_deep_inside_the_hand_are_sent_back(hand):
+    # The motion model moves half the cloud into the palm: those particles must stay where
+    # they were instead of dragging the estimate below the hand.
+    q = np.zeros(6)
+    pf = _filter(hand, particles=200, motion_noise_rel=0.0, resample_ess_fraction=0.0)
+    pf.initialize([0.0, 0.1], 0.002)
+    before = pf.particles.copy()
+    predicted = before.copy()
+    predicted[:50, 1] = -0.03  # centre 30 mm below the palm's surface: 50 mm inside it
+    predicted[50:100, 1] = -0.08  # clean through the palm: no overlap, but behind the wall
+    predicted[100:, 0] += 0.001  # a plausible 1 mm step
+    pf.predict(predicted)
+    pf.update(np.full(8, hand.tof_max_range), q)
+    assert pf.rejected == 100
+    np.testing.assert_allclose(pf.particles[:100], before[:100], atol=5 * pf.motion_noise)
+    np.testing.assert_allclose(pf.particles[100:, 0], predicted[100:, 0], atol=5 * pf.motion_noise)
+    assert pf.estimate()[1] > 0.09
+    # With rejection off the same prediction stands (and only the penalty acts).
+    keep = _filter(
+        hand, particles=200, motion_noise_rel=0.0, overlap_reject_mm=None, resample_ess_fraction=0
+    )
+    keep.initialize([0.0, 0.1], 0.002)
+    keep.predict(predicted)
+    keep.update(np.full(8, hand.tof_max_range), q)
+    assert keep.rejected == 0
+    assert np.all(keep.particles[:100, 1] < 0.0)
+    assert keep.weights[:100].sum() < 1e-100  # the penalty alone leaves them weightless
+
+
 def test_from_config_reads_modality_and_world_cone(hand):
     tactile = ModalityConfig(name="tactile", truncate_mm=18.0)
     pf = ParticleFilter.from_config(

@@ -59,6 +59,8 @@ class ParticleFilter:
         last_log_likelihood: ``(N,)`` log-likelihood of the latest readings per particle
             (before the hand-overlap penalty), for diagnostics.
         resampled: whether the latest :meth:`update` resampled.
+        rejected: how many predictions the latest :meth:`update` sent back from inside the
+            hand.
     """
 
     def __init__(
@@ -100,6 +102,7 @@ class ParticleFilter:
         self.roughening = cfg.roughening_mm * MM
         self.overlap_tolerance = cfg.overlap_tolerance_mm * MM
         self.overlap_sigma = cfg.overlap_sigma_mm * MM
+        self.overlap_reject = None if cfg.overlap_reject_mm is None else cfg.overlap_reject_mm * MM
         # Constant parts of the mixture's density per beam [1/m], and their logs.
         self._hit = self.w_hit / (self.sigma * np.sqrt(2.0 * np.pi))
         self._rand = self.w_rand / self.z_max
@@ -109,6 +112,8 @@ class ParticleFilter:
         self._log_weights = np.full(self.n, -np.log(self.n))
         self.last_log_likelihood = np.zeros(self.n)
         self.resampled = False
+        self.rejected = 0
+        self._before_predict: np.ndarray | None = None
         self._initialized = False
 
     @classmethod
@@ -188,6 +193,7 @@ class ParticleFilter:
         nominal = np.asarray(nominal_xy, dtype=float).reshape(2)
         self._particles = nominal + spread * self.rng.standard_normal((self.n, 2))
         self._log_weights = np.full(self.n, -np.log(self.n))
+        self._before_predict = None
         self._initialized = True
 
     def predict(self, predicted_xy: np.ndarray, noise: float | None = None) -> None:
@@ -204,6 +210,7 @@ class ParticleFilter:
         predicted = np.broadcast_to(np.asarray(predicted_xy, dtype=float), (self.n, 2))
         if not np.all(np.isfinite(predicted)):
             raise ValueError("predicted_xy must be finite (did the dynamics model diverge?)")
+        self._before_predict = self._particles.copy()
         if noise is not None:
             sd = float(noise)
         else:
@@ -248,26 +255,63 @@ class ParticleFilter:
             ``(N,)`` non-negative penalty ``0.5 * (excess / overlap_sigma)^2`` where ``excess``
             is the deepest overlap with any link, fingertip or the palm minus the tolerance.
         """
-        return self._overlap_penalty(self.hand.capsules(np.asarray(q, dtype=float)))
+        caps = self.hand.capsules(np.asarray(q, dtype=float))
+        return self._penalty(self._overlap_depth(caps, self._particles))
 
-    def _overlap_penalty(self, caps: Capsules) -> np.ndarray:
-        # x and y kept apart: (N, S) temporaries instead of (N, S, 2) keep this cheap.
+    def _overlap_depth(self, caps: Capsules, points: np.ndarray) -> np.ndarray:
+        """``(P,)`` deepest overlap [m] of an object at each of ``points (P, 2)`` with ``caps``."""
+        # x and y kept apart: (P, S) temporaries instead of (P, S, 2) keep this cheap.
         ax, ay = caps.start[:, 0], caps.start[:, 1]
         abx, aby = caps.end[:, 0] - ax, caps.end[:, 1] - ay
         denom = np.maximum(abx * abx + aby * aby, 1e-18)
-        px = self._particles[:, :1] - ax  # (N, S)
-        py = self._particles[:, 1:] - ay
+        px = points[:, :1] - ax  # (P, S)
+        py = points[:, 1:] - ay
         t = np.clip((px * abx + py * aby) / denom, 0.0, 1.0)
         dx = px - t * abx
         dy = py - t * aby
-        # Overlap beyond the tolerance = how far the centre is inside (radii - tolerance).
-        reach = caps.radius + self.object_radius - self.overlap_tolerance  # (S,)
-        near = np.min(np.sqrt(dx * dx + dy * dy) - reach, axis=1)
-        excess = np.maximum(-near, 0.0)
+        reach = caps.radius + self.object_radius  # (S,)
+        depth = reach - np.sqrt(dx * dx + dy * dy)  # (P, S)
+        # The palm is a wall, not a bar: between the bases, a centre behind its axis is deeper
+        # inside the further behind it is (a cloud the model moved through the palm must not
+        # look plausible again on the far side).
+        for k in np.flatnonzero(caps.finger == -1):
+            span = (px[:, k] >= min(0.0, abx[k])) & (px[:, k] <= max(0.0, abx[k]))
+            depth[:, k] = np.where(span & (py[:, k] < 0.0), reach[k] - py[:, k], depth[:, k])
+        return np.max(depth, axis=1)
+
+    def _penalty(self, depth: np.ndarray) -> np.ndarray:
+        excess = np.maximum(depth - self.overlap_tolerance, 0.0)
         return 0.5 * np.square(excess / self.overlap_sigma)
+
+    def _reject_impossible_predictions(self, caps: Capsules, depth: np.ndarray) -> None:
+        """Send particles the motion model put deep inside the hand back where they were.
+
+        An object cannot sit ``overlap_reject`` inside a link, fingertip or the palm, so such a
+        prediction is the dynamics model's error, not evidence; the particle keeps its
+        pre-prediction position (with the usual motion noise) when that overlaps less. Without
+        this a model glitch that moves the whole cloud inside the hand leaves no particle
+        anywhere plausible, and the weights cannot recover it.
+        """
+        self.rejected = 0
+        before, self._before_predict = self._before_predict, None
+        if before is None or self.overlap_reject is None:
+            return
+        bad = np.flatnonzero(depth > self.overlap_reject)
+        if len(bad) == 0:
+            return
+        back = before[bad] + self.motion_noise * self.rng.standard_normal((len(bad), 2))
+        back_depth = self._overlap_depth(caps, back)
+        better = back_depth < depth[bad]
+        idx = bad[better]
+        self._particles[idx] = back[better]
+        depth[idx] = back_depth[better]
+        self.rejected = len(idx)
 
     def update(self, ranges: np.ndarray, q: np.ndarray) -> None:
         """Weight the particles by the readings, then resample if the weights degenerated.
+
+        Particles the latest :meth:`predict` moved deep inside the hand at pose ``q`` are first
+        sent back (see ``cfg.overlap_reject_mm``); the rest of the overlap costs weight.
 
         Args:
             ranges: ``(8,)`` ToF readings [m] (``hand.tof_max_range`` = no return).
@@ -276,9 +320,10 @@ class ParticleFilter:
         self._require_initialized()
         z = self._check_ranges(ranges)
         expected = self._expected(q)
+        depth = self._overlap_depth(expected.capsules, self._particles)
+        self._reject_impossible_predictions(expected.capsules, depth)
         self.last_log_likelihood = self._log_likelihood(z, expected)
-        log_w = self._log_weights + self.last_log_likelihood
-        log_w -= self._overlap_penalty(expected.capsules)
+        log_w = self._log_weights + self.last_log_likelihood - self._penalty(depth)
         self._log_weights = log_w - _logsumexp(log_w)
         self.resampled = self.ess < self.cfg.resample_ess_fraction * self.n
         if self.resampled:
