@@ -15,9 +15,12 @@ comparison (paper §IV-A); the mixture keeps ``U(0, z_max)`` as in the paper.
 
 The motion model is supplied by the caller: the trial runner passes each particle's position
 as predicted by the dynamics model for the executed action, and :meth:`ParticleFilter.predict`
-adds zero-mean Gaussian noise. After each update the filter resamples (systematic, seeded)
-when the effective sample size falls below a fraction of ``N``, then roughens the copies with
-a small Gaussian jitter so they do not collapse onto a few points.
+adds zero-mean Gaussian noise whose spread grows with the predicted step (the model is least
+sure when it predicts motion). Hypotheses overlapping the hand lose weight; a prediction deep
+inside the hand, or through the palm, is the model's error and the particle keeps its previous
+position. After each update the filter resamples (systematic, seeded) when the effective
+sample size falls below a fraction of ``N``, then roughens the copies with a small Gaussian
+jitter so they do not collapse onto a few points.
 """
 
 from __future__ import annotations
