@@ -190,8 +190,9 @@ class FilterConfig:
     motion_noise_mm: float = 0.3
     # Motion noise also grows with the predicted displacement (odometry-style): the dynamics
     # model is least trustworthy when it predicts the object moves. sd = base + rel * |step|.
-    # 1.0 cut the sim's avg pose error 6.3 -> 1.8 mm (proximity), 13.3 -> 1.5 mm (tactile).
-    motion_noise_rel: float = 1.0
+    # Sim, 10 trials: 0 -> 4.6 / 5.3 mm avg pose error (proximity / tactile), 0.5 -> 1.5 / 1.4,
+    # 1.0 -> 1.7 / 12.4 (a tactile cloud that wide wanders), 2.0 -> tactile 59 mm.
+    motion_noise_rel: float = 0.5
     # Hypotheses inside the hand are impossible; the compliant PDMS allows a few mm.
     # Beyond the tolerance each mm of overlap costs 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
     overlap_tolerance_mm: float = 3.0
