@@ -193,8 +193,13 @@ class FilterConfig:
     # Sim, 10 trials: 0 -> 4.6 / 5.3 mm avg pose error (proximity / tactile), 0.5 -> 1.5 / 1.4,
     # 1.0 -> 1.7 / 12.4 (a tactile cloud that wide wanders), 2.0 -> tactile 59 mm.
     motion_noise_rel: float = 0.5
-    # Hypotheses inside the hand are impossible; the compliant PDMS allows a few mm.
-    # Beyond the tolerance each mm of overlap costs 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
+    # Not in the paper (off by default): hypotheses inside the hand are impossible, so weigh
+    # them down. The paper's filter weighs by the readings alone; with this prior the tactile
+    # baseline got as accurate as proximity in simulation (1.35 vs 1.45 mm over 10 trials),
+    # because the hand's shape then does what the tactile readings cannot.
+    overlap_penalty: bool = False
+    # The compliant PDMS allows a few mm; beyond the tolerance each mm of overlap costs
+    # 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
     overlap_tolerance_mm: float = 3.0
     overlap_sigma_mm: float = 1.0
     # A motion-model prediction this deep inside the hand is the model's error: the particle

@@ -197,7 +197,7 @@ def test_estimate_and_covariance_are_weighted(hand):
 
 def test_hypotheses_inside_the_hand_lose_weight(hand):
     q = np.zeros(6)
-    pf = _filter(hand, particles=3, resample_ess_fraction=0.0)  # keep the weights to inspect
+    pf = _filter(hand, particles=3, resample_ess_fraction=0.0, overlap_penalty=True)
     pf.initialize([0.0, 0.0], 0.0)
     tip = hand.fingertip_centers(q)[1]
     touching = hand.fingertip_radius + R
@@ -210,6 +210,24 @@ def test_hypotheses_inside_the_hand_lose_weight(hand):
     assert penalty[2] == pytest.approx(0.5 * 7.0**2)
     pf.update(np.full(8, hand.tof_max_range), q)
     assert pf.weights[2] < 1e-6 * pf.weights[1]
+
+
+def test_the_overlap_penalty_is_off_by_default_as_in_the_paper(hand):
+    q = np.zeros(6)
+    tip = hand.fingertip_centers(q)[1]
+    inside = tip - [hand.fingertip_radius + R - 0.008, 0.0]  # 8 mm into the PDMS
+    weights = {}
+    for penalty in (False, True):
+        pf = _filter(hand, particles=2, resample_ess_fraction=0.0, overlap_penalty=penalty)
+        pf.initialize([0.0, 0.0], 0.0)
+        pf._particles = np.array([inside, [0.0, 0.1]])
+        pf.update(np.full(8, hand.tof_max_range), q)
+        weights[penalty] = pf.weights.copy()
+        if not penalty:  # the readings alone weigh, as in the paper
+            w = np.exp(pf.last_log_likelihood - pf.last_log_likelihood.max())
+            np.testing.assert_allclose(pf.weights, w / w.sum())
+    assert weights[True][0] < 1e-5 * weights[False][0]  # e^-12.5 for 5 mm past tolerance
+
 
 
 def test_predictions_deep_inside_the_hand_are_sent_back(hand):
@@ -231,7 +249,12 @@ def test_predictions_deep_inside_the_hand_are_sent_back(hand):
     assert pf.estimate()[1] > 0.09
     # With rejection off the same prediction stands (and only the penalty acts).
     keep = _filter(
-        hand, particles=200, motion_noise_rel=0.0, overlap_reject_mm=None, resample_ess_fraction=0
+        hand,
+        particles=200,
+        motion_noise_rel=0.0,
+        overlap_reject_mm=None,
+        resample_ess_fraction=0,
+        overlap_penalty=True,
     )
     keep.initialize([0.0, 0.1], 0.002)
     keep.predict(predicted)

@@ -326,7 +326,9 @@ class ParticleFilter:
         depth = self._overlap_depth(expected.capsules, self._particles)
         self._reject_impossible_predictions(expected.capsules, depth)
         self.last_log_likelihood = self._log_likelihood(z, expected)
-        log_w = self._log_weights + self.last_log_likelihood - self._penalty(depth)
+        log_w = self._log_weights + self.last_log_likelihood
+        if self.cfg.overlap_penalty:
+            log_w = log_w - self._penalty(depth)
         self._log_weights = log_w - _logsumexp(log_w)
         self.resampled = self.ess < self.cfg.resample_ess_fraction * self.n
         if self.resampled:
