@@ -69,7 +69,10 @@ class HandConfig:
     encoder_bits: int = 12
     # Actuation (ours): tendon through all three joints of a finger, springs extend them.
     motor_pulley_radius_mm: float = 10.0
-    motor_max_speed_rad_s: float = 4.8  # XM430-W350 no-load speed, 46 rpm
+    # The motors' profile velocity (XM430-W350 no-load speed is 4.8 rad/s, 46 rpm): at full
+    # speed the released tendon snapped the object across the hand at up to 0.5 m/s in sim,
+    # faster than a 30 Hz filter can follow (proximity 3.5 -> 2.0 mm over 10 trials at 1.0).
+    motor_max_speed_rad_s: float = 1.0
     motor_min_rad: float = 0.0
     motor_max_rad: float = 6.0
     tendon_moment_arms_mm: list[float] = field(default_factory=lambda: [10.0, 8.0, 6.0])
@@ -92,6 +95,9 @@ class ToFNoiseConfig:
     cone_half_angle_deg: float = 3.0
     cone_rays: int = 5
     sigma_mm: float = 1.5
+    # Each module's ranging offset, drawn once per trial (part-to-part and cover-glass
+    # variation of the VL6180X behind its PDMS; ours). Readings repeat it every sample.
+    offset_sigma_mm: float = 0.0
     outlier_prob: float = 0.01  # a reading replaced by a uniform draw in [min, max]
     dropout_prob: float = 0.01  # a reading lost: reported as max range
 

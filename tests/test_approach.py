@@ -122,7 +122,10 @@ def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand
         while not ap.done(obs) and not obs.contacts.all() and obs.t < task.approach_timeout_s:
             obs = world.step(ap.action(obs))
         touched.append(obs.contacts.all())
-        # the object was touched, not shoved away
-        assert np.linalg.norm(obs.true_xy - start - offset) < 0.005
+        # the object was touched, not shoved away: across the hand it stays put; it may be
+        # pressed down onto the palm (5 mm below it at the nominal start), not into it
+        placed = start + np.asarray(offset)
+        assert abs(obs.true_xy[0] - placed[0]) < 0.003
+        assert placed[1] + 0.001 >= obs.true_xy[1] >= hand.palm_surface_y + radius - 0.001
         world.close()
     assert all(touched), touched

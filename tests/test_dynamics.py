@@ -85,9 +85,13 @@ def push_setup(gap=-0.5e-3):
     return make_state(np.zeros(6), [0.0, 0.0], obj), tip
 
 
+# 0.2 s steps the motor needs to take up 1.5 rad of tendon at its rate limit, and a bit.
+STEPS_TO_PULL = int(np.ceil(1.5 / HAND.config.motor_max_speed_rad_s / 0.2)) + 2
+
+
 def test_pushing_fingertip_moves_object_its_way(model):
     start, tip0 = push_setup()
-    x = run(model, start, make_action([1.5, 0.0], ONLY_L0_FREE), 3)
+    x = run(model, start, make_action([1.5, 0.0], ONLY_L0_FREE), STEPS_TO_PULL)
     tip1 = HAND.fingertip_centers(x[0, Q])[0]
     moved = x[0, OBJ_XY] - start[OBJ_XY]
     tip_moved = tip1 - tip0
@@ -181,7 +185,8 @@ def test_palm_friction_resists_pushing_the_object_along_the_palm():
     action = make_action(slack + [1.5, 0.0], ONLY_L0_FREE)
     moved = {}
     for mu in (0.0, 0.3, 1.0):
-        x = run(HandDynamics(HAND, TASK, palm_friction=mu, tip_friction=0.0), state, action, 3)
+        model = HandDynamics(HAND, TASK, palm_friction=mu, tip_friction=0.0)
+        x = run(model, state, action, STEPS_TO_PULL)
         assert x[0, 13] >= R_OBJ - 1e-9  # never into the palm
         moved[mu] = x[0, 12] - obj[0]
     assert moved[0.0] > moved[0.3] > 3e-3

@@ -75,3 +75,24 @@ def test_beam_fan_rotates_unit_normals_in_the_plane(heading):
     assert rays.shape == (1, 3, 2)
     np.testing.assert_allclose(np.arctan2(rays[0, :, 1], rays[0, :, 0]), heading + offsets)
     np.testing.assert_allclose(np.linalg.norm(rays, axis=-1), 1.0)
+
+
+def test_module_offsets_stay_for_the_trial_and_differ_between_modules():
+    z = np.full(8, 0.050)
+    noise = ToFNoise(quiet(offset_sigma_mm=3.0), MIN, MAX, np.random.default_rng(5))
+    first, second = noise.apply(z), noise.apply(z)
+    np.testing.assert_array_equal(first, second)  # no per-reading noise: the offset repeats
+    assert len(np.unique(first)) > 4  # each module has its own offset
+    assert np.all(np.abs(first - z) < 0.015)
+    # A new trial (a new generator) draws new offsets.
+    other = ToFNoise(quiet(offset_sigma_mm=3.0), MIN, MAX, np.random.default_rng(6)).apply(z)
+    assert not np.array_equal(first, other)
+
+
+def test_offsets_leave_the_per_reading_noise_stream_unchanged():
+    z = np.full((20, 8), 0.080)
+    plain = ToFNoise(quiet(sigma_mm=2.0), MIN, MAX, np.random.default_rng(9)).apply(z)
+    shifted = ToFNoise(quiet(sigma_mm=2.0, offset_sigma_mm=2.0), MIN, MAX,
+                       np.random.default_rng(9)).apply(z)
+    residual = shifted - plain  # per module: its offset (up to 1 mm rounding), every reading
+    assert np.all(np.ptp(residual, axis=0) <= 0.0011)

@@ -290,7 +290,8 @@ def test_motor_is_rate_limited_and_clipped(world, hand):
     speed = hand.config.motor_max_speed_rad_s
     assert obs.motor_positions[0] == pytest.approx(speed * world.sensor_period, rel=1e-6)
     assert obs.motor_positions[1] == pytest.approx(hand.config.motor_min_rad)
-    obs = hold(world, 60, motors=(100.0, 0.0))
+    ticks = int(np.ceil(hand.config.motor_max_rad / speed / world.sensor_period)) + 5
+    obs = hold(world, ticks, motors=(100.0, 0.0))
     assert obs.motor_positions[0] == pytest.approx(hand.config.motor_max_rad)
 
 

@@ -75,7 +75,10 @@ class ToFNoise:
         self.cfg = cfg
         self.min_range = float(min_range)
         self.max_range = float(max_range)
-        self.rng = rng
+        # Each module's offset is fixed for a trial; its own stream keeps the per-reading
+        # draws the same whatever the offsets are.
+        self.rng, self._rng_offset = rng.spawn(2)
+        self._offsets: np.ndarray | None = None
 
     def apply(self, ranges: np.ndarray) -> np.ndarray:
         """Noisy, quantised readings.
@@ -94,9 +97,13 @@ class ToFNoise:
         u_outlier = self.rng.random(shape)
         outlier_value = self.rng.uniform(self.min_range, self.max_range, shape)
         u_dropout = self.rng.random(shape)
+        if self._offsets is None or self._offsets.shape != shape[-1:]:
+            self._offsets = self.cfg.offset_sigma_mm * MM * self._rng_offset.standard_normal(
+                shape[-1:]
+            )
 
         returned = ranges < self.max_range
-        noisy = np.where(returned, ranges + sigma * gauss, self.max_range)
+        noisy = np.where(returned, ranges + self._offsets + sigma * gauss, self.max_range)
         noisy = np.where(u_outlier < self.cfg.outlier_prob, outlier_value, noisy)
         noisy = np.where(u_dropout < self.cfg.dropout_prob, self.max_range, noisy)
         return quantise_mm(np.clip(noisy, self.min_range, self.max_range))
