@@ -1,9 +1,11 @@
 """Times one full particle-filter update (motion + weights + resampling), N = 1000, M = 8.
 
 The hand is at the preset contact pose for the task's nominal start and the object sits a
-few mm off it; each iteration moves the particles (motion noise on a predicted shift), weights
-them against noisy readings and resamples with roughening (forced every iteration, so the
-figure is the worst case; the filter itself resamples only when ESS < N/2). The same run
+few mm off it; each iteration is what the trial runner does every 30 Hz tick: the motion
+model (the batched dynamics model, ``HandDynamics.predict_object``, predicts every particle's
+object position for the executed action over one sensor period, then motion noise), the
+weights against noisy readings, and resampling with roughening (forced every iteration, so
+the figure is the worst case; the filter itself resamples only when ESS < N/2). The same run
 times ``filterpy.monte_carlo.systematic_resample`` against our seeded resampler, and (unless
 ``--accuracy-trials 0``) reports the static pose error on the PyBullet world's noisy readings.
 
@@ -21,10 +23,19 @@ import time
 import numpy as np
 from filterpy.monte_carlo import systematic_resample as filterpy_systematic_resample
 
-from proxexp.config import FilterConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import (
+    DynamicsConfig,
+    FilterConfig,
+    HandConfig,
+    SimBackendConfig,
+    TaskConfig,
+    ToFModel,
+)
+from proxexp.dynamics import HandDynamics
 from proxexp.estimation import ParticleFilter, expected_ranges, systematic_resample
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.world import Action
 
 MM = 1e-3
 PAPER_HZ = 18.0
@@ -107,13 +118,21 @@ def main() -> None:
         hand.tof_min_range,
         hand.tof_max_range,
     )
-    shift = np.array([0.1, 0.0]) * MM  # what a dynamics model might predict for one tick
+    # The runner's motion model: the dynamics model over one sensor period, for an action
+    # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
+    period = 1.0 / hand.config.tof_rate_hz
+    model = HandDynamics.from_config(hand, task, DynamicsConfig(), dt=period)
+    motors = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
+    action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
 
     def full_update() -> None:
-        pf.predict(pf.particles + shift)
+        pf.predict(model.predict_object(pf.particles, q, motors, action, period))
         pf.update(readings, q)
         if not pf.resampled:
             pf.resample()
+
+    def motion_only() -> None:
+        model.predict_object(pf.particles, q, motors, action, period)
 
     def weights_only() -> None:
         pf.log_likelihood(readings, q)
@@ -121,6 +140,7 @@ def main() -> None:
     full_update()  # warm up caches and lazy imports
     t_full = median_seconds(full_update, args.iterations)
     t_weights = median_seconds(weights_only, args.iterations)
+    t_motion = median_seconds(motion_only, args.iterations)
 
     w = np.random.default_rng(1).gamma(0.5, size=cfg.particles)
     w /= w.sum()
@@ -132,7 +152,10 @@ def main() -> None:
         static_accuracy(hand, task, SimBackendConfig(), q, nominal, args.accuracy_trials)
     hz = 1.0 / t_full
     print(f"model={args.model} particles={cfg.particles} beams={hand.n_sensors}")
-    print(f"full_update_ms={t_full * 1e3:.3f} weights_ms={t_weights * 1e3:.3f}")
+    print(
+        f"full_update_ms={t_full * 1e3:.3f} dynamics_motion_ms={t_motion * 1e3:.3f} "
+        f"weights_ms={t_weights * 1e3:.3f}"
+    )
     print(
         f"resample_us ours={t_ours * 1e6:.1f} filterpy={t_filterpy * 1e6:.1f} "
         f"resample_ratio_vs_filterpy={t_filterpy / t_ours:.2f}"

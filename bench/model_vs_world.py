@@ -1,19 +1,30 @@
 """How well the batched model predicts the PyBullet world: object-position errors.
 
-From the nominal contact pose, drives ``SimWorld`` with random plausible actions (a random
-braking configuration and motor targets drawn around the present motor positions, held for
-one 0.2 s controller period) and compares the model's prediction of the object's position
-against the world's, one step (0.2 s) and ten steps (2 s, open loop) ahead.
+Two sources of transitions, one step (0.2 s) and ten steps (2 s, open loop) ahead:
 
-    /work/venv/bin/python bench/model_vs_world.py [--episodes 6] [--steps 20]
+- ``--runs DIR...``: transitions logged by real trials (``proxexp run``): at every control
+  tick of every trial the model starts from the logged exact joint angles, motor positions
+  and object position and replays the logged commands; its object position is compared with
+  the logged one 0.2 s and 2 s later.
+- otherwise: from the nominal contact pose, ``SimWorld`` driven with random plausible
+  actions (a random braking configuration and motor targets drawn around the present motor
+  positions, held for one 0.2 s controller period).
+
+Each figure is printed beside a zero-motion predictor's (the object stays where it is).
+
+    python bench/model_vs_world.py --runs results/sweeps/table1_*/*_fiducial_*
+    python bench/model_vs_world.py [--episodes 6] [--steps 20]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
 
 from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
@@ -55,6 +66,33 @@ def collect(world, hand, task, rng, steps, sigma, period):
     return np.array(states), np.array(actions)
 
 
+def logged_episodes(run_dirs: list[Path], ticks_per_control: int):
+    """``(states, actions)`` per logged trial, one row per control tick after first contact.
+
+    States are built from the exact joint angles (``qtrue*``), motor positions and the true
+    object position; actions from the commands and brakes the controller sent.
+    """
+    episodes = []
+    for run in run_dirs:
+        for steps_csv in sorted(Path(run).glob("trials/trial_*/steps.csv")):
+            steps = pd.read_csv(steps_csv)
+            control = steps[steps["phase"] == "control"]
+            # A command is decided from the observation of the tick before it is logged:
+            # states are those observations, actions the commands then held for 0.2 s.
+            at = control.iloc[ticks_per_control - 1 :: ticks_per_control]
+            sent = control.iloc[ticks_per_control::ticks_per_control]
+            q = np.radians(at[[f"qtrue{j}_deg" for j in range(6)]].to_numpy())
+            motors = at[["motor0_rad", "motor1_rad"]].to_numpy()
+            xy = at[["true_x_mm", "true_y_mm"]].to_numpy() * MM
+            cmd = sent[["cmd0_rad", "cmd1_rad"]].to_numpy()
+            brakes = sent[[f"brake{j}" for j in range(6)]].to_numpy().astype(bool)
+            states = make_state(q, motors, xy)
+            actions = make_action(cmd[: len(states) - 1], brakes[: len(states) - 1])
+            if len(actions) >= 11:
+                episodes.append((states, actions))
+    return episodes
+
+
 def errors(model, states, actions, horizon):
     """Object-position errors [m] of ``horizon``-step open-loop predictions from every start."""
     out = []
@@ -80,21 +118,37 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--contact-stiffness", type=float, nargs="*", default=[None])
     parser.add_argument("--substep", type=float, default=DynamicsConfig().substep_s)
+    parser.add_argument("--runs", type=Path, nargs="*", help="run folders of logged trials")
     args = parser.parse_args()
 
-    hand = HandDescription.from_config(HandConfig())
-    task = TaskConfig()
+    hand_cfg, task, dynamics = HandConfig(), TaskConfig(), DynamicsConfig()
+    if args.runs:  # the model the runs' controller used
+        saved = OmegaConf.load(args.runs[0] / "config.yaml")
+        hand_cfg = OmegaConf.to_object(
+            OmegaConf.merge(OmegaConf.structured(HandConfig), saved.hand)
+        )
+        task = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TaskConfig), saved.task))
+        if "dynamics" in saved:
+            dynamics = OmegaConf.to_object(
+                OmegaConf.merge(OmegaConf.structured(DynamicsConfig), saved.dynamics)
+            )
+    hand = HandDescription.from_config(hand_cfg)
     period = 1.0 / MPPIConfig().rate_hz
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
-    episodes = []
-    for e in range(args.episodes):
-        world = SimWorld(hand, task, SimBackendConfig(), np.random.default_rng([args.seed, e]))
-        episodes.append(collect(world, hand, task, rng, args.steps, args.sigma, period))
-        world.close()
-    print(
-        f"collected {args.episodes} x {args.steps} transitions in {time.perf_counter() - t0:.1f} s"
-    )
+    if args.runs:
+        ticks = int(round(period * hand.config.tof_rate_hz))
+        episodes = logged_episodes(args.runs, ticks)
+        source = f"{len(episodes)} logged trials from {len(args.runs)} run folder(s)"
+    else:
+        episodes = []
+        for e in range(args.episodes):
+            backend = SimBackendConfig()
+            world = SimWorld(hand, task, backend, np.random.default_rng([args.seed, e]))
+            episodes.append(collect(world, hand, task, rng, args.steps, args.sigma, period))
+            world.close()
+        source = f"{args.episodes} x {args.steps} random-action transitions"
+    print(f"collected {source} in {time.perf_counter() - t0:.1f} s")
     moved = np.concatenate(
         [np.linalg.norm(np.diff(s[:, OBJ_XY], axis=0), axis=1) for s, _ in episodes]
     )
@@ -105,7 +159,7 @@ def main() -> None:
     )
     print(summary("zero-motion predictor, 10 steps", ten_moved))
     for k in args.contact_stiffness:
-        cfg = DynamicsConfig()
+        cfg = dynamics
         model = HandDynamics(
             hand,
             task,

@@ -5,7 +5,7 @@ cores, analysis at the end) into a fresh sweep folder and reports the wall time 
 5-minute target (SPEC §8), the summed per-trial wall times (what one core would need), and
 Table I from the sweep's own analysis.
 
-    python bench/table1_sweep.py [--out DIR] [--trials 10] [EXTRA OVERRIDES...]
+    python bench/table1_sweep.py [--out DIR] [EXTRA OVERRIDES...]
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ TARGET_S = 300.0
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=None, help="sweep folder (default: a temp dir)")
-    parser.add_argument("--trials", type=int, default=10)
     args, extra = parser.parse_known_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="table1_")) / "sweep"
     command = [
@@ -34,7 +33,6 @@ def main() -> None:
         "proxexp.cli",
         "run",
         "+experiment=table1",
-        f"trials={args.trials}",
         f"hydra.sweep.dir={out}",
         *extra,
     ]
