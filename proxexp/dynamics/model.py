@@ -214,17 +214,23 @@ class HandDynamics:
         Same kinematics as :meth:`HandDescription.joint_points` (tested equal), written
         joint-major because the model calls it twice every sub-step.
         """
-        phi = np.cumsum(q, axis=0)
+        # Running sums over the three joints written out: np.cumsum's call overhead
+        # dominated on these short axes (the filter calls this for 1000 particles at 30 Hz).
+        phi = np.empty_like(q)
+        phi[0] = q[0]
+        np.add(phi[0], q[1], out=phi[1])
+        np.add(phi[1], q[2], out=phi[2])
         phi *= self.flex_jm
         phi += np.pi / 2
+        dx = self.lengths_jm * np.cos(phi)
+        dy = self.lengths_jm * np.sin(phi)
         px = np.empty((4, *q.shape[1:]))
         py = np.empty_like(px)
         px[0] = self.base_x
         py[0] = self.base_y
-        np.cumsum(self.lengths_jm * np.cos(phi), axis=0, out=px[1:])
-        np.cumsum(self.lengths_jm * np.sin(phi), axis=0, out=py[1:])
-        px[1:] += self.base_x
-        py[1:] += self.base_y
+        for k in range(3):
+            np.add(px[k], dx[k], out=px[k + 1])
+            np.add(py[k], dy[k], out=py[k + 1])
         return px, py
 
     def _tip_contact(self, px, py, ox, oy):
