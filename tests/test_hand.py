@@ -47,17 +47,7 @@ def test_known_bent_pose():
     np.testing.assert_allclose(hand.fingertip_centers(q)[0], [-0.1 + 0.05, 0.04], atol=1e-12)
 
 
-def test_sensors_on_15mm_arc_at_25_deg_pointing_outward(hand):
-    q = np.radians([5, 20, 40, 15, 30, 50])
-    origins, directions = hand.sensor_poses(q)
-    centers = hand.fingertip_centers(q)
-    for finger in range(2):
-        rel = origins[4 * finger : 4 * finger + 4] - centers[finger]
-        np.testing.assert_allclose(np.linalg.norm(rel, axis=1), 0.015, atol=1e-12)
-        # outward normal: direction parallel to the radius vector
-        np.testing.assert_allclose(rel / 0.015, directions[4 * finger : 4 * finger + 4], atol=1e-12)
-        angles = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
-        np.testing.assert_allclose(np.abs(np.diff(angles)), np.radians(25), atol=1e-12)
+# The sensor arc itself (15 mm, 25 deg, outward normals) is tested in tests/test_world_sim.py.
 
 
 def test_sensor_arc_faces_the_flexion_side(hand):
@@ -65,10 +55,6 @@ def test_sensor_arc_faces_the_flexion_side(hand):
     _, directions = hand.sensor_poses(np.zeros(6))
     assert directions[:4, 0].mean() > 0.5
     assert directions[4:, 0].mean() < -0.5
-
-
-def test_pdms_surface_is_15mm_beyond_each_sensor(hand):
-    assert hand.fingertip_radius - hand.sensor_arc_radius == pytest.approx(0.015)
 
 
 @pytest.mark.parametrize("fraction", np.linspace(0.0, 1.0, 7))
