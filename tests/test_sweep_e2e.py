@@ -89,3 +89,20 @@ def test_table1_experiment_composes_to_three_modalities_of_ten_trials():
         first + k for first in map(int, sweeps.get("first_trial", ["0"])) for k in range(cfg.trials)
     ]
     assert sorted(trials) == list(range(10)), "each modality runs trials 0-9 exactly once"
+
+
+def test_an_interrupted_sweep_rerun_into_its_folder_resumes(tmp_path):
+    sweep_dir = tmp_path / "sweep"
+    common = ["controller=scripted", "task.timeout_s=2", f"hydra.sweep.dir={sweep_dir}"]
+    first = proxexp("run", "-m", "modality=proximity,fiducial", "trials=1", *common)
+    assert first.returncode == 0, first.stderr[-2000:]
+    before = {p: p.read_text() for p in sweep_dir.glob("*/trials/trial_0000/summary.json")}
+    assert len(before) == 2
+    again = proxexp("run", "-m", "modality=proximity,fiducial", "trials=2", *common)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert again.stderr.count("resuming: 1 trials already finished") == 2
+    for path, text in before.items():
+        assert path.read_text() == text  # finished trials are not rerun
+    for run in {p.parents[2] for p in before}:
+        assert pd.read_csv(run / "trials.csv")["trial"].tolist() == [0, 1]
+    assert len(pd.read_csv(sweep_dir / "analysis" / "table1.csv")) == 2
