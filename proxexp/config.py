@@ -211,6 +211,13 @@ class FilterConfig:
     # A motion-model prediction this deep inside the hand is the model's error: the particle
     # stays where it was (null: keep every prediction).
     overlap_reject_mm: float | None = 10.0
+    # Recovery from a lost track (augmented MCL, Thrun et al., the paper's [39]; not in the
+    # paper's filter): when the short-term average likelihood of the readings falls below the
+    # long-term one, that share of particles is redrawn around the estimate. Off by default.
+    recovery: bool = False
+    recovery_alpha_slow: float = 0.01
+    recovery_alpha_fast: float = 0.3
+    recovery_spread_mm: float = 30.0
 
 
 @dataclass

@@ -299,3 +299,30 @@ def test_bad_input_is_rejected(hand, grasp):
         pf.predict(np.full((pf.n, 2), np.nan))
     with pytest.raises(ValueError, match="particles"):
         _filter(hand, particles=0)
+
+
+def test_recovery_redraws_particles_only_when_the_readings_stop_being_explained(hand, grasp):
+    truth = MIDLINE_XY + np.array([0.002, -0.0015])
+    z = expected_ranges(hand, grasp, truth[None], R)[0]
+    moved = truth + np.array([-0.025, 0.0])  # a jump the motion model knew nothing of
+    z_moved = expected_ranges(hand, grasp, moved[None], R)[0]
+    redrawn = {}
+    for recovery in (True, False):
+        pf = _filter(hand, seed=3, recovery=recovery)
+        pf.initialize(truth, 0.002)
+        for _ in range(30):  # a steady track: the readings keep being explained
+            pf.predict(pf.particles)
+            pf.update(z, grasp)
+            assert pf.recovered == 0
+        before = pf.estimate()
+        redrawn[recovery] = 0
+        for _ in range(3):  # the short-term average needs a few readings to fall
+            pf.predict(pf.particles)
+            pf.update(z_moved, grasp)
+            redrawn[recovery] += pf.recovered
+        if recovery:
+            # the redrawn particles spread around the estimate by recovery_spread_mm (30 mm)
+            spread = np.std(pf.particles - before, axis=0)
+            assert np.all(spread > 0.005)
+    assert redrawn[True] > 0.1 * FilterConfig().particles
+    assert redrawn[False] == 0

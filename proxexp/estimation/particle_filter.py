@@ -43,6 +43,11 @@ def _logsumexp(x: np.ndarray) -> float:
     return m + float(np.log(np.sum(np.exp(x - m))))
 
 
+def _smooth_log(log_avg: float, log_x: float, alpha: float) -> float:
+    """log((1 - alpha) * avg + alpha * x) from the logs of avg and x."""
+    return float(np.logaddexp(np.log1p(-alpha) + log_avg, np.log(alpha) + log_x))
+
+
 class ParticleFilter:
     """Particle filter over the object's ``(x, y)`` in the hand's plane. SI units.
 
@@ -118,6 +123,10 @@ class ParticleFilter:
         self.rejected = 0
         self._before_predict: np.ndarray | None = None
         self._initialized = False
+        # Long- and short-term averages of the readings' likelihood (log), for recovery.
+        self._log_w_slow: float | None = None
+        self._log_w_fast: float | None = None
+        self.recovered = 0
 
     @classmethod
     def from_config(
@@ -197,6 +206,7 @@ class ParticleFilter:
         self._particles = nominal + spread * self.rng.standard_normal((self.n, 2))
         self._log_weights = np.full(self.n, -np.log(self.n))
         self._before_predict = None
+        self._log_w_slow = self._log_w_fast = None
         self._initialized = True
 
     def predict(self, predicted_xy: np.ndarray, noise: float | None = None) -> None:
@@ -329,10 +339,35 @@ class ParticleFilter:
         log_w = self._log_weights + self.last_log_likelihood
         if self.cfg.overlap_penalty:
             log_w = log_w - self._penalty(depth)
-        self._log_weights = log_w - _logsumexp(log_w)
-        self.resampled = self.ess < self.cfg.resample_ess_fraction * self.n
+        # The readings' likelihood averaged over the prior weights: how well the cloud as a
+        # whole explains them.
+        log_mean_likelihood = _logsumexp(log_w)
+        self._log_weights = log_w - log_mean_likelihood
+        share = self._recovery_share(log_mean_likelihood) if self.cfg.recovery else 0.0
+        self.resampled = share > 0.0 or self.ess < self.cfg.resample_ess_fraction * self.n
         if self.resampled:
             self.resample()
+        self.recovered = 0
+        if share > 0.0:
+            redraw = np.flatnonzero(self.rng.random(self.n) < share)
+            spread = self.cfg.recovery_spread_mm * MM
+            self._particles[redraw] = self.estimate() + spread * self.rng.standard_normal(
+                (len(redraw), 2)
+            )
+            self.recovered = len(redraw)
+
+    def _recovery_share(self, log_mean_likelihood: float) -> float:
+        """Share of particles to redraw: ``max(0, 1 - w_fast / w_slow)`` (augmented MCL)."""
+        if self._log_w_slow is None:
+            self._log_w_slow = self._log_w_fast = log_mean_likelihood
+            return 0.0
+        self._log_w_slow = _smooth_log(
+            self._log_w_slow, log_mean_likelihood, self.cfg.recovery_alpha_slow
+        )
+        self._log_w_fast = _smooth_log(
+            self._log_w_fast, log_mean_likelihood, self.cfg.recovery_alpha_fast
+        )
+        return max(0.0, 1.0 - float(np.exp(self._log_w_fast - self._log_w_slow)))
 
     def resample(self) -> None:
         """Systematic resampling with roughening; weights become uniform."""
