@@ -89,45 +89,45 @@ def run_trial(
         ticks_per_control = max(1, round(1.0 / (world.sensor_period * controller.rate_hz)))
         tick = 0
         success_t: float | None = None
+        dt = world.sensor_period
         prev = obs
-        est_prev = estimator.estimate()
+        estimate = est_prev = estimator.estimate()
         next_snapshot = 0.0
         while True:
-            t_since = obs.t - t_contact
             if tick % ticks_per_control == 0:
-                est = estimator.estimate()
-                dt = world.sensor_period
                 state = ControlState(
-                    t=t_since,
+                    t=obs.t - t_contact,
                     q=obs.joint_angles,
                     qdot=(obs.joint_angles - prev.joint_angles) / dt,
                     motors=obs.motor_positions,
-                    object_xy=est,
-                    object_vel=(est - est_prev) / dt,
+                    object_xy=estimate,
+                    object_vel=(estimate - est_prev) / dt,
                 )
                 action = controller.command(state)
-            prev, est_prev = obs, estimator.estimate()
+            prev, est_prev = obs, estimate
             obs = world.step(action)
             estimator.step(prev, obs, action)
+            estimate = estimator.estimate()
             tick += 1
             if on_tick:
                 on_tick(obs)
-            estimate = estimator.estimate() if estimator.reports_pose_error else None
+            logged = estimator.reports_pose_error
             log.add(
                 obs,
                 action,
                 "control",
                 t_contact,
                 brake_config_of(action.brakes),
-                estimate=estimate,
-                covariance=estimator.covariance() if estimate is not None else None,
+                estimate=estimate if logged else None,
+                covariance=estimator.covariance() if logged else None,
                 ess=estimator.ess(),
             )
-            snapshot = estimator.particles()
-            if snapshot is not None and obs.t - t_contact >= next_snapshot:
-                particles["t_s"].append(np.float64(obs.t))
-                particles["particles_mm"].append(snapshot[0] * M_TO_MM)
-                particles["weights"].append(snapshot[1])
+            if obs.t - t_contact >= next_snapshot:  # copy the cloud only when it is kept
+                snapshot = estimator.particles()
+                if snapshot is not None:
+                    particles["t_s"].append(np.float64(obs.t))
+                    particles["particles_mm"].append(snapshot[0] * M_TO_MM)
+                    particles["weights"].append(snapshot[1])
                 next_snapshot += PARTICLE_SNAPSHOT_PERIOD_S
             if abs(obs.true_xy[0] - components.goal_xy[0]) < task.success_tol_mm * 1e-3:
                 success_t = obs.t
