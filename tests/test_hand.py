@@ -90,3 +90,17 @@ def test_finger_contacts_report_normals_pointing_to_the_fingertip(hand):
     contacts = finger_contacts(hand, 1, xy, 0.04)
     assert len(contacts.q) > 0
     np.testing.assert_allclose(np.linalg.norm(contacts.normal, axis=1), 1.0)
+
+
+def test_contact_pose_is_remembered_but_callers_get_their_own_copy(hand):
+    xy = np.array([-0.045, 0.045])
+    first = contact_pose(hand, xy, 0.04)
+    first[:] = 0.0  # a caller scribbling on its pose must not change the next caller's
+    again = contact_pose(hand, xy, 0.04)
+    assert np.any(again > 0.0)
+    other = HandDescription.from_config(HandConfig(base_half_spacing_mm=105.0))
+    assert not np.array_equal(contact_pose(other, xy, 0.04), again)  # keyed on the hand
+    with pytest.raises(ValueError, match="no pose"):
+        contact_pose(hand, xy, 0.12)
+    with pytest.raises(ValueError, match="no pose"):  # the remembered failure raises again
+        contact_pose(hand, xy, 0.12)

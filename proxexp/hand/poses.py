@@ -7,6 +7,7 @@ the task feasible for a hand geometry (``tests/test_hand.py``).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -186,13 +187,51 @@ def contact_pose(
     Raises:
         ValueError: if no such pose exists within the joint limits.
     """
+    # The search takes ~0.7 s and the CLI's check, the job's validation and the runner all
+    # ask for the same poses: remember them per hand config and arguments.
+    key = (
+        _hashable(dataclasses.asdict(hand.config)),
+        *np.round(object_xy, 9),
+        object_radius,
+        penetration,
+        step_deg,
+    )
+    if key not in _CONTACT_POSES:
+        _CONTACT_POSES[key] = _search_contact_pose(
+            hand, object_xy, object_radius, penetration, step_deg
+        )
+    pose = _CONTACT_POSES[key]
+    if isinstance(pose, str):
+        raise ValueError(pose)
+    return pose.copy()
+
+
+# Found poses, or the reason there is none.
+_CONTACT_POSES: dict[tuple, np.ndarray | str] = {}
+
+
+def _hashable(value):
+    if isinstance(value, dict):
+        return tuple(sorted((k, _hashable(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple)):
+        return tuple(_hashable(v) for v in value)
+    return value
+
+
+def _search_contact_pose(
+    hand: HandDescription,
+    object_xy: np.ndarray,
+    object_radius: float,
+    penetration: float,
+    step_deg: float,
+) -> np.ndarray | str:
     left, right = (
         finger_contacts(hand, f, object_xy, object_radius, penetration, step_deg=step_deg)
         for f in range(N_FINGERS)
     )
     if len(left.q) == 0 or len(right.q) == 0:
         which = "left" if len(left.q) == 0 else "right"
-        raise ValueError(
+        return (
             f"no pose within the joint limits lets the {which} fingertip touch an object of "
             f"radius {object_radius * 1e3:.1f} mm at ({object_xy[0] * 1e3:.1f}, "
             f"{object_xy[1] * 1e3:.1f}) mm without a link inside it"
