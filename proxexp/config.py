@@ -49,8 +49,12 @@ class HandConfig:
     link_lengths_mm: list[float] = field(default_factory=lambda: [60.0, 30.0, 30.0])
     link_radius_mm: float = 8.0
     palm_thickness_mm: float = 20.0
-    # The finger bases stand on knuckles this far above the palm's surface (y = -palm_gap).
-    palm_gap_mm: float = 0.0
+    # The palm's surface, this far along y from the line of the finger bases (negative: below
+    # it). At 5 mm the paper's object (radius 40 mm, start and goal 45 mm above the bases)
+    # rests on the palm exactly at the start's and the goal's height. At 0 every grasp
+    # pressed it 5 mm below the goal, the goal distance could not fall under 5 mm and MPPI's
+    # goal cost hardly changed over the last mm: fiducial 9/10 -> 10/10 (seeds 0-9).
+    palm_surface_mm: float = 5.0
     hand_height_mm: float = 40.0  # height of the hand's plane above the support
     # Fingertip sensors (paper): 4 modules on a 15 mm arc at 25 deg, PDMS 15 mm beyond them.
     sensors_per_finger: int = 4

@@ -113,8 +113,10 @@ def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand
     radius = task.object_radius_mm * 1e-3
     target = contact_pose(hand, start, radius)
     touched = []
-    # one placement sigma (2 mm) off nominal in the directions that matter most
-    for offset in ([0.0, 0.0], [-0.002, -0.002], [0.002, -0.002], [-0.002, 0.002]):
+    # one placement sigma (2 mm) off nominal in the directions that matter most; the nominal
+    # start rests on the palm, so the object can only be placed off it upward
+    assert start[1] == pytest.approx(hand.palm_surface_y + radius)
+    for offset in ([0.0, 0.0], [-0.002, 0.0], [0.002, 0.0], [-0.002, 0.002]):
         world = SimWorld(hand, task, SimBackendConfig(), np.random.default_rng(0))
         obs = world.reset()
         world.set_state(np.zeros(6), start + np.asarray(offset))
@@ -123,7 +125,7 @@ def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand
             obs = world.step(ap.action(obs))
         touched.append(obs.contacts.all())
         # the object was touched, not shoved away: across the hand it stays put; it may be
-        # pressed down onto the palm (5 mm below it at the nominal start), not into it
+        # pressed down onto the palm, not into it
         placed = start + np.asarray(offset)
         assert abs(obs.true_xy[0] - placed[0]) < 0.003
         assert placed[1] + 0.001 >= obs.true_xy[1] >= hand.palm_surface_y + radius - 0.001

@@ -124,10 +124,10 @@ PALM = -1  # caps.finger of the palm
 
 
 @functools.cache
-def palm_facing_pose(palm_gap_mm: float, finger: int) -> tuple[np.ndarray, int]:
+def palm_facing_pose(palm_surface_mm: float, finger: int) -> tuple[np.ndarray, int]:
     """A pose of ``finger`` (the other straight) in which one of its beams looks down at the
     palm's flat top from more than 20 mm, found on a 10 deg joint grid of the hand with this
-    ``palm_gap_mm``, so the pose follows the hand's geometry.
+    ``palm_surface_mm``, so the pose follows the hand's geometry.
 
     Every beam of the pose meets its first shape beyond 17 mm (a beam that saw its own
     fingertip would read under 15 mm), and no part of the hand dips into the palm.
@@ -135,7 +135,7 @@ def palm_facing_pose(palm_gap_mm: float, finger: int) -> tuple[np.ndarray, int]:
     Returns:
         ``(6,)`` joint angles [rad] and the beam that sees the palm.
     """
-    hand = HandDescription.from_config(HandConfig(palm_gap_mm=palm_gap_mm))
+    hand = HandDescription.from_config(HandConfig(palm_surface_mm=palm_surface_mm))
     axis = np.radians(np.arange(0.0, 91.0, 10.0))
     grid = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
     q = np.zeros((len(grid), 6))
@@ -219,11 +219,11 @@ def test_nothing_in_range_reads_255_and_sensor_3_sees_across_the_hand(world, han
     assert obs.ranges[3] == pytest.approx(round(z_model[3] * 1e3) * 1e-3, abs=1e-9)
 
 
-@pytest.mark.parametrize("palm_gap_mm", [0.0, 12.0])
-def test_world_palm_surface_follows_the_hand_description(palm_gap_mm):
-    hand = HandDescription.from_config(HandConfig(palm_gap_mm=palm_gap_mm))
-    assert hand.palm_surface_y == pytest.approx(-palm_gap_mm * 1e-3)
-    q, s = palm_facing_pose(palm_gap_mm, 0)
+@pytest.mark.parametrize("palm_surface_mm", [0.0, 5.0, -12.0])
+def test_world_palm_surface_follows_the_hand_description(palm_surface_mm):
+    hand = HandDescription.from_config(HandConfig(palm_surface_mm=palm_surface_mm))
+    assert hand.palm_surface_y == pytest.approx(palm_surface_mm * 1e-3)
+    q, s = palm_facing_pose(palm_surface_mm, 0)
     w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
     try:
         w.reset()
@@ -232,12 +232,12 @@ def test_world_palm_surface_follows_the_hand_description(palm_gap_mm):
     finally:
         w.close()
     origins, dirs = hand.sensor_poses(q)
-    # The beam ends on the line y = palm_surface_y, wherever the configured gap puts it.
+    # The beam ends on the line y = palm_surface_y, wherever the config puts it.
     assert dirs[s, 1] < -0.5
     expected = (origins[s, 1] - hand.palm_surface_y) / -dirs[s, 1]
     assert z[s] == pytest.approx(expected, abs=1e-3)
     # ... and not on the bases' line, where a palm placed by hand used to sit.
-    if palm_gap_mm:
+    if palm_surface_mm:
         assert abs(z[s] - origins[s, 1] / -dirs[s, 1]) > 0.005
 
 
@@ -400,7 +400,10 @@ def test_reset_draws_placement_and_friction_from_the_seed(hand):
         np.testing.assert_array_equal(obs.motor_positions, np.zeros(2))
         w.close()
     err_mm = (np.array(starts) - np.array(task.start_mm) * 1e-3) * 1e3
-    assert 0.5 < err_mm.std() < 4.0 and np.abs(err_mm).max() < 10.0
+    assert 0.5 < err_mm[:, 0].std() < 4.0 and np.abs(err_mm).max() < 10.0
+    # The nominal start rests on the palm: a draw toward it leaves the object on the palm.
+    assert np.all(err_mm[:, 1] >= 0.0) and np.sum(err_mm[:, 1] == 0.0) >= 5
+    assert np.sum(err_mm[:, 1] > 0.5) >= 5
     rel = np.array(frictions) / task.support_friction - 1.0
     assert 0.02 < rel.std() < 0.25
 

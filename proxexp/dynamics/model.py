@@ -262,7 +262,7 @@ class HandDynamics:
             scale = pen[k, cols] / dist.reshape(6, -1)[k, cols]
             ox = ox + scale * dx.reshape(6, -1)[k, cols]
             oy = oy + scale * dy.reshape(6, -1)[k, cols]
-        # The palm's upper surface is y = 0 between the bases (a capsule below it).
+        # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
         t = np.clip((ox - self.palm_a[0]) / (self.palm_b[0] - self.palm_a[0]), 0.0, 1.0)
         dx = ox - (self.palm_a[0] + t * (self.palm_b[0] - self.palm_a[0]))
         dy = oy - self.palm_a[1]

@@ -58,7 +58,7 @@ class HandDescription:
             measured toward flexion [rad].
         joint_min, joint_max: joint limits [rad].
         palm_thickness: thickness of the palm [m].
-        palm_surface_y: the palm's upper surface, ``-palm_gap`` below the bases' line [m].
+        palm_surface_y: the palm's upper surface, ``palm_surface_mm`` from the bases' line [m].
     """
 
     config: HandConfig
@@ -99,7 +99,7 @@ class HandDescription:
             joint_min=np.radians(cfg.joint_min_deg),
             joint_max=np.radians(cfg.joint_max_deg),
             palm_thickness=cfg.palm_thickness_mm * MM,
-            palm_surface_y=-cfg.palm_gap_mm * MM,
+            palm_surface_y=cfg.palm_surface_mm * MM,
             hand_height=cfg.hand_height_mm * MM,
             tof_max_range=cfg.tof_max_range_mm * MM,
             tof_min_range=cfg.tof_min_range_mm * MM,

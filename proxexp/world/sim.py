@@ -331,13 +331,17 @@ class SimWorld:
     def reset(self) -> Observation:
         """Joints to zero, brakes engaged, motors at 0, the object at this trial's start.
 
-        Draws the placement error (``N(0, placement_sigma_mm)`` per axis) and the support
-        friction (nominal times ``1 + N(0, friction_rel_sigma)``, kept positive).
+        Draws the placement error (``N(0, placement_sigma_mm)`` per axis; an object placed
+        into the palm rests on it instead) and the support friction (nominal times
+        ``1 + N(0, friction_rel_sigma)``, kept positive).
         """
         task = self.task
         rng = self._rng_trial
         error = rng.normal(0.0, task.placement_sigma_mm, 2) * MM
         self.actual_start = self.nominal_start() + error
+        # Nobody places the object inside the palm: an error toward it leaves it resting on it.
+        floor = self.hand.palm_surface_y + self.task.object_radius_mm * MM
+        self.actual_start[1] = max(self.actual_start[1], floor)
         rel = rng.normal(0.0, task.friction_rel_sigma)
         self.support_friction = float(task.support_friction * max(1.0 + rel, 0.05))
         p.changeDynamics(
