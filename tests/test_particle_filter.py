@@ -326,3 +326,44 @@ def test_recovery_redraws_particles_only_when_the_readings_stop_being_explained(
             assert np.all(spread > 0.005)
     assert redrawn[True] > 0.1 * FilterConfig().particles
     assert redrawn[False] == 0
+
+
+def _deepest_overlap(hand, q, points) -> np.ndarray:
+    """``(P,)`` how far [m] an object at each point reaches into the hand's shapes at ``q``."""
+    caps = hand.capsules(q)
+    a, b = caps.start[None], caps.end[None]  # (1, S, 2)
+    p = points[:, None, :]
+    length2 = np.maximum(np.sum((b - a) ** 2, -1), 1e-18)  # fingertips are discs: a == b
+    t = np.clip(np.sum((p - a) * (b - a), -1) / length2, 0.0, 1.0)
+    dist = np.linalg.norm(p - (a + t[..., None] * (b - a)), axis=-1)
+    palm_depth = hand.palm_surface_y + R - points[:, 1]
+    return np.maximum(np.max(caps.radius + R - dist, axis=1), palm_depth)
+
+
+def test_recovery_redraws_no_hypothesis_inside_the_hand(hand, grasp):
+    # The object drops 12 mm onto the palm, unseen by the motion model: recovery redraws a
+    # large share of the cloud 30 mm around the estimate, which reaches into the palm and
+    # both fingertips; none of the redrawn hypotheses may lie inside them.
+    truth = MIDLINE_XY + np.array([0.0, -0.003])  # just clear of both fingertips
+    moved = np.array([0.0, hand.palm_surface_y + R])
+    for xy in (truth, moved):
+        assert -0.001 < np.max(_deepest_overlap(hand, grasp, xy[None])) < 1e-9
+    z = expected_ranges(hand, grasp, truth[None], R)[0]
+    z_moved = expected_ranges(hand, grasp, moved[None], R)[0]
+    pf = _filter(hand, seed=5, recovery=True)
+    pf.initialize(truth, 0.0005)
+    for _ in range(30):
+        pf.predict(pf.particles)
+        pf.update(z, grasp)
+    redrawn = 0
+    for _ in range(3):
+        pf.predict(pf.particles)
+        pf.update(z_moved, grasp)
+        redrawn += pf.recovered
+    assert redrawn > 0.1 * pf.n
+    # Redrawn hypotheses overlap at most the PDMS tolerance (3 mm); the cloud as a whole no
+    # deeper than the filter keeps any prediction (overlap_reject_mm, 10 mm); without the
+    # check the redraws reach 69 mm into the palm.
+    assert np.max(_deepest_overlap(hand, grasp, pf.particles)) <= 0.0105
+    # ...yet the cloud did spread into the free space around the object.
+    assert np.all(np.std(pf.particles, axis=0) > 0.005)

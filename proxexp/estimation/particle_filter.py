@@ -350,11 +350,23 @@ class ParticleFilter:
         self.recovered = 0
         if share > 0.0:
             redraw = np.flatnonzero(self.rng.random(self.n) < share)
-            spread = self.cfg.recovery_spread_mm * MM
-            self._particles[redraw] = self.estimate() + spread * self.rng.standard_normal(
-                (len(redraw), 2)
-            )
+            self._particles[redraw] = self._recovery_draws(len(redraw), expected.capsules)
             self.recovered = len(redraw)
+
+    def _recovery_draws(self, count: int, caps: Capsules) -> np.ndarray:
+        """``(count, 2)`` fresh hypotheses around the estimate where the object can be.
+
+        Candidates are drawn ``recovery_spread`` around the estimate; those overlapping the
+        hand (links, fingertips, palm) beyond the PDMS tolerance are impossible and are
+        replaced by possible ones, so a lost cloud spreads through the free space beside the
+        fingers instead of through the palm or out of the hand's reach.
+        """
+        spread = self.cfg.recovery_spread_mm * MM
+        candidates = self.estimate() + spread * self.rng.standard_normal((4 * count, 2))
+        depth = self._overlap_depth(caps, candidates)
+        # Possible candidates first, in draw order; the least impossible ones fill any gap.
+        excess = np.maximum(depth - self.overlap_tolerance, 0.0)
+        return candidates[np.argsort(excess, kind="stable")[:count]]
 
     def _recovery_share(self, log_mean_likelihood: float) -> float:
         """Share of particles to redraw: ``max(0, 1 - w_fast / w_slow)`` (augmented MCL)."""
