@@ -86,25 +86,32 @@ def _fan(
 
 
 def _ray_circle(
-    origins: np.ndarray, dirs: np.ndarray, centers: np.ndarray, radius: np.ndarray | float
+    ox: np.ndarray,
+    oy: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    radius: np.ndarray | float,
 ) -> np.ndarray:
     """Distance along each ray to the first crossing of each circle's boundary.
 
-    A ray that starts inside a circle gets 0 (the surface is already reached). Broadcasts
-    over leading axes of all arguments.
+    A ray that starts inside a circle gets 0 (the surface is already reached). Coordinates
+    come split into x and y (a reduction over a length-2 axis costs more than the arithmetic
+    on these small arrays); all arguments broadcast together.
 
     Args:
-        origins: ``(..., 2)`` ray origins [m].
-        dirs: ``(..., 2)`` unit ray directions.
-        centers: ``(..., 2)`` circle centres [m].
-        radius: circle radii [m], broadcastable to the result.
+        ox, oy: ray origins [m].
+        dx, dy: unit ray directions.
+        cx, cy: circle centres [m].
+        radius: circle radii [m].
 
     Returns:
-        ``(...)`` distance [m], ``inf`` where the ray misses.
+        distance [m], ``inf`` where the ray misses.
     """
-    m = origins - centers
-    b = np.sum(m * dirs, axis=-1)
-    c = np.sum(m * m, axis=-1) - np.square(radius)
+    mx, my = ox - cx, oy - cy
+    b = mx * dx + my * dy
+    c = mx * mx + my * my - np.square(radius)
     disc = b * b - c
     root = np.sqrt(np.maximum(disc, 0.0))
     t_exit = -b + root
@@ -132,31 +139,33 @@ def _ray_capsule(
     Returns:
         ``(..., S)`` distance [m], ``inf`` where the ray misses, 0 where it starts inside.
     """
+    ox, oy = origins[..., 0], origins[..., 1]
+    dx, dy = dirs[..., 0], dirs[..., 1]
+    ax, ay = a[:, 0], a[:, 1]
     t_ends = np.minimum(
-        _ray_circle(origins, dirs, a, radius), _ray_circle(origins, dirs, b, radius)
+        _ray_circle(ox, oy, dx, dy, ax, ay, radius),
+        _ray_circle(ox, oy, dx, dy, b[:, 0], b[:, 1], radius),
     )
-    axis = b - a
-    length = np.linalg.norm(axis, axis=-1)
-    u = axis / np.maximum(length, _EPS)[:, None]
-    normal = np.stack([-u[:, 1], u[:, 0]], axis=-1)
-    rel = origins - a
-    h = np.sum(rel * normal, axis=-1)  # signed offset of the origin from the axis line
-    dn = np.sum(dirs * normal, axis=-1)
-    s0 = np.sum(rel * u, axis=-1)
-    du = np.sum(dirs * u, axis=-1)
+    length = np.hypot(b[:, 0] - ax, b[:, 1] - ay)
+    inv = 1.0 / np.maximum(length, _EPS)
+    ux, uy = (b[:, 0] - ax) * inv, (b[:, 1] - ay) * inv  # unit axis; normal is (-uy, ux)
+    rx, ry = ox - ax, oy - ay
+    h = ux * ry - uy * rx  # signed offset of the origin from the axis line
+    dn = ux * dy - uy * dx
+    s0 = rx * ux + ry * uy
+    du = dx * ux + dy * uy
     with np.errstate(divide="ignore", invalid="ignore"):
         # Enter the slab |h| <= r through the side the origin lies on.
         t_side = (np.sign(h) * radius - h) / dn
     s = s0 + t_side * du
     side_ok = (np.abs(h) > radius) & np.isfinite(t_side) & (t_side >= 0.0)
     side_ok &= (s >= 0.0) & (s <= length)
-    t_sides = np.where(side_ok, t_side, np.inf)
-    t = np.minimum(t_ends, t_sides)
+    t = np.minimum(t_ends, np.where(side_ok, t_side, np.inf))
     # Inside the capsule: distance from the origin to the segment below the radius. (Not
     # from s0 and h: a disc's zero-length axis has no normal.)
     s_clamped = np.clip(s0, 0.0, length)
-    gap = rel - s_clamped[..., None] * u
-    inside = np.sum(gap * gap, axis=-1) < np.square(radius)
+    gx, gy = rx - s_clamped * ux, ry - s_clamped * uy
+    inside = gx * gx + gy * gy < np.square(radius)
     return np.where(inside, 0.0, t)
 
 
