@@ -95,7 +95,9 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=300)
-    parser.add_argument("--model", choices=[m.value for m in ToFModel], default="line")
+    parser.add_argument(
+        "--model", choices=[m.value for m in ToFModel], default=FilterConfig().expected_model.value
+    )
     parser.add_argument(
         "--accuracy-trials", type=int, default=10, help="static accuracy trials (0: skip)"
     )
