@@ -16,7 +16,7 @@ from proxexp.config import (
     ToFNoiseConfig,
 )
 from proxexp.estimation import ParticleFilter, expected_ranges
-from proxexp.hand import HandDescription
+from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
 
 R = 0.04
@@ -331,11 +331,7 @@ def test_recovery_redraws_particles_only_when_the_readings_stop_being_explained(
 def _deepest_overlap(hand, q, points) -> np.ndarray:
     """``(P,)`` how far [m] an object at each point reaches into the hand's shapes at ``q``."""
     caps = hand.capsules(q)
-    a, b = caps.start[None], caps.end[None]  # (1, S, 2)
-    p = points[:, None, :]
-    length2 = np.maximum(np.sum((b - a) ** 2, -1), 1e-18)  # fingertips are discs: a == b
-    t = np.clip(np.sum((p - a) * (b - a), -1) / length2, 0.0, 1.0)
-    dist = np.linalg.norm(p - (a + t[..., None] * (b - a)), axis=-1)
+    dist = segment_point_distance(caps.start[None], caps.end[None], points[:, None, :])
     palm_depth = hand.palm_surface_y + R - points[:, 1]
     return np.maximum(np.max(caps.radius + R - dist, axis=1), palm_depth)
 
