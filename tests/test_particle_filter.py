@@ -363,3 +363,31 @@ def test_recovery_redraws_no_hypothesis_inside_the_hand(hand, grasp):
     assert np.max(_deepest_overlap(hand, grasp, pf.particles)) <= 0.0105
     # ...yet the cloud did spread into the free space around the object.
     assert np.all(np.std(pf.particles, axis=0) > 0.005)
+
+
+def test_recovery_redraws_no_hypothesis_behind_a_finger(hand):
+    # Both fingers straight: each is a wall from its base up to its fingertip. The object
+    # sits beside the right finger; a wide recovery (80 mm) draws candidates on both sides of
+    # that finger, but the object cannot pass through it, so none may be redrawn behind it
+    # (without the path check, with this seed, 4 hypotheses end up there).
+    q = np.zeros(6)
+    wall_x = hand.config.base_half_spacing_mm * 1e-3
+    reach = hand.link_radius + R
+    truth = np.array([wall_x - reach - 0.002, 0.06])
+    z = expected_ranges(hand, q, truth[None], R)[0]
+    z_moved = np.full_like(z, 0.02)  # every module suddenly sees something 20 mm away
+    pf = _filter(hand, seed=7, recovery=True, recovery_spread_mm=80.0)
+    pf.initialize(truth, 0.0005)
+    for _ in range(30):
+        pf.predict(pf.particles)
+        pf.update(z, q)
+    redrawn = 0
+    for _ in range(3):
+        pf.predict(pf.particles)
+        pf.update(z_moved, q)
+        redrawn += pf.recovered
+    assert redrawn > 0.1 * pf.n
+    behind = (pf.particles[:, 0] > wall_x) & (pf.particles[:, 1] < 0.1)
+    assert not np.any(behind), f"{behind.sum()} hypotheses behind the right finger"
+    # ...while the redraws still spread widely on the object's side of it.
+    assert np.std(pf.particles[:, 0]) > 0.02

@@ -36,6 +36,9 @@ from proxexp.estimation.resampling import systematic_resample
 from proxexp.hand import Capsules, HandDescription
 
 MM = 1e-3
+# Where along the straight path from the estimate to a recovery candidate the object is checked
+# against the hand (fractions of the path; the candidate itself is the last).
+_PATH_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 
 
 def _logsumexp(x: np.ndarray) -> float:
@@ -359,14 +362,21 @@ class ParticleFilter:
     def _recovery_draws(self, count: int, caps: Capsules) -> np.ndarray:
         """``(count, 2)`` fresh hypotheses around the estimate where the object can be.
 
-        Candidates are drawn ``recovery_spread`` around the estimate; those overlapping the
-        hand (links, fingertips, palm) beyond the PDMS tolerance are impossible and are
-        replaced by possible ones, so a lost cloud spreads through the free space beside the
-        fingers instead of through the palm or out of the hand's reach.
+        Candidates are drawn ``recovery_spread`` around the estimate. One is impossible if
+        the object, sliding there in a straight line from the estimate, would overlap the
+        hand (links, fingertips, palm) beyond the PDMS tolerance anywhere on the way; possible
+        ones replace those, so a lost cloud spreads through the free space beside the fingers,
+        not through the palm, into a finger or behind one.
         """
         spread = self.cfg.recovery_spread_mm * MM
-        candidates = self.estimate() + spread * self.rng.standard_normal((4 * count, 2))
-        depth = self._overlap_depth(caps, candidates)
+        origin = self.estimate()
+        candidates = origin + spread * self.rng.standard_normal((4 * count, 2))
+        # The object cannot pass through a finger: a candidate is possible only if the object
+        # could slide there in a straight line from the estimate without entering the hand.
+        depth = np.zeros(len(candidates))
+        for t in _PATH_SAMPLES:
+            on_the_way = origin + t * (candidates - origin)
+            np.maximum(depth, self._overlap_depth(caps, on_the_way), out=depth)
         # Possible candidates first, in draw order; the least impossible ones fill any gap.
         excess = np.maximum(depth - self.overlap_tolerance, 0.0)
         return candidates[np.argsort(excess, kind="stable")[:count]]
