@@ -229,7 +229,6 @@ def test_the_overlap_penalty_is_off_by_default_as_in_the_paper(hand):
     assert weights[True][0] < 1e-5 * weights[False][0]  # e^-12.5 for 5 mm past tolerance
 
 
-
 def test_predictions_deep_inside_the_hand_are_sent_back(hand):
     # The motion model moves half the cloud into the palm: those particles must stay where
     # they were instead of dragging the estimate below the hand.

@@ -92,7 +92,8 @@ def test_module_offsets_stay_for_the_trial_and_differ_between_modules():
 def test_offsets_leave_the_per_reading_noise_stream_unchanged():
     z = np.full((20, 8), 0.080)
     plain = ToFNoise(quiet(sigma_mm=2.0), MIN, MAX, np.random.default_rng(9)).apply(z)
-    shifted = ToFNoise(quiet(sigma_mm=2.0, offset_sigma_mm=2.0), MIN, MAX,
-                       np.random.default_rng(9)).apply(z)
+    shifted = ToFNoise(
+        quiet(sigma_mm=2.0, offset_sigma_mm=2.0), MIN, MAX, np.random.default_rng(9)
+    ).apply(z)
     residual = shifted - plain  # per module: its offset (up to 1 mm rounding), every reading
     assert np.all(np.ptp(residual, axis=0) <= 0.0011)

@@ -98,8 +98,8 @@ class ToFNoise:
         outlier_value = self.rng.uniform(self.min_range, self.max_range, shape)
         u_dropout = self.rng.random(shape)
         if self._offsets is None or self._offsets.shape != shape[-1:]:
-            self._offsets = self.cfg.offset_sigma_mm * MM * self._rng_offset.standard_normal(
-                shape[-1:]
+            self._offsets = (
+                self.cfg.offset_sigma_mm * MM * self._rng_offset.standard_normal(shape[-1:])
             )
 
         returned = ranges < self.max_range
