@@ -7,7 +7,8 @@ object position for the executed action over one sensor period, then motion nois
 weights against noisy readings, and resampling with roughening (forced every iteration, so
 the figure is the worst case; the filter itself resamples only when ESS < N/2). The same run
 times ``filterpy.monte_carlo.systematic_resample`` against our seeded resampler, and (unless
-``--accuracy-trials 0``) reports the static pose error on the PyBullet world's noisy readings.
+``--accuracy-trials 0``) reports the static pose error on the PyBullet world's noisy readings,
+at the start and with the object half-way across.
 
 Ends with ``filter_hz=<value> paper_hz=18 ratio=<value/18>``.
 
@@ -52,11 +53,11 @@ def median_seconds(fn, iterations: int, repeats: int = 5) -> float:
     return float(np.median(runs))
 
 
-def static_accuracy(hand, task, backend, q, nominal, seeds: int) -> None:
+def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "start") -> None:
     """Pose error after 1 s of the world's noisy cone readings, object held still.
 
-    The object sits at the nominal start plus a placement error (2 mm per axis); the filter
-    starts at the nominal start. Prints mean and max error over ``seeds`` trials for the
+    The object sits at ``nominal`` plus a placement error (2 mm per axis), the hand at ``q``;
+    the filter starts at ``nominal``. Prints mean and max error over ``seeds`` trials for the
     proximity filter with the line and the cone model and for the tactile filter.
     """
     from proxexp.sensing import ToFNoise
@@ -84,7 +85,7 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int) -> None:
                     pf.update(noise.apply(clean), q)
                 errors.append(np.linalg.norm(pf.estimate() - truth) / MM)
             print(
-                f"static_err_mm modality={name} filter_model={model} "
+                f"static_err_mm pose={pose} modality={name} filter_model={model} "
                 f"world_model={backend.tof.model.value} mean={np.mean(errors):.2f} "
                 f"max={np.max(errors):.2f} trials={seeds}"
             )
@@ -151,7 +152,11 @@ def main() -> None:
     t_filterpy = median_seconds(lambda: filterpy_systematic_resample(w), args.iterations * 4)
 
     if args.accuracy_trials > 0:
-        static_accuracy(hand, task, SimBackendConfig(), q, nominal, args.accuracy_trials)
+        # At the start and half-way across (the hand's grasp there is another pose).
+        midline = np.array([0.0, nominal[1]])
+        for pose, xy, q_xy in (("start", nominal, q), ("midline", midline, None)):
+            q_xy = contact_pose(hand, xy, radius) if q_xy is None else q_xy
+            static_accuracy(hand, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose)
     hz = 1.0 / t_full
     print(f"model={args.model} particles={cfg.particles} beams={hand.n_sensors}")
     print(
