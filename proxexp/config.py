@@ -218,10 +218,11 @@ class FilterConfig:
     # Recovery from a lost track (augmented MCL, Thrun et al., the paper's [39], which the
     # paper's filter follows; the paper does not say whether it recovers): when the
     # short-term average likelihood of the readings falls below the long-term one, that
-    # share of particles is redrawn around the estimate, where the object can be (not inside
-    # the hand). The object can snap across the hand faster than the motion model predicts:
-    # without recovery proximity averaged 3.3 +- 3.4 mm (9/10) and 17.0 +- 46.1 mm (one trial
-    # lost at 148 mm) over seeds 0-9 / 10-19, with it 2.2 +- 1.4 and 2.2 +- 1.6 (10/10 each).
+    # share of particles is redrawn around the estimate, where the object can be: not inside
+    # the hand, nor behind a finger (reachable in a straight line from the estimate). The
+    # object can snap across the hand faster than the motion model predicts: without
+    # recovery proximity averaged 3.3 +- 3.4 mm (9/10) and 17.0 +- 46.1 mm (one trial lost at
+    # 148 mm) over seeds 0-9 / 10-19, with it 2.2 +- 1.4 and 2.2 +- 1.6 (10/10 each).
     recovery: bool = True
     recovery_alpha_slow: float = 0.01
     recovery_alpha_fast: float = 0.3

@@ -21,9 +21,10 @@ inside the hand, or through the palm, is the model's error and the particle keep
 position. After each update the filter resamples (systematic, seeded) when the effective
 sample size falls below a fraction of ``N``, then roughens the copies with a small Gaussian
 jitter so they do not collapse onto a few points. With recovery on (the default; augmented
-MCL) a share of the particles is redrawn around the estimate, outside the hand, whenever the
-readings' short-term likelihood falls below its long-term average: the track of an object
-that moved faster than the motion model predicted.
+MCL) a share of the particles is redrawn around the estimate, where the object could have slid
+without passing through the hand, whenever the readings' short-term likelihood falls below
+its long-term average: the track of an object that moved faster than the motion model
+predicted.
 """
 
 from __future__ import annotations
