@@ -222,7 +222,8 @@ class FilterConfig:
     # the hand, nor behind a finger (reachable in a straight line from the estimate). The
     # object can snap across the hand faster than the motion model predicts: without
     # recovery proximity averaged 3.3 +- 3.4 mm (9/10) and 17.0 +- 46.1 mm (one trial lost at
-    # 148 mm) over seeds 0-9 / 10-19, with it 2.2 +- 1.4 and 2.2 +- 1.6 (10/10 each).
+    # 148 mm) over seeds 0-9 / 10-19, with it 2.2 +- 1.4 and 2.2 +- 1.6 (10/10 each; both
+    # measured before the straight-path check, whose effect README.md reports).
     recovery: bool = True
     recovery_alpha_slow: float = 0.01
     recovery_alpha_fast: float = 0.3

@@ -390,3 +390,33 @@ def test_recovery_redraws_no_hypothesis_behind_a_finger(hand):
     assert not np.any(behind), f"{behind.sum()} hypotheses behind the right finger"
     # ...while the redraws still spread widely on the object's side of it.
     assert np.std(pf.particles[:, 0]) > 0.02
+
+
+def test_recovery_from_an_estimate_inside_a_finger_redraws_outside_it(hand):
+    # The cloud sits 8 mm inside the straight right finger (past the PDMS tolerance, short of
+    # the depth at which predictions are sent back): redraws may leave the finger, and
+    # almost none of them may land inside the hand (checking the path from an estimate that
+    # is already inside put a tenth of them there).
+    q = np.zeros(6)
+    wall_x = hand.config.base_half_spacing_mm * 1e-3
+    inside = np.array([wall_x - hand.link_radius - R + 0.008, 0.06])
+    tolerance = FilterConfig().overlap_tolerance_mm * 1e-3
+    assert np.max(_deepest_overlap(hand, q, inside[None])) > tolerance + 0.004
+    z = expected_ranges(hand, q, inside[None], R)[0]
+    pf = _filter(hand, seed=11, recovery=True)
+    pf.initialize(inside, 0.0005)
+    for _ in range(30):
+        pf.predict(pf.particles, noise=0.0)
+        pf.update(z, q)
+    for _ in range(5):
+        pf.predict(pf.particles, noise=0.0)
+        pf.update(np.full_like(z, 0.02), q)
+        if pf.recovered:
+            break
+    assert pf.recovered > 0.05 * pf.n
+    # The rest of the cloud stays within a mm or so of where it was; the redraws are the
+    # particles that moved away.
+    redrawn = pf.particles[np.linalg.norm(pf.particles - inside, axis=1) > 0.002]
+    assert len(redrawn) >= 0.95 * pf.recovered
+    deep = np.sum(_deepest_overlap(hand, q, redrawn) > tolerance + 1e-4)
+    assert deep <= 0.02 * len(redrawn), f"{deep} of {len(redrawn)} redraws inside the hand"

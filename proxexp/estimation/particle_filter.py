@@ -38,7 +38,7 @@ from proxexp.hand import Capsules, HandDescription
 
 MM = 1e-3
 # Where along the straight path from the estimate to a recovery candidate the object is checked
-# against the hand (fractions of the path; the candidate itself is the last).
+# against the hand (fractions of the path; the last is the candidate itself).
 _PATH_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 
 
@@ -363,23 +363,24 @@ class ParticleFilter:
     def _recovery_draws(self, count: int, caps: Capsules) -> np.ndarray:
         """``(count, 2)`` fresh hypotheses around the estimate where the object can be.
 
-        Candidates are drawn ``recovery_spread`` around the estimate. One is impossible if
-        the object, sliding there in a straight line from the estimate, would overlap the
-        hand (links, fingertips, palm) beyond the PDMS tolerance anywhere on the way; possible
-        ones replace those, so a lost cloud spreads through the free space beside the fingers,
-        not through the palm, into a finger or behind one.
+        Candidates are drawn ``recovery_spread`` around the estimate. A candidate is
+        possible if the object there overlaps the hand (links, fingertips, palm) by at most
+        the PDMS tolerance, and if it could slide there in a straight line from the estimate
+        without going deeper into the hand than that, or than the estimate already is (an
+        estimate inside the hand may leave it). Possible candidates are taken first, in draw
+        order, then the least impossible ones, so a lost cloud spreads through the free space
+        beside the fingers, not into the palm, a finger or behind one.
         """
         spread = self.cfg.recovery_spread_mm * MM
         origin = self.estimate()
         candidates = origin + spread * self.rng.standard_normal((4 * count, 2))
-        # The object cannot pass through a finger: a candidate is possible only if the object
-        # could slide there in a straight line from the estimate without entering the hand.
-        depth = np.zeros(len(candidates))
-        for t in _PATH_SAMPLES:
+        tolerance = self.overlap_tolerance
+        end_excess = np.maximum(self._overlap_depth(caps, candidates) - tolerance, 0.0)
+        allowed = max(tolerance, float(self._overlap_depth(caps, origin[None])[0]))
+        excess = end_excess
+        for t in _PATH_SAMPLES[:-1]:
             on_the_way = origin + t * (candidates - origin)
-            np.maximum(depth, self._overlap_depth(caps, on_the_way), out=depth)
-        # Possible candidates first, in draw order; the least impossible ones fill any gap.
-        excess = np.maximum(depth - self.overlap_tolerance, 0.0)
+            np.maximum(excess, self._overlap_depth(caps, on_the_way) - allowed, out=excess)
         return candidates[np.argsort(excess, kind="stable")[:count]]
 
     def _recovery_share(self, log_mean_likelihood: float) -> float:
