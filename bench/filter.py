@@ -154,8 +154,8 @@ def main() -> None:
     if args.accuracy_trials > 0:
         # At the start and half-way across (the hand's grasp there is another pose).
         midline = np.array([0.0, nominal[1]])
-        for pose, xy, q_xy in (("start", nominal, q), ("midline", midline, None)):
-            q_xy = contact_pose(hand, xy, radius) if q_xy is None else q_xy
+        for pose, xy in (("start", nominal), ("midline", midline)):
+            q_xy = contact_pose(hand, xy, radius)  # remembered: the start's is not searched again
             static_accuracy(hand, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose)
     hz = 1.0 / t_full
     print(f"model={args.model} particles={cfg.particles} beams={hand.n_sensors}")

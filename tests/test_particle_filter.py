@@ -335,6 +335,22 @@ def _deepest_overlap(hand, q, points) -> np.ndarray:
     return np.maximum(np.max(caps.radius + R - dist, axis=1), palm_depth)
 
 
+def _track_then_lose(pf, q, z, z_lost, lost_ticks=3, noise=None, until_recovery=False) -> int:
+    """30 ticks of a steady track on readings ``z``, then up to ``lost_ticks`` of ``z_lost``,
+    which no hypothesis explains; returns how many particles recovery redrew meanwhile."""
+    for _ in range(30):
+        pf.predict(pf.particles, noise=noise)
+        pf.update(z, q)
+    redrawn = 0
+    for _ in range(lost_ticks):
+        pf.predict(pf.particles, noise=noise)
+        pf.update(z_lost, q)
+        redrawn += pf.recovered
+        if until_recovery and pf.recovered:
+            break
+    return redrawn
+
+
 def test_recovery_redraws_no_hypothesis_inside_the_hand(hand, grasp):
     # The object drops 12 mm onto the palm, unseen by the motion model: recovery redraws a
     # large share of the cloud 30 mm around the estimate, which reaches into the palm and
@@ -347,15 +363,7 @@ def test_recovery_redraws_no_hypothesis_inside_the_hand(hand, grasp):
     z_moved = expected_ranges(hand, grasp, moved[None], R)[0]
     pf = _filter(hand, seed=5, recovery=True)
     pf.initialize(truth, 0.0005)
-    for _ in range(30):
-        pf.predict(pf.particles)
-        pf.update(z, grasp)
-    redrawn = 0
-    for _ in range(3):
-        pf.predict(pf.particles)
-        pf.update(z_moved, grasp)
-        redrawn += pf.recovered
-    assert redrawn > 0.1 * pf.n
+    assert _track_then_lose(pf, grasp, z, z_moved) > 0.1 * pf.n
     # Redrawn hypotheses overlap at most the PDMS tolerance (3 mm); the cloud as a whole no
     # deeper than the filter keeps any prediction (overlap_reject_mm, 10 mm); without the
     # check the redraws reach 69 mm into the palm.
@@ -370,22 +378,13 @@ def test_recovery_redraws_no_hypothesis_behind_a_finger(hand):
     # that finger, but the object cannot pass through it, so none may be redrawn behind it
     # (without the path check, with this seed, 4 hypotheses end up there).
     q = np.zeros(6)
-    wall_x = hand.config.base_half_spacing_mm * 1e-3
-    reach = hand.link_radius + R
-    truth = np.array([wall_x - reach - 0.002, 0.06])
+    wall_x = hand.base_xy[1, 0]  # the right finger's axis
+    truth = np.array([wall_x - hand.link_radius - R - 0.002, 0.06])
     z = expected_ranges(hand, q, truth[None], R)[0]
-    z_moved = np.full_like(z, 0.02)  # every module suddenly sees something 20 mm away
+    z_lost = np.full_like(z, 0.02)  # every module suddenly sees something 20 mm away
     pf = _filter(hand, seed=7, recovery=True, recovery_spread_mm=80.0)
     pf.initialize(truth, 0.0005)
-    for _ in range(30):
-        pf.predict(pf.particles)
-        pf.update(z, q)
-    redrawn = 0
-    for _ in range(3):
-        pf.predict(pf.particles)
-        pf.update(z_moved, q)
-        redrawn += pf.recovered
-    assert redrawn > 0.1 * pf.n
+    assert _track_then_lose(pf, q, z, z_lost) > 0.1 * pf.n
     behind = (pf.particles[:, 0] > wall_x) & (pf.particles[:, 1] < 0.1)
     assert not np.any(behind), f"{behind.sum()} hypotheses behind the right finger"
     # ...while the redraws still spread widely on the object's side of it.
@@ -398,21 +397,13 @@ def test_recovery_from_an_estimate_inside_a_finger_redraws_outside_it(hand):
     # almost none of them may land inside the hand (checking the path from an estimate that
     # is already inside put a tenth of them there).
     q = np.zeros(6)
-    wall_x = hand.config.base_half_spacing_mm * 1e-3
-    inside = np.array([wall_x - hand.link_radius - R + 0.008, 0.06])
-    tolerance = FilterConfig().overlap_tolerance_mm * 1e-3
+    inside = np.array([hand.base_xy[1, 0] - hand.link_radius - R + 0.008, 0.06])
+    pf = _filter(hand, seed=11, recovery=True)
+    tolerance = pf.overlap_tolerance
     assert np.max(_deepest_overlap(hand, q, inside[None])) > tolerance + 0.004
     z = expected_ranges(hand, q, inside[None], R)[0]
-    pf = _filter(hand, seed=11, recovery=True)
     pf.initialize(inside, 0.0005)
-    for _ in range(30):
-        pf.predict(pf.particles, noise=0.0)
-        pf.update(z, q)
-    for _ in range(5):
-        pf.predict(pf.particles, noise=0.0)
-        pf.update(np.full_like(z, 0.02), q)
-        if pf.recovered:
-            break
+    _track_then_lose(pf, q, z, np.full_like(z, 0.02), 5, noise=0.0, until_recovery=True)
     assert pf.recovered > 0.05 * pf.n
     # The rest of the cloud stays within a mm or so of where it was; the redraws are the
     # particles that moved away.
