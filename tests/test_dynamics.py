@@ -143,8 +143,14 @@ def test_predict_object_matches_step_per_particle(model):
     action = make_action([1.5, 0.0], ONLY_L0_FREE)
     pred = model.predict_object(particles, start[Q], start[MOTOR], action, 1 / 30)
     assert pred.shape == (50, 2)
+    # The filter's path shares one hand state across the hypotheses; it must predict exactly
+    # what stepping each hypothesis's full state does, whatever the number of sub-steps.
+    for dt in (1 / 30, 0.2):
+        pred = model.predict_object(particles, start[Q], start[MOTOR], action, dt)
+        each = model.step(make_state(start[Q], start[MOTOR], particles), action, dt)
+        np.testing.assert_array_equal(pred, each[:, OBJ_XY])
     k = 7
-    one = model.step(make_state(start[Q], start[MOTOR], particles[k])[None], action, 1 / 30)
+    one = model.step(make_state(start[Q], start[MOTOR], particles[k])[None], action, 0.2)
     np.testing.assert_allclose(pred[k], one[0, OBJ_XY])
     moved = np.linalg.norm(pred - particles, axis=1)
     assert moved.max() > 0 and moved.min() == 0.0  # near ones pushed, far ones left alone

@@ -243,25 +243,29 @@ class HandDynamics:
 
     def _push_out_of_rigid(self, px, py, ox, oy):
         """Project the object ``(B,)`` out of the six links and the palm (rigid shapes)."""
-        ax, ay, bx, by = px[:3], py[:3], px[1:], py[1:]
-        ex, ey = bx - ax, by - ay
+        ax, ay = px[:3], py[:3]
+        ex, ey = px[1:] - ax, py[1:] - ay
         inv_len2 = 1.0 / (ex * ex + ey * ey)
-        for _ in range(2):  # links meet at joints; two passes settle a corner
-            t = ((ox - ax) * ex + (oy - ay) * ey) * inv_len2
-            np.clip(t, 0.0, 1.0, out=t)
-            dx = ox - (ax + t * ex)
-            dy = oy - (ay + t * ey)
-            dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
-            pen = np.maximum(self.object_radius + self.link_radius - dist, 0.0)
-            if not pen.any():
-                break
+        shapes = (ax, ay, ex, ey, inv_len2)
+        ox, oy = ox.copy(), oy.copy()
+        idx = np.arange(len(ox))
+        for p in range(2):  # links meet at joints; two passes settle a corner
+            # The second pass looks only at the objects the first pushed: the rest are clear.
+            if p == 0:
+                pen, dist, dx, dy = self._link_penetration(*shapes, ox, oy)
+            else:
+                pen, dist, dx, dy = self._link_penetration(
+                    *(a[..., idx] if a.shape[-1] > 1 else a for a in shapes), ox[idx], oy[idx]
+                )
             # Push out of the deepest link only: pushes from two links would add up.
-            pen = pen.reshape(6, -1)
-            k = np.argmax(pen, axis=0)
-            cols = np.arange(pen.shape[1])
-            scale = pen[k, cols] / dist.reshape(6, -1)[k, cols]
-            ox = ox + scale * dx.reshape(6, -1)[k, cols]
-            oy = oy + scale * dy.reshape(6, -1)[k, cols]
+            hit = np.flatnonzero(pen.max(axis=0) > 0.0)
+            if hit.size == 0:
+                break
+            k = np.argmax(pen[:, hit], axis=0)
+            scale = pen[k, hit] / dist[k, hit]
+            idx = idx[hit]
+            ox[idx] += scale * dx[k, hit]
+            oy[idx] += scale * dy[k, hit]
         # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
         t = np.clip((ox - self.palm_a[0]) / (self.palm_b[0] - self.palm_a[0]), 0.0, 1.0)
         dx = ox - (self.palm_a[0] + t * (self.palm_b[0] - self.palm_a[0]))
@@ -269,6 +273,16 @@ class HandDynamics:
         dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
         pen = np.maximum(self.object_radius + self.palm_radius - dist, 0.0)
         return ox + pen * dx / dist, oy + pen * dy / dist
+
+    def _link_penetration(self, ax, ay, ex, ey, inv_len2, ox, oy):
+        """Depth ``(6, n)`` of objects ``(n,)`` in each link, with distance and offset from it."""
+        t = ((ox - ax) * ex + (oy - ay) * ey) * inv_len2
+        np.clip(t, 0.0, 1.0, out=t)
+        dx = (ox - (ax + t * ex)).reshape(6, -1)
+        dy = (oy - (ay + t * ey)).reshape(6, -1)
+        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+        pen = np.maximum(self.object_radius + self.link_radius - dist, 0.0)
+        return pen, dist, dx, dy
 
     # ------------------------------------------------------------------ dynamics
     def _substep(self, q, motor, ox, oy, target, braked, h):
@@ -345,20 +359,14 @@ class HandDynamics:
         dt = self.dt if dt is None else float(dt)
         state = np.atleast_2d(np.asarray(state, dtype=float))
         action = np.broadcast_to(np.asarray(action, dtype=float), (len(state), NU))
-        n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
-        h = dt / n_sub
-        # Joint-major copies: (B, 6) -> (3, 2, B).
-        q = np.ascontiguousarray(
-            state[:, Q].T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1).swapaxes(0, 1)
+        q, motor, ox, oy, px, py = self._integrate(
+            self._joint_major(state),
+            np.ascontiguousarray(state[:, MOTOR].T),
+            state[:, 12].copy(),
+            state[:, 13].copy(),
+            action,
+            dt,
         )
-        motor = np.ascontiguousarray(state[:, MOTOR].T)
-        ox, oy = state[:, 12].copy(), state[:, 13].copy()
-        target = np.clip(action[:, A_MOTOR].T, self.motor_lo, self.motor_hi)
-        braked = (
-            (action[:, A_BRAKES] > 0.5).T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1).swapaxes(0, 1)
-        )
-        for _ in range(n_sub):
-            q, motor, ox, oy, px, py = self._substep(q, motor, ox, oy, target, braked, h)
         pen, _, _ = self._tip_contact(px, py, ox, oy)
         out = np.empty_like(state)
         out[:, Q] = q.swapaxes(0, 1).reshape(N_JOINTS, -1).T
@@ -372,8 +380,25 @@ class HandDynamics:
 
     __call__ = step
 
-    def _joint_major(self, state: np.ndarray) -> np.ndarray:
-        q = state[:, Q].T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1)
+    def _integrate(self, q, motor, ox, oy, action, dt):
+        """The sub-steps of one ``dt``: joints ``(3, 2, B)``, motors ``(2, B)``, object ``(B,)``.
+
+        ``action`` is ``(B, 8)``; a batch of 1 in the hand's arrays (and the action's)
+        broadcasts against the object's batch, which is how the filter shares one hand state.
+        """
+        n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
+        h = dt / n_sub
+        target = np.clip(action[:, A_MOTOR].T, self.motor_lo, self.motor_hi)
+        braked = self._joint_major(action[:, A_BRAKES] > 0.5)
+        px = py = None
+        for _ in range(n_sub):
+            q, motor, ox, oy, px, py = self._substep(q, motor, ox, oy, target, braked, h)
+        return q, motor, ox, oy, px, py
+
+    @staticmethod
+    def _joint_major(rows: np.ndarray) -> np.ndarray:
+        """``(B, >=6)`` rows (states, or brakes) -> their first six columns as ``(3, 2, B)``."""
+        q = rows[:, :N_JOINTS].T.reshape(N_FINGERS, JOINTS_PER_FINGER, -1)
         return np.ascontiguousarray(q.swapaxes(0, 1))
 
     def contacts(self, state: np.ndarray) -> np.ndarray:
@@ -410,12 +435,20 @@ class HandDynamics:
         if hasattr(action, "motor_targets"):
             action = make_action(action.motor_targets, action.brakes)
         object_xy = np.asarray(object_xy, dtype=float)
-        state = make_state(
-            np.broadcast_to(joint_angles, (len(object_xy), N_JOINTS)),
-            np.broadcast_to(motor_positions, (len(object_xy), N_FINGERS)),
-            object_xy,
+        # The hand enters as a batch of one: its kinematics before the first sub-step are
+        # computed once, not per particle, and broadcasting spreads it over the hypotheses
+        # (the joints then move differently where a hypothesis stops a finger).
+        _, _, ox, oy, _, _ = self._integrate(
+            np.asarray(joint_angles, dtype=float)
+            .reshape(N_FINGERS, JOINTS_PER_FINGER, 1)
+            .swapaxes(0, 1),
+            np.asarray(motor_positions, dtype=float).reshape(N_FINGERS, 1),
+            object_xy[:, 0].copy(),
+            object_xy[:, 1].copy(),
+            np.asarray(action, dtype=float).reshape(1, NU),
+            float(dt),
         )
-        return self.step(state, action, dt)[:, OBJ_XY]
+        return np.stack([ox, oy], axis=-1)
 
     def motor_limits(self, joint_angles: np.ndarray, brakes: np.ndarray) -> np.ndarray:
         """Motor targets that keep every free joint's tendon equilibrium within its limits.
