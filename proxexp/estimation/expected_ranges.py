@@ -263,12 +263,21 @@ class ExpectedRanges:
         Returns:
             ``(P, 8)`` expected readings [m] in ``[hand.tof_min_range, hand.tof_max_range]``.
         """
+        return self.beam_major(object_xy).T
+
+    def beam_major(self, object_xy: np.ndarray) -> np.ndarray:
+        """Like calling this object, but laid out ``(8, P)``: one contiguous row per beam.
+
+        The filter reduces over the beams; over the leading axis of this layout numpy's
+        reductions are about ten times faster than over the short trailing axis of
+        ``(P, 8)``.
+        """
         c = np.asarray(object_xy, dtype=float)
         # Centre of each hypothesis in each beam's frame: along the normal and across it.
-        o_along = np.sum(self._beam_origin * self._beam_dir, axis=-1)  # (8,)
-        o_across = np.sum(self._beam_origin * self._beam_normal, axis=-1)
-        along = c @ self._beam_dir.T - o_along  # (P, 8)
-        across = c @ self._beam_normal.T - o_across
+        o_along = np.sum(self._beam_origin * self._beam_dir, axis=-1)[:, None]  # (8, 1)
+        o_across = np.sum(self._beam_origin * self._beam_normal, axis=-1)[:, None]
+        along = self._beam_dir @ c.T - o_along  # (8, P)
+        across = self._beam_normal @ c.T - o_across
         if len(self._offsets) > 1:
             # The fan's ray nearest in angle to the centre (evenly spaced, clipped to the fan).
             angle = np.arctan2(across, along)
@@ -288,7 +297,7 @@ class ExpectedRanges:
         inside = along * along + across * across <= r2
         t = np.where(inside, 0.0, along - root)
         t = np.where(inside | ((half_chord2 >= 0.0) & (along > 0.0)), t, np.inf)
-        t = np.minimum(t, self._robot_beam)  # the hand's part is capped at max range
+        t = np.minimum(t, self._robot_beam[:, None])  # the hand's part is capped at max range
         # The module reports nearer returns as its minimum range (as the world does).
         return np.maximum(t, self.hand.tof_min_range)
 

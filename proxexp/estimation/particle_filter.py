@@ -251,19 +251,19 @@ class ParticleFilter:
         return self._log_likelihood(self._check_ranges(ranges), self._expected(q))
 
     def _log_likelihood(self, z: np.ndarray, expected_ranges: ExpectedRanges) -> np.ndarray:
-        expected = expected_ranges(self._particles)  # (N, 8)
+        expected = expected_ranges.beam_major(self._particles)  # (8, N)
         if self.truncate is not None:
             z = np.minimum(z, self.truncate)
             np.minimum(expected, self.truncate, out=expected)
-        r = (expected - z[None, :]) / self.sigma
+        r = (expected - z[:, None]) / self.sigma
         if self._rand > 0.0:
             # The uniform floor keeps every beam's density >= w2 / z_max, so the log of the
             # plain mixture cannot reach -inf: no log-sum-exp needed per beam.
             density = np.exp(-0.5 * r * r)
             density *= self._hit
             density += self._rand
-            return np.log(density).sum(axis=1)
-        return self._log_hit * r.shape[1] - 0.5 * np.sum(r * r, axis=1)
+            return np.log(density).sum(axis=0)
+        return self._log_hit * r.shape[0] - 0.5 * np.sum(r * r, axis=0)
 
     def overlap_penalty(self, q: np.ndarray) -> np.ndarray:
         """Log-weight penalty for hypotheses that overlap the hand beyond the PDMS tolerance.
@@ -280,24 +280,25 @@ class ParticleFilter:
 
     def _overlap_depth(self, caps: Capsules, points: np.ndarray) -> np.ndarray:
         """``(P,)`` deepest overlap [m] of an object at each of ``points (P, 2)`` with ``caps``."""
-        # x and y kept apart: (P, S) temporaries instead of (P, S, 2) keep this cheap.
-        ax, ay = caps.start[:, 0], caps.start[:, 1]
-        abx, aby = caps.end[:, 0] - ax, caps.end[:, 1] - ay
+        # x and y kept apart, shape-major: (S, P) temporaries instead of (P, S, 2), reduced
+        # over their leading axis, keep this cheap.
+        ax, ay = caps.start[:, 0, None], caps.start[:, 1, None]  # (S, 1)
+        abx, aby = caps.end[:, 0, None] - ax, caps.end[:, 1, None] - ay
         denom = np.maximum(abx * abx + aby * aby, 1e-18)
-        px = points[:, :1] - ax  # (P, S)
-        py = points[:, 1:] - ay
+        px = points[:, 0] - ax  # (S, P)
+        py = points[:, 1] - ay
         t = np.clip((px * abx + py * aby) / denom, 0.0, 1.0)
         dx = px - t * abx
         dy = py - t * aby
-        reach = caps.radius + self.object_radius  # (S,)
-        depth = reach - np.sqrt(dx * dx + dy * dy)  # (P, S)
+        reach = caps.radius[:, None] + self.object_radius  # (S, 1)
+        depth = reach - np.sqrt(dx * dx + dy * dy)  # (S, P)
         # The palm is a wall, not a bar: between the bases, a centre behind its axis is deeper
         # inside the further behind it is (a cloud the model moved through the palm must not
         # look plausible again on the far side).
         for k in np.flatnonzero(caps.finger == -1):
-            span = (px[:, k] >= min(0.0, abx[k])) & (px[:, k] <= max(0.0, abx[k]))
-            depth[:, k] = np.where(span & (py[:, k] < 0.0), reach[k] - py[:, k], depth[:, k])
-        return np.max(depth, axis=1)
+            span = (px[k] >= min(0.0, abx[k, 0])) & (px[k] <= max(0.0, abx[k, 0]))
+            depth[k] = np.where(span & (py[k] < 0.0), reach[k] - py[k], depth[k])
+        return np.max(depth, axis=0)
 
     def _penalty(self, depth: np.ndarray) -> np.ndarray:
         excess = np.maximum(depth - self.overlap_tolerance, 0.0)
