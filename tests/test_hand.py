@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from proxexp.config import HandConfig, TaskConfig
-from proxexp.hand import HandDescription
-from proxexp.hand.poses import contact_pose, finger_contacts
+from proxexp.hand import HandDescription, segment_segment_distance
+from proxexp.hand.poses import contact_pose, finger_clearance, finger_contacts
 
 
 @pytest.fixture(scope="module")
@@ -78,6 +78,33 @@ def test_task_is_feasible_along_the_straight_path(hand, fraction):
     closest = caps.start[links] + t[:, None] * ab
     gaps = np.linalg.norm(closest - xy, axis=1) - caps.radius[links] - radius
     assert gaps.min() >= 0.0
+    assert finger_clearance(hand, q[None])[0] >= 0.0  # and the fingers stay apart
+
+
+def test_segment_segment_distance():
+    p = np.array
+    # Crossing, parallel side by side, collinear apart, and end point to segment interior.
+    a = p([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    b = p([[2.0, 2.0], [2.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    c = p([[0.0, 2.0], [0.0, 1.0], [3.0, 0.0], [1.0, 0.5]])
+    d = p([[2.0, 0.0], [2.0, 1.0], [4.0, 0.0], [1.0, 3.0]])
+    np.testing.assert_allclose(segment_segment_distance(a, b, c, d), [0.0, 1.0, 2.0, 0.5])
+
+
+def test_contact_pose_never_runs_one_finger_through_the_other():
+    """Long fingers reach grasps of the paper's object only by crossing: no pose, say why."""
+    long_fingers = HandDescription.from_config(
+        HandConfig(link_lengths_mm=[100.0, 80.0, 70.0], palm_surface_mm=-80.0)
+    )
+    xy = np.array([-0.045, 0.045])
+    left, right = (finger_contacts(long_fingers, f, xy, 0.04) for f in (0, 1))
+    # The grasp each finger's own search ranks best (most opposed normals) crosses the fingers.
+    score = -left.normal @ right.normal.T + 0.25 * (left.facing[:, None] + right.facing)
+    i, j = np.unravel_index(np.argmax(score), score.shape)
+    best = np.concatenate([left.q[i], right.q[j]])
+    assert finger_clearance(long_fingers, best[None])[0] < -0.01
+    with pytest.raises(ValueError, match="runs one finger through the other"):
+        contact_pose(long_fingers, xy, 0.04)
 
 
 def test_object_too_big_for_the_hand_has_no_contact_pose(hand):

@@ -7,6 +7,7 @@ from proxexp.hand.description import (
     Capsules,
     HandDescription,
     segment_point_distance,
+    segment_segment_distance,
 )
 
 __all__ = [
@@ -16,4 +17,5 @@ __all__ = [
     "Capsules",
     "HandDescription",
     "segment_point_distance",
+    "segment_segment_distance",
 ]

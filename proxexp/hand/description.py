@@ -197,3 +197,25 @@ def segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.nd
     denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
     t = np.clip(np.sum((p - a) * ab, axis=-1) / denom, 0.0, 1.0)
     return np.linalg.norm(a + t[..., None] * ab - p, axis=-1)
+
+
+def segment_segment_distance(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
+) -> np.ndarray:
+    """Distance between segments ``a``-``b`` and ``c``-``d`` in the plane (0 where they cross).
+
+    All arguments are ``(..., 2)`` and broadcast together.
+    """
+
+    def side(p, q, r):  # sign of the turn p -> q -> r
+        return np.sign(
+            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+            - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+        )
+
+    crossing = (side(a, b, c) * side(a, b, d) < 0) & (side(c, d, a) * side(c, d, b) < 0)
+    ends = np.minimum(
+        np.minimum(segment_point_distance(a, b, c), segment_point_distance(a, b, d)),
+        np.minimum(segment_point_distance(c, d, a), segment_point_distance(c, d, b)),
+    )
+    return np.where(crossing, 0.0, ends)

@@ -18,6 +18,7 @@ from proxexp.hand.description import (
     N_FINGERS,
     HandDescription,
     segment_point_distance,
+    segment_segment_distance,
 )
 
 
@@ -238,5 +239,40 @@ def _search_contact_pose(
         )
     opposition = -left.normal @ right.normal.T  # (L, R): 1 when the normals are opposed
     score = opposition + 0.25 * (left.facing[:, None] + right.facing[None, :])
-    i, j = np.unravel_index(np.argmax(score), score.shape)
-    return np.concatenate([left.q[i], right.q[j]])
+    # Best first, the first pair whose fingers keep clear of each other: each finger's search
+    # saw only the object, and long fingers reaching far across can pass through each other.
+    order = np.argsort(-score, axis=None, kind="stable")
+    for chunk in np.array_split(order, max(1, len(order) // 256)):
+        i, j = np.unravel_index(chunk, score.shape)
+        q = np.concatenate([left.q[i], right.q[j]], axis=1)
+        clear = np.flatnonzero(finger_clearance(hand, q) >= 0.0)
+        if clear.size:
+            return q[clear[0]]
+    return (
+        f"every pose that lets both fingertips touch an object of radius "
+        f"{object_radius * 1e3:.1f} mm at ({object_xy[0] * 1e3:.1f}, "
+        f"{object_xy[1] * 1e3:.1f}) mm runs one finger through the other"
+    )
+
+
+def finger_clearance(hand: HandDescription, q: np.ndarray) -> np.ndarray:
+    """Smallest gap between the left finger's shapes and the right finger's [m].
+
+    Args:
+        q: ``(C, 6)`` joint angles [rad].
+
+    Returns:
+        ``(C,)`` the gap between the closest pair of a left and a right link or fingertip,
+        negative where they overlap.
+    """
+    caps = hand.capsules(np.asarray(q, dtype=float))
+    left = np.flatnonzero(caps.finger == 0)
+    right = np.flatnonzero(caps.finger == 1)
+    gaps = [
+        segment_segment_distance(caps.start[:, a], caps.end[:, a], caps.start[:, b], caps.end[:, b])
+        - caps.radius[a]
+        - caps.radius[b]
+        for a in left
+        for b in right
+    ]
+    return np.min(gaps, axis=0)
