@@ -142,24 +142,24 @@ def _ray_capsule(
     ox, oy = origins[..., 0], origins[..., 1]
     dx, dy = dirs[..., 0], dirs[..., 1]
     ax, ay = a[:, 0], a[:, 1]
-    t_ends = np.minimum(
-        _ray_circle(ox, oy, dx, dy, ax, ay, radius),
-        _ray_circle(ox, oy, dx, dy, b[:, 0], b[:, 1], radius),
-    )
-    length = np.hypot(b[:, 0] - ax, b[:, 1] - ay)
+    n = len(radius)
+    # Both end discs in one cast (these arrays are small: every numpy call counts).
+    ends = np.concatenate([a, b])
+    t_ends = _ray_circle(ox, oy, dx, dy, ends[:, 0], ends[:, 1], np.concatenate([radius, radius]))
+    t_ends = np.minimum(t_ends[..., :n], t_ends[..., n:])
+    ex, ey = b[:, 0] - ax, b[:, 1] - ay
+    length = np.sqrt(ex * ex + ey * ey)
     inv = 1.0 / np.maximum(length, _EPS)
-    ux, uy = (b[:, 0] - ax) * inv, (b[:, 1] - ay) * inv  # unit axis; normal is (-uy, ux)
+    ux, uy = ex * inv, ey * inv  # unit axis; normal is (-uy, ux)
     rx, ry = ox - ax, oy - ay
     h = ux * ry - uy * rx  # signed offset of the origin from the axis line
     dn = ux * dy - uy * dx
     s0 = rx * ux + ry * uy
     du = dx * ux + dy * uy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # Enter the slab |h| <= r through the side the origin lies on.
-        t_side = (np.sign(h) * radius - h) / dn
+    # Enter the slab |h| <= r through the side the origin lies on (never, moving along it).
+    t_side = np.divide(np.sign(h) * radius - h, dn, out=np.full(dn.shape, -1.0), where=dn != 0.0)
     s = s0 + t_side * du
-    side_ok = (np.abs(h) > radius) & np.isfinite(t_side) & (t_side >= 0.0)
-    side_ok &= (s >= 0.0) & (s <= length)
+    side_ok = (np.abs(h) > radius) & (t_side >= 0.0) & (s >= 0.0) & (s <= length)
     t = np.minimum(t_ends, np.where(side_ok, t_side, np.inf))
     # Inside the capsule: distance from the origin to the segment below the radius. (Not
     # from s0 and h: a disc's zero-length axis has no normal.)

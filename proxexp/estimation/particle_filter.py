@@ -234,8 +234,9 @@ class ParticleFilter:
         if noise is not None:
             sd = float(noise)
         else:
-            step = np.linalg.norm(predicted - self._particles, axis=1, keepdims=True)  # (N, 1)
-            sd = self.motion_noise + self.motion_noise_rel * step
+            d = predicted - self._particles
+            step = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])  # (N,): norm(axis=1) is 4x slower
+            sd = (self.motion_noise + self.motion_noise_rel * step)[:, None]
         self._particles = predicted + sd * self.rng.standard_normal((self.n, 2))
 
     def log_likelihood(self, ranges: np.ndarray, q: np.ndarray) -> np.ndarray:
