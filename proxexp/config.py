@@ -193,7 +193,14 @@ class FilterConfig:
     sigma_mm: float = 5.0
     w_hit: float = 0.95
     w_rand: float = 0.05
-    expected_model: ToFModel = ToFModel.line
+    # The beam shape of the expected readings: the world's (a thin cone, backend.tof), or the
+    # paper's infinitely thin line. The paper blamed its early errors on the line; here its
+    # mismatch with the cone is proximity's main error where beams graze the object. Object
+    # held still (bench/filter.py): 0.4 / 2.0 mm at the start / half-way across with the cone,
+    # 1.2 / 5.6 mm with the line. Closed loop, seeds 0-29 (README): proximity 1.2 +- 0.3 mm
+    # against tactile 2.0 +- 1.2 (p = 3e-5) with the cone, 1.8-3.3 mm per ten seeds and no
+    # better than tactile with the line.
+    expected_model: ToFModel = ToFModel.cone
     resample_ess_fraction: float = 0.5
     roughening_mm: float = 0.3
     init_spread_mm: float = 3.0

@@ -265,13 +265,14 @@ def test_predictions_deep_inside_the_hand_are_sent_back(hand):
 
 def test_from_config_reads_modality_and_world_cone(hand):
     tactile = ModalityConfig(name="tactile", truncate_mm=18.0)
-    pf = ParticleFilter.from_config(
-        hand, FilterConfig(), tactile, TaskConfig(), np.random.default_rng(0)
-    )
+    line_cfg = FilterConfig(expected_model=ToFModel.line)
+    pf = ParticleFilter.from_config(hand, line_cfg, tactile, TaskConfig(), np.random.default_rng(0))
     assert pf.truncate == pytest.approx(0.018)
     assert pf.object_radius == pytest.approx(0.04)
     assert pf.z_max == pytest.approx(hand.tof_max_range)
-    cone_cfg = FilterConfig(expected_model=ToFModel.cone)
+    assert pf.model is ToFModel.line and pf.cone_rays == 1
+    cone_cfg = FilterConfig()  # the default beam model is the world's cone
+    assert cone_cfg.expected_model is ToFModel.cone
     proximity = ModalityConfig(name="proximity")
     with pytest.raises(ValueError, match="cone"):
         ParticleFilter.from_config(
