@@ -81,6 +81,18 @@ def test_task_is_feasible_along_the_straight_path(hand, fraction):
     assert finger_clearance(hand, q[None])[0] >= 0.0  # and the fingers stay apart
 
 
+def test_pose_geometry_is_sensor_poses_and_capsules_at_once(hand):
+    q = np.radians([[10.0, 20.0, 30.0, 5.0, 40.0, 60.0], [0.0, 90.0, 45.0, 80.0, 0.0, 10.0]])
+    origins, directions, caps = hand.pose_geometry(q)
+    want_origins, want_directions = hand.sensor_poses(q)
+    want = hand.capsules(q)
+    np.testing.assert_array_equal(origins, want_origins)
+    np.testing.assert_array_equal(directions, want_directions)
+    np.testing.assert_array_equal(caps.start, want.start)
+    np.testing.assert_array_equal(caps.end, want.end)
+    np.testing.assert_array_equal(caps.radius, want.radius)
+
+
 def test_segment_segment_distance():
     p = np.array
     # Crossing, parallel side by side, collinear apart, and end point to segment interior.

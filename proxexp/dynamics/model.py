@@ -276,12 +276,19 @@ class HandDynamics:
 
     def _link_penetration(self, ax, ay, ex, ey, inv_len2, ox, oy):
         """Depth ``(6, n)`` of objects ``(n,)`` in each link, with distance and offset from it."""
-        t = ((ox - ax) * ex + (oy - ay) * ey) * inv_len2
+        dx, dy = ox - ax, oy - ay
+        t = dx * ex
+        t += dy * ey
+        t *= inv_len2
         np.clip(t, 0.0, 1.0, out=t)
-        dx = (ox - (ax + t * ex)).reshape(6, -1)
-        dy = (oy - (ay + t * ey)).reshape(6, -1)
-        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
-        pen = np.maximum(self.object_radius + self.link_radius - dist, 0.0)
+        # In place: the offsets from each link's nearest point (fewer temporaries, same math).
+        dx -= t * ex
+        dy -= t * ey
+        dx, dy = dx.reshape(6, -1), dy.reshape(6, -1)
+        dist = np.sqrt(dx * dx + dy * dy)
+        np.maximum(dist, 1e-9, out=dist)
+        pen = np.subtract(self.object_radius + self.link_radius, dist)
+        np.maximum(pen, 0.0, out=pen)
         return pen, dist, dx, dy
 
     # ------------------------------------------------------------------ dynamics

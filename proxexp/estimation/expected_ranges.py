@@ -26,6 +26,8 @@ Two beam models, matching the simulated world's ray casts (``backend.tof``):
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from proxexp.config import ToFModel
@@ -58,6 +60,23 @@ def fan_offsets(model: ToFModel | str, cone_half_angle: float, cone_rays: int) -
     if cone_rays == 1:
         return np.zeros(1)
     return np.linspace(-cone_half_angle, cone_half_angle, cone_rays)
+
+
+@lru_cache(maxsize=8)
+def _fan_constants(
+    model: ToFModel, cone_half_angle: float, cone_rays: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A fan's offsets, those the object's cast selects from, and their cosines and sines.
+
+    The same for every pose, so remembered (read-only) rather than rebuilt each update. A fan
+    of zero width is one ray for the object (and would divide by a zero spacing).
+    """
+    offsets = fan_offsets(model, cone_half_angle, cone_rays)
+    selectable = offsets if np.ptp(offsets) > 0.0 else offsets[:1]
+    arrays = (offsets, selectable, np.cos(selectable), np.sin(selectable))
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
 
 
 def beam_rays(
@@ -235,11 +254,12 @@ class ExpectedRanges:
     ) -> None:
         self.hand = hand
         self.object_radius = float(object_radius)
-        offsets = fan_offsets(model, cone_half_angle, cone_rays)
-        beam_origins, centre_dirs = hand.sensor_poses(np.asarray(q, dtype=float))
+        offsets, self._offsets, self._cos_off, self._sin_off = _fan_constants(
+            ToFModel(model), float(cone_half_angle), int(cone_rays)
+        )
+        beam_origins, centre_dirs, self.capsules = hand.pose_geometry(np.asarray(q, dtype=float))
         origins, dirs = _fan(beam_origins, centre_dirs, offsets)
         self.n_beams, self.n_rays = origins.shape[:2]
-        self.capsules = hand.capsules(np.asarray(q, dtype=float))
         self.robot = _robot_hits(hand, self.capsules, origins, dirs)  # (8, R)
         # For the object: every ray of a beam starts at the module, and along a fan from one
         # point the nearest return from a circle comes from the ray closest in angle to the
@@ -249,9 +269,9 @@ class ExpectedRanges:
         self._beam_origin = beam_origins  # (8, 2)
         self._beam_dir = centre_dirs  # (8, 2)
         self._beam_normal = np.stack([-centre_dirs[:, 1], centre_dirs[:, 0]], axis=-1)
-        # A fan of zero width is one ray (and would divide by a zero spacing below).
-        self._offsets = offsets if np.ptp(offsets) > 0.0 else offsets[:1]
-        self._cos_off, self._sin_off = np.cos(self._offsets), np.sin(self._offsets)
+        # Each module's own position in its frame, (8, 1) to broadcast over hypotheses.
+        self._origin_along = np.sum(beam_origins * centre_dirs, axis=-1)[:, None]
+        self._origin_across = np.sum(beam_origins * self._beam_normal, axis=-1)[:, None]
         self._robot_beam = self.robot.min(axis=1)  # (8,)
 
     def __call__(self, object_xy: np.ndarray) -> np.ndarray:
@@ -274,10 +294,8 @@ class ExpectedRanges:
         """
         c = np.asarray(object_xy, dtype=float)
         # Centre of each hypothesis in each beam's frame: along the normal and across it.
-        o_along = np.sum(self._beam_origin * self._beam_dir, axis=-1)[:, None]  # (8, 1)
-        o_across = np.sum(self._beam_origin * self._beam_normal, axis=-1)[:, None]
-        along = self._beam_dir @ c.T - o_along  # (8, P)
-        across = self._beam_normal @ c.T - o_across
+        along = self._beam_dir @ c.T - self._origin_along  # (8, P)
+        across = self._beam_normal @ c.T - self._origin_across
         if len(self._offsets) > 1:
             # The fan's ray nearest in angle to the centre (evenly spaced, clipped to the fan).
             angle = np.arctan2(across, along)
@@ -291,12 +309,11 @@ class ExpectedRanges:
                 along * self._cos_off[0] + across * self._sin_off[0],
                 across * self._cos_off[0] - along * self._sin_off[0],
             )
-        r2 = self.object_radius**2
-        half_chord2 = r2 - across * across
+        half_chord2 = self.object_radius**2 - across * across
         root = np.sqrt(np.maximum(half_chord2, 0.0))
-        inside = along * along + across * across <= r2
-        t = np.where(inside, 0.0, along - root)
-        t = np.where(inside | ((half_chord2 >= 0.0) & (along > 0.0)), t, np.inf)
+        # The ray crosses the circle where it leaves it ahead of the module (along + root >= 0);
+        # a module inside it gets along - root <= 0, which the minimum range below reports.
+        t = np.where((half_chord2 >= 0.0) & (along + root >= 0.0), along - root, np.inf)
         t = np.minimum(t, self._robot_beam[:, None])  # the hand's part is capped at max range
         # The module reports nearer returns as its minimum range (as the world does).
         return np.maximum(t, self.hand.tof_min_range)

@@ -285,20 +285,35 @@ class ParticleFilter:
         # over their leading axis, keep this cheap.
         ax, ay = caps.start[:, 0, None], caps.start[:, 1, None]  # (S, 1)
         abx, aby = caps.end[:, 0, None] - ax, caps.end[:, 1, None] - ay
-        denom = np.maximum(abx * abx + aby * aby, 1e-18)
+        inv_len2 = 1.0 / np.maximum(abx * abx + aby * aby, 1e-18)
         px = points[:, 0] - ax  # (S, P)
         py = points[:, 1] - ay
-        t = np.clip((px * abx + py * aby) / denom, 0.0, 1.0)
-        dx = px - t * abx
-        dy = py - t * aby
         reach = caps.radius[:, None] + self.object_radius  # (S, 1)
-        depth = reach - np.sqrt(dx * dx + dy * dy)  # (S, P)
         # The palm is a wall, not a bar: between the bases, a centre behind its axis is deeper
         # inside the further behind it is (a cloud the model moved through the palm must not
         # look plausible again on the far side).
-        for k in np.flatnonzero(caps.finger == -1):
-            span = (px[k] >= min(0.0, abx[k, 0])) & (px[k] <= max(0.0, abx[k, 0]))
-            depth[k] = np.where(span & (py[k] < 0.0), reach[k] - py[k], depth[k])
+        walls = [
+            (
+                k,
+                (px[k] >= min(0.0, abx[k, 0])) & (px[k] <= max(0.0, abx[k, 0])) & (py[k] < 0.0),
+                reach[k] - py[k],
+            )
+            for k in np.flatnonzero(caps.finger == -1)
+        ]
+        # In place from here: px, py become the offsets from each segment's nearest point.
+        t = px * abx
+        t += py * aby
+        t *= inv_len2
+        np.clip(t, 0.0, 1.0, out=t)
+        px -= t * abx
+        py -= t * aby
+        px *= px
+        py *= py
+        px += py
+        depth = np.sqrt(px, out=px)
+        np.subtract(reach, depth, out=depth)  # (S, P)
+        for k, wall, deeper in walls:
+            depth[k] = np.where(wall, deeper, depth[k])
         return np.max(depth, axis=0)
 
     def _penalty(self, depth: np.ndarray) -> np.ndarray:

@@ -134,7 +134,9 @@ class HandDescription:
             ``(..., 2, 4, 2)``: per finger the points base (joint 0), joint 1, joint 2 and
             the fingertip's sensor-arc centre [m].
         """
-        phi = self.link_angles(q)
+        return self._joint_points(self.link_angles(q))
+
+    def _joint_points(self, phi: np.ndarray) -> np.ndarray:
         steps = self.link_lengths[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
         base = np.broadcast_to(self.base_xy[:, None, :], (*phi.shape[:-1], 1, 2))
         return np.concatenate([base, base + np.cumsum(steps, axis=-2)], axis=-2)
@@ -152,13 +154,24 @@ class HandDescription:
         Returns:
             origins ``(..., 8, 2)`` [m] and unit directions ``(..., 8, 2)``, left finger first.
         """
-        phi = self.link_angles(q)[..., 2]  # distal link heading, (..., 2)
-        beam = phi[..., None] + self.flex_sign[:, None] * self.sensor_angles  # (..., 2, 4)
+        phi = self.link_angles(q)
+        return self._sensor_poses(phi, self._joint_points(phi))
+
+    def _sensor_poses(self, phi: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        beam = phi[..., 2, None] + self.flex_sign[:, None] * self.sensor_angles  # (..., 2, 4)
         directions = np.stack([np.cos(beam), np.sin(beam)], axis=-1)
-        centers = self.fingertip_centers(q)[..., None, :]
-        origins = centers + self.sensor_arc_radius * directions
+        origins = points[..., 3, None, :] + self.sensor_arc_radius * directions
         shape = (*beam.shape[:-2], self.n_sensors, 2)
         return origins.reshape(shape), directions.reshape(shape)
+
+    def pose_geometry(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Capsules]:
+        """:meth:`sensor_poses` and :meth:`capsules` of one pose, from one forward kinematics.
+
+        The filter asks for both every update; computing them together halves the work.
+        """
+        phi = self.link_angles(q)
+        points = self._joint_points(phi)
+        return (*self._sensor_poses(phi, points), self._capsules(points))
 
     def sensor_finger(self) -> np.ndarray:
         """``(8,)`` the finger each sensor sits on."""
@@ -170,7 +183,9 @@ class HandDescription:
         The palm is a capsule whose upper surface is the line y = palm_surface_y between the
         bases.
         """
-        pts = self.joint_points(q)  # (..., 2, 4, 2)
+        return self._capsules(self.joint_points(q))
+
+    def _capsules(self, pts: np.ndarray) -> Capsules:
         batch = pts.shape[:-3]
         starts = [pts[..., f, k, :] for f in range(N_FINGERS) for k in range(3)]
         ends = [pts[..., f, k + 1, :] for f in range(N_FINGERS) for k in range(3)]
