@@ -12,7 +12,7 @@ at the start and with the object half-way across.
 
 Ends with ``filter_hz=<value> paper_hz=18 ratio=<value/18>``.
 
-    /work/venv/bin/python bench/filter.py [--iterations 300] [--model line|cone]
+    /work/venv/bin/python bench/filter.py [--iterations 100] [--model line|cone]
         [--accuracy-trials 10]
 """
 
@@ -42,8 +42,12 @@ MM = 1e-3
 PAPER_HZ = 18.0
 
 
-def median_seconds(fn, iterations: int, repeats: int = 5) -> float:
-    """Median over ``repeats`` of the mean time per call of ``fn`` over ``iterations`` calls."""
+def median_seconds(fn, iterations: int, repeats: int = 11) -> float:
+    """Median over ``repeats`` of the mean time per call of ``fn`` over ``iterations`` calls.
+
+    Many short repeats: on this shared machine other work comes in bursts of a second or so,
+    which then slow a few repeats, not the median.
+    """
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -95,7 +99,7 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=300)
+    parser.add_argument("--iterations", type=int, default=100, help="calls per repeat")
     parser.add_argument(
         "--model", choices=[m.value for m in ToFModel], default=FilterConfig().expected_model.value
     )
