@@ -62,7 +62,7 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
 
     The object sits at ``nominal`` plus a placement error (2 mm per axis), the hand at ``q``;
     the filter starts at ``nominal``. Prints mean and max error over ``seeds`` trials for the
-    proximity filter with the line and the cone model and for the tactile filter.
+    proximity and the tactile filter, each with the line and the cone model.
     """
     from proxexp.sensing import ToFNoise
     from proxexp.world.sim import SimWorld
@@ -70,7 +70,11 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
     radius = task.object_radius_mm * MM
     half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
     world = SimWorld(hand, task, backend, np.random.default_rng(0))
-    variants = [("proximity", None, "line"), ("proximity", None, "cone"), ("tactile", 18.0, "line")]
+    variants = [
+        (name, truncate, model)
+        for name, truncate in (("proximity", None), ("tactile", 18.0))
+        for model in ("line", "cone")
+    ]
     try:
         for name, truncate_mm, model in variants:
             errors = []
