@@ -198,8 +198,8 @@ class FilterConfig:
     # mismatch with the cone is proximity's main error where beams graze the object. Object
     # held still (bench/filter.py): 0.4 / 2.0 mm at the start / half-way across with the cone,
     # 1.2 / 5.6 mm with the line. Closed loop, seeds 0-29 (README): proximity 1.2 +- 0.3 mm
-    # against tactile 2.0 +- 1.2 (p = 3e-5) with the cone, 1.8-3.3 mm per ten seeds and no
-    # better than tactile with the line.
+    # against tactile 1.8 +- 0.8 (p = 2e-4) with the cone; with the line 1.9 +- 0.9 against
+    # 2.0 +- 0.8 (p = 0.66).
     expected_model: ToFModel = ToFModel.cone
     resample_ess_fraction: float = 0.5
     roughening_mm: float = 0.3
