@@ -6,7 +6,7 @@ import pytest
 from proxexp.config import HandConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
-from proxexp.hand import HandDescription
+from proxexp.hand import HandDescription, segment_point_distance
 
 HAND = HandDescription.from_config(HandConfig())
 TASK = TaskConfig()
@@ -143,17 +143,73 @@ def test_predict_object_matches_step_per_particle(model):
     action = make_action([1.5, 0.0], ONLY_L0_FREE)
     pred = model.predict_object(particles, start[Q], start[MOTOR], action, 1 / 30)
     assert pred.shape == (50, 2)
-    # The filter's path shares one hand state across the hypotheses; it must predict exactly
-    # what stepping each hypothesis's full state does, whatever the number of sub-steps.
-    for dt in (1 / 30, 0.2):
-        pred = model.predict_object(particles, start[Q], start[MOTOR], action, dt)
-        each = model.step(make_state(start[Q], start[MOTOR], particles), action, dt)
-        np.testing.assert_array_equal(pred, each[:, OBJ_XY])
     k = 7
-    one = model.step(make_state(start[Q], start[MOTOR], particles[k])[None], action, 0.2)
+    one = model.step(make_state(start[Q], start[MOTOR], particles[k])[None], action, 1 / 30)
     np.testing.assert_allclose(pred[k], one[0, OBJ_XY])
     moved = np.linalg.norm(pred - particles, axis=1)
     assert moved.max() > 0 and moved.min() == 0.0  # near ones pushed, far ones left alone
+
+
+@pytest.mark.parametrize("dt", [1 / 30, 0.2])
+def test_predict_object_is_step_for_every_hypothesis(model, dt):
+    """The filter's path shares one hand state across the hypotheses; it must predict exactly
+    what stepping each hypothesis's full state does, also for hypotheses inside a link."""
+    q = np.radians([0.0, 40.0, 30.0, 20.0, 30.0, 40.0])
+    motors = np.array([0.5, 0.8])
+    rng = np.random.default_rng(3)
+    particles = rng.uniform([-0.11, 0.0], [0.11, 0.16], size=(400, 2))
+    caps = HAND.capsules(q)
+    links = np.flatnonzero(~caps.is_fingertip & (caps.finger >= 0))
+    gaps = np.min(
+        [
+            segment_point_distance(caps.start[k], caps.end[k], particles) - caps.radius[k] - R_OBJ
+            for k in links
+        ],
+        axis=0,
+    )
+    assert np.sum(gaps < -2e-3) > 20  # many start well inside a link: the push-out runs
+    for brakes in BRAKE_CONFIGS[[0, 4, 8]]:
+        action = make_action([1.2, 0.3], brakes)
+        pred = model.predict_object(particles, q, motors, action, dt)
+        each = model.step(make_state(q, motors, particles), action, dt)
+        np.testing.assert_array_equal(pred, each[:, OBJ_XY])
+
+
+def _push_out_every_object(model, px, py, ox, oy):
+    """The link push-out as first written: both passes over every object (the oracle)."""
+    ax, ay, ex, ey = px[:3], py[:3], px[1:] - px[:3], py[1:] - py[:3]
+    for _ in range(2):
+        t = np.clip(((ox - ax) * ex + (oy - ay) * ey) / (ex * ex + ey * ey), 0.0, 1.0)
+        dx = (ox - (ax + t * ex)).reshape(6, -1)
+        dy = (oy - (ay + t * ey)).reshape(6, -1)
+        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+        pen = np.maximum(model.object_radius + model.link_radius - dist, 0.0)
+        k = np.argmax(pen, axis=0)
+        cols = np.arange(pen.shape[1])
+        ox = ox + pen[k, cols] / dist[k, cols] * dx[k, cols]
+        oy = oy + pen[k, cols] / dist[k, cols] * dy[k, cols]
+    return ox, oy
+
+
+def test_link_push_out_revisits_only_what_it_pushed_and_agrees_with_every_object(model):
+    rng = np.random.default_rng(4)
+    q = rng.uniform(0.0, np.pi / 2, size=(500, 6))  # a different hand pose per object
+    px, py = model._points(model._joint_major(q))
+    ox, oy = rng.uniform(-0.11, 0.11, 500), rng.uniform(0.0, 0.16, 500)
+    want_x, want_y = _push_out_every_object(model, px, py, ox, oy)
+    # The palm's projection comes after the links in the model: compare the links' part.
+    calls = []
+    real = model._link_penetration
+    model._link_penetration = lambda *a: calls.append(len(a[-1])) or real(*a)
+    try:
+        got_x, got_y = model._push_out_of_rigid(px, py, ox, oy)
+    finally:
+        del model._link_penetration
+    assert calls[0] == 500 and 0 < calls[1] < 500  # the second pass saw only the pushed ones
+    palm_clear = np.minimum(want_y, got_y) > model.palm_surface + model.object_radius + 1e-3
+    assert palm_clear.sum() > 100
+    np.testing.assert_allclose(got_x[palm_clear], want_x[palm_clear], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got_y[palm_clear], want_y[palm_clear], rtol=0, atol=1e-15)
 
 
 def test_motor_limits_keep_free_joints_within_limits(model):

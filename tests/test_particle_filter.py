@@ -35,6 +35,8 @@ def grasp(hand) -> np.ndarray:
 
 
 def _filter(hand, seed=0, truncate=None, **overrides) -> ParticleFilter:
+    """A filter with line beams, as ``expected_ranges`` casts them by default."""
+    overrides.setdefault("expected_model", ToFModel.line)
     cfg = dataclasses.replace(FilterConfig(), **overrides)
     return ParticleFilter(hand, cfg, R, np.random.default_rng(seed), truncate=truncate)
 
@@ -284,6 +286,15 @@ def test_from_config_reads_modality_and_world_cone(hand):
     )
     assert pf.truncate is None
     assert pf.cone_half_angle == pytest.approx(np.radians(4.0)) and pf.cone_rays == 7
+    # The cone is the world's beam: where the world casts lines, one ray.
+    line_world = ToFNoiseConfig(model=ToFModel.line, cone_half_angle_deg=4.0, cone_rays=7)
+    pf = ParticleFilter.from_config(
+        hand, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0), line_world
+    )
+    assert pf.cone_half_angle == 0.0 and pf.cone_rays == 1
+    # Built directly, a cone of unknown width is refused rather than quietly a line.
+    with pytest.raises(ValueError, match="cone_half_angle"):
+        ParticleFilter(hand, cone_cfg, 0.04, np.random.default_rng(0))
 
 
 def test_bad_input_is_rejected(hand, grasp):

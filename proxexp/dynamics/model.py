@@ -446,9 +446,7 @@ class HandDynamics:
         # computed once, not per particle, and broadcasting spreads it over the hypotheses
         # (the joints then move differently where a hypothesis stops a finger).
         _, _, ox, oy, _, _ = self._integrate(
-            np.asarray(joint_angles, dtype=float)
-            .reshape(N_FINGERS, JOINTS_PER_FINGER, 1)
-            .swapaxes(0, 1),
+            self._joint_major(np.asarray(joint_angles, dtype=float).reshape(1, N_JOINTS)),
             np.asarray(motor_positions, dtype=float).reshape(N_FINGERS, 1),
             object_xy[:, 0].copy(),
             object_xy[:, 1].copy(),

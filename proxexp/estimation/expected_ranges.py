@@ -266,7 +266,6 @@ class ExpectedRanges:
         # direction of its centre (the hit distance D cos(phi) - sqrt(R^2 - D^2 sin^2(phi))
         # grows with |phi| when D > R). So one ray per beam and hypothesis is enough, and the
         # nearest return over the fan is min(object's nearest, hand's nearest).
-        self._beam_origin = beam_origins  # (8, 2)
         self._beam_dir = centre_dirs  # (8, 2)
         self._beam_normal = np.stack([-centre_dirs[:, 1], centre_dirs[:, 0]], axis=-1)
         # Each module's own position in its frame, (8, 1) to broadcast over hypotheses.

@@ -64,9 +64,10 @@ class ParticleFilter:
         object_radius: radius of the cylinder [m].
         rng: the trial's generator; every random draw of the filter comes from it.
         truncate: tactile truncation range d_tact_max [m], or None for full range.
-        cone_half_angle: half opening of the beam cone [rad]; used when
-            ``cfg.expected_model`` is ``cone`` (pass the world's value so both cast alike).
-        cone_rays: rays per beam of the cone model.
+        cone_half_angle: half opening of the beam cone [rad]; required when
+            ``cfg.expected_model`` is ``cone`` (pass the world's value so both cast alike),
+            ignored for ``line``.
+        cone_rays: rays per beam of the cone model; required with ``cone_half_angle``.
 
     Attributes:
         n: number of particles N.
@@ -85,8 +86,8 @@ class ParticleFilter:
         object_radius: float,
         rng: np.random.Generator,
         truncate: float | None = None,
-        cone_half_angle: float = 0.0,
-        cone_rays: int = 1,
+        cone_half_angle: float | None = None,
+        cone_rays: int | None = None,
     ) -> None:
         if cfg.particles < 1:
             raise ValueError(f"filter.particles must be at least 1, got {cfg.particles}")
@@ -105,6 +106,14 @@ class ParticleFilter:
         self.rng = rng
         self.truncate = None if truncate is None else float(truncate)
         self.model = ToFModel(cfg.expected_model)
+        if self.model is ToFModel.line:
+            cone_half_angle, cone_rays = 0.0, 1
+        elif cone_half_angle is None or cone_rays is None:
+            # Not silently a line: a cone of unknown width would be one.
+            raise ValueError(
+                "filter.expected_model=cone needs the beam cone's cone_half_angle and cone_rays "
+                "(the world's backend.tof)"
+            )
         self.cone_half_angle = float(cone_half_angle)
         self.cone_rays = int(cone_rays)
         self.n = int(cfg.particles)
@@ -154,13 +163,17 @@ class ParticleFilter:
             task: the ``task`` group (object radius).
             rng: the trial's generator for the filter.
             tof: the world's ToF model (``backend.tof``); required when the filter's
-                ``expected_model`` is ``cone`` so that its fan matches the world's.
+                ``expected_model`` is ``cone`` so that its beams are the world's: its fan,
+                or one ray where the world casts lines.
         """
-        half, rays = 0.0, 1
+        half = rays = None
         if ToFModel(cfg.expected_model) is ToFModel.cone:
             if tof is None:
                 raise ValueError("filter.expected_model=cone needs the world's tof cone settings")
-            half, rays = np.radians(tof.cone_half_angle_deg), int(tof.cone_rays)
+            if ToFModel(tof.model) is ToFModel.line:
+                half, rays = 0.0, 1
+            else:
+                half, rays = np.radians(tof.cone_half_angle_deg), int(tof.cone_rays)
         truncate = None if modality.truncate_mm is None else modality.truncate_mm * MM
         return cls(hand, cfg, task.object_radius_mm * MM, rng, truncate, half, rays)
 

@@ -173,7 +173,8 @@ def contact_pose(
     Among all grid configurations where both fingertips press ``penetration`` into the object
     with no link inside it, picks the pair whose contact normals are most nearly opposed
     (the object is squeezed rather than pushed away), then the one whose sensors face the
-    object best.
+    object best, among the pairs whose fingers keep clear of each other
+    (:func:`finger_clearance`; checked at the grasp, not along the approach).
 
     Args:
         hand: the hand description.
@@ -186,7 +187,8 @@ def contact_pose(
         ``(6,)`` joint angles [rad].
 
     Raises:
-        ValueError: if no such pose exists within the joint limits.
+        ValueError: if no such pose exists within the joint limits, or every one of them
+            runs one finger through the other.
     """
     # The search takes ~0.7 s and the CLI's check, the job's validation and the runner all
     # ask for the same poses: remember them per hand config and arguments.
@@ -259,6 +261,7 @@ def finger_clearance(hand: HandDescription, q: np.ndarray) -> np.ndarray:
     """Smallest gap between the left finger's shapes and the right finger's [m].
 
     Args:
+        hand: the hand description.
         q: ``(C, 6)`` joint angles [rad].
 
     Returns:
