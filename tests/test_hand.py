@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from proxexp.config import HandConfig, TaskConfig
-from proxexp.hand import HandDescription, segment_segment_distance
+from proxexp.hand import (
+    HandDescription,
+    offsets_from_segments,
+    segment_point_distance,
+    segment_segment_distance,
+)
 from proxexp.hand.poses import contact_pose, finger_clearance, finger_contacts
 
 
@@ -91,6 +96,20 @@ def test_pose_geometry_is_sensor_poses_and_capsules_at_once(hand):
     np.testing.assert_array_equal(caps.start, want.start)
     np.testing.assert_array_equal(caps.end, want.end)
     np.testing.assert_array_equal(caps.radius, want.radius)
+
+
+def test_offsets_from_segments_reach_the_nearest_point():
+    rng = np.random.default_rng(0)
+    a, b = rng.uniform(-1, 1, (5, 1, 2)), rng.uniform(-1, 1, (5, 1, 2))
+    b[0] = a[0]  # a disc: guarded zero length
+    p = rng.uniform(-2, 2, (1, 200, 2))
+    e = b - a
+    inv_len2 = 1.0 / np.maximum(np.sum(e * e, axis=-1), 1e-18)
+    r = p - a
+    dx, dy = offsets_from_segments(
+        r[..., 0].copy(), r[..., 1].copy(), e[..., 0], e[..., 1], inv_len2
+    )
+    np.testing.assert_allclose(np.hypot(dx, dy), segment_point_distance(a, b, p), atol=1e-12)
 
 
 def test_segment_segment_distance():

@@ -32,7 +32,13 @@ from __future__ import annotations
 import numpy as np
 
 from proxexp.config import DynamicsConfig, TaskConfig
-from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
+from proxexp.hand import (
+    JOINTS_PER_FINGER,
+    N_FINGERS,
+    N_JOINTS,
+    HandDescription,
+    offsets_from_segments,
+)
 
 MM = 1e-3
 GRAVITY = 9.81
@@ -276,14 +282,7 @@ class HandDynamics:
 
     def _link_penetration(self, ax, ay, ex, ey, inv_len2, ox, oy):
         """Depth ``(6, n)`` of objects ``(n,)`` in each link, with distance and offset from it."""
-        dx, dy = ox - ax, oy - ay
-        t = dx * ex
-        t += dy * ey
-        t *= inv_len2
-        np.clip(t, 0.0, 1.0, out=t)
-        # In place: the offsets from each link's nearest point (fewer temporaries, same math).
-        dx -= t * ex
-        dy -= t * ey
+        dx, dy = offsets_from_segments(ox - ax, oy - ay, ex, ey, inv_len2)
         dx, dy = dx.reshape(6, -1), dy.reshape(6, -1)
         dist = np.sqrt(dx * dx + dy * dy)
         np.maximum(dist, 1e-9, out=dist)

@@ -34,7 +34,7 @@ import numpy as np
 from proxexp.config import FilterConfig, ModalityConfig, TaskConfig, ToFModel, ToFNoiseConfig
 from proxexp.estimation.expected_ranges import ExpectedRanges
 from proxexp.estimation.resampling import systematic_resample
-from proxexp.hand import Capsules, HandDescription
+from proxexp.hand import Capsules, HandDescription, offsets_from_segments
 
 MM = 1e-3
 # Where along the straight path from the estimate to a recovery candidate the object is checked
@@ -314,12 +314,7 @@ class ParticleFilter:
             for k in np.flatnonzero(caps.finger == -1)
         ]
         # In place from here: px, py become the offsets from each segment's nearest point.
-        t = px * abx
-        t += py * aby
-        t *= inv_len2
-        np.clip(t, 0.0, 1.0, out=t)
-        px -= t * abx
-        py -= t * aby
+        offsets_from_segments(px, py, abx, aby, inv_len2)
         px *= px
         py *= py
         px += py
@@ -405,9 +400,8 @@ class ParticleFilter:
         origin = self.estimate()
         candidates = origin + spread * self.rng.standard_normal((4 * count, 2))
         tolerance = self.overlap_tolerance
-        end_excess = np.maximum(self._overlap_depth(caps, candidates) - tolerance, 0.0)
+        excess = np.maximum(self._overlap_depth(caps, candidates) - tolerance, 0.0)
         allowed = max(tolerance, float(self._overlap_depth(caps, origin[None])[0]))
-        excess = end_excess
         for t in _PATH_SAMPLES[:-1]:
             on_the_way = origin + t * (candidates - origin)
             np.maximum(excess, self._overlap_depth(caps, on_the_way) - allowed, out=excess)

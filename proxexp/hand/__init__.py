@@ -6,6 +6,7 @@ from proxexp.hand.description import (
     N_JOINTS,
     Capsules,
     HandDescription,
+    offsets_from_segments,
     segment_point_distance,
     segment_segment_distance,
 )
@@ -16,6 +17,7 @@ __all__ = [
     "N_JOINTS",
     "Capsules",
     "HandDescription",
+    "offsets_from_segments",
     "segment_point_distance",
     "segment_segment_distance",
 ]
