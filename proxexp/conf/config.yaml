@@ -11,6 +11,8 @@ defaults:
   - controller: mppi
   # Sweeps use every core of this machine; see hydra/launcher/ for a Slurm cluster.
   - override hydra/launcher: joblib
+  # The terminal and the run folder's log file show the same lines (proxexp/logs.py).
+  - override hydra/job_logging: proxexp
   - _self_
 
 trials: 10

@@ -1,25 +1,46 @@
-"""A run: ``cfg.trials`` trials into one run folder, resumable, with progress on the terminal."""
+"""A run: ``cfg.trials`` trials into one run folder, resumable, reported through ``logging``.
+
+Every message goes to the ``proxexp.trial.runner`` logger, so the run folder's log file holds
+what the terminal showed (``proxexp/logs.py``); a progress bar with the time remaining is
+drawn only where rich draws those messages on a live terminal.
+"""
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
 from omegaconf import DictConfig
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
+from proxexp.logs import live_console
 from proxexp.trial.build import Components
 from proxexp.trial.results import RunFolder
 from proxexp.trial.trial import run_trial
 from proxexp.validation import validate
+
+log = logging.getLogger(__name__)
 
 SUMMARY_METRICS = [
     ("avg_pose_err_mm", "avg pose err", "mm"),
     ("goal_dist_mm", "goal dist", "mm"),
     ("exec_time_s", "exec time", "s"),
 ]
+
+# Trials of one run are alike, so the time remaining extrapolates the mean over every trial
+# run so far, not rich's default 30 s window (shorter than one trial).
+SPEED_ESTIMATE_PERIOD_S = float("inf")
 
 
 def trial_seed(base_seed: int, trial: int) -> int:
@@ -28,50 +49,68 @@ def trial_seed(base_seed: int, trial: int) -> int:
 
 
 def run_experiment(
-    cfg: DictConfig,
-    run_dir: Path,
-    overrides: list[str] | None = None,
-    console: Console | None = None,
+    cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None
 ) -> pd.DataFrame:
     """Run (or resume) the trials of ``cfg`` into ``run_dir``; returns ``trials.csv``'s table."""
-    console = console or Console(stderr=True)
     validate(cfg)
     parts = Components.from_config(cfg)
     folder = RunFolder(run_dir)
     folder.start(cfg, overrides or [])
-    done = folder.finished_trials()
     wanted = range(cfg.first_trial, cfg.first_trial + cfg.trials)
-    console.print(
-        f"[bold]proxexp[/] {cfg.modality.name} / {cfg.controller.name} / {cfg.backend.name}: "
-        f"{cfg.trials} trials -> {folder.path}"
+    done = folder.finished_trials() & set(wanted)
+    log.info(
+        "proxexp %s / %s / %s: %d trials -> %s",
+        cfg.modality.name,
+        cfg.controller.name,
+        cfg.backend.name,
+        cfg.trials,
+        folder.path,
     )
-    if done & set(wanted):
-        console.print(f"resuming: {len(done & set(wanted))} trials already finished")
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-    ) as progress:
-        bar = progress.add_task("trials", total=cfg.trials)
+    if done:
+        log.info("resuming: %d trials already finished", len(done))
+    with _progress_bar(total=cfg.trials, completed=len(done)) as advance:
         for trial in wanted:
             if trial in done:
-                progress.advance(bar)
                 continue
             record = run_trial(parts, trial, trial_seed(cfg.seed, trial))
             folder.write_trial(trial, record)
-            progress.console.print(_trial_line(record.summary))
-            progress.advance(bar)
+            ok = record.summary["status"] == "ok"
+            log.log(logging.INFO if ok else logging.WARNING, _trial_line(record.summary))
+            advance()
     table = folder.write_index()
     table = table[table["trial"].isin(wanted)]
-    console.print(summary_text(table))
+    for line in summary_text(table).splitlines():
+        log.info(line)
     return table
 
 
+@contextmanager
+def _progress_bar(total: int, completed: int) -> Iterator[Callable[[], None]]:
+    """Yields ``advance()``: one trial done; draws a bar only on a live terminal."""
+    console = live_console(log)
+    if console is None:
+        yield lambda: None
+        return
+    with Progress(
+        TextColumn("trials"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("remaining"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+        speed_estimate_period=SPEED_ESTIMATE_PERIOD_S,
+    ) as progress:
+        bar = progress.add_task("trials", total=total, completed=completed)
+        # A sample of nothing done at the start, so the first finished trial already gives
+        # a speed (rich needs two samples) and resumed trials do not count as instant ones.
+        progress.advance(bar, 0)
+        yield lambda: progress.advance(bar)
+
+
 def _trial_line(row: dict) -> str:
-    outcome = "[green]success[/]" if row["success"] else "[red]failure[/]"
+    outcome = "success" if row["success"] else "failure"
     parts = [f"trial {row['trial']:>3} (seed {row['seed']}): {outcome}"]
     parts.append(f"goal dist {row['goal_dist_mm']:.1f} mm")
     if not _missing(row["exec_time_s"]):
@@ -80,7 +119,7 @@ def _trial_line(row: dict) -> str:
         parts.append(f"pose err {row['avg_pose_err_mm']:.2f} mm")
     parts.append(f"wall {row['wall_time_s']:.1f} s")
     if row["status"] != "ok":
-        parts.append(f"[yellow]{row['status']}[/]")
+        parts.append(row["status"])
     return ", ".join(parts)
 
 
