@@ -1,14 +1,30 @@
 """The run folder: atomic trials, trials.csv rebuilt from them, resume, refusal to mix runs."""
 
 import json
+import logging
+import os
+import platform
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+import scipy
 from hydra import compose, initialize_config_dir
 
+import proxexp
 from proxexp.cli import CONF_DIR
-from proxexp.trial.results import TRIAL_COLUMNS, RunFolder, RunFolderError, TrialRecord
+from proxexp.trial.results import (
+    RECORDED_LIBRARIES,
+    TRIAL_COLUMNS,
+    RunFolder,
+    RunFolderError,
+    TrialRecord,
+    source_commit,
+)
 
 
 def _cfg(*overrides):
@@ -41,7 +57,7 @@ def test_trials_are_written_whole_and_indexed(tmp_path):
     folder.start(_cfg(), ["trials=2"])
     assert (tmp_path / "config.yaml").is_file()
     info = json.loads((tmp_path / "run.json").read_text())
-    assert info["overrides"] == ["trials=2"] and info["git_commit"]
+    assert info["overrides"] == ["trials=2"]
     folder.write_trial(1, _record(1))
     folder.write_trial(0, _record(0))
     table = pd.read_csv(tmp_path / "trials.csv")
@@ -73,3 +89,104 @@ def test_resuming_with_another_config_is_refused(tmp_path):
     RunFolder(tmp_path).start(_cfg("modality=proximity", "trials=20"), [])  # more trials: fine
     with pytest.raises(RunFolderError, match="modality"):
         RunFolder(tmp_path).start(_cfg("modality=tactile"), [])
+
+
+def git(where: Path, *args: str) -> str:
+    """git in ``where`` with a fixed identity, so commits work on any machine."""
+    identity = ["-c", "user.name=test", "-c", "user.email=test@example.invalid"]
+    out = subprocess.run(["git", *identity, *args], cwd=where, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def checkout_head() -> str:
+    """HEAD of the checkout these tests (and, installed editable, proxexp) come from."""
+    top = Path(git(Path(__file__).parent, "rev-parse", "--show-toplevel"))
+    if not Path(proxexp.__file__).resolve().is_relative_to(top.resolve()):
+        pytest.skip("proxexp is not imported from this checkout (a wheel install)")
+    return git(top, "rev-parse", "HEAD")
+
+
+def test_run_json_records_the_checkout_commit_and_library_versions(tmp_path):
+    RunFolder(tmp_path).start(_cfg(), [])
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["git_commit"] == checkout_head()
+    assert isinstance(info["git_dirty"], bool)
+    versions = info["versions"]
+    assert set(versions) == {"python", *RECORDED_LIBRARIES}
+    assert {"numpy", "scipy", "pandas", "pybullet", "hydra-core", "filterpy"} <= set(versions)
+    assert versions["python"] == platform.python_version()
+    assert versions["numpy"] == np.__version__ and versions["scipy"] == scipy.__version__
+    assert versions["pandas"] == pd.__version__
+    assert all(versions.values())  # every recorded library is installed here
+
+
+def test_a_checkouts_uncommitted_change_marks_it_dirty(tmp_path):
+    package = tmp_path / "repo" / "proxexp"
+    package.mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    git(package.parent, "init", "-q")
+    git(package.parent, "add", ".")
+    git(package.parent, "commit", "-q", "-m", "the package")
+    head = git(package.parent, "rev-parse", "HEAD")
+    assert source_commit(package) == (head, False)
+    (package.parent / "README.md").write_text("not the package\n")  # outside it: still clean
+    assert source_commit(package) == (head, False)
+    (package / "model.py").write_text("x = 1\n")  # new code that would run: dirty
+    assert source_commit(package) == (head, True)
+    (package / "model.py").unlink()
+    (package / "__init__.py").write_text("changed = True\n")
+    assert source_commit(package) == (head, True)
+
+
+def test_an_installed_package_inside_another_repo_records_no_commit(tmp_path):
+    # A wheel installed into a virtualenv that lives inside the user's own repository, run
+    # from that repository: neither the enclosing repo's commit nor the cwd's may be taken.
+    other = tmp_path / "their_repo"
+    site = other / ".venv" / "lib" / "site-packages"
+    shutil.copytree(
+        Path(proxexp.__file__).parent, site / "proxexp", ignore=shutil.ignore_patterns("*.pyc")
+    )
+    (other / ".gitignore").write_text(".venv/\n")
+    git(other, "init", "-q")
+    git(other, "add", ".")
+    git(other, "commit", "-q", "-m", "their work")
+    run_dir = tmp_path / "run"
+    script = (
+        "import sys; from pathlib import Path; import proxexp;"
+        "from hydra import compose, initialize_config_dir;"
+        "from proxexp.cli import CONF_DIR; from proxexp.trial.results import RunFolder;"
+        "ctx = initialize_config_dir(config_dir=str(CONF_DIR), version_base='1.3');"
+        "ctx.__enter__();"
+        "RunFolder(Path(sys.argv[1])).start(compose(config_name='config'), []);"
+        "print(proxexp.__file__)"
+    )
+    env = dict(os.environ, PYTHONPATH=str(site))
+    out = subprocess.run(
+        [sys.executable, "-c", script, str(run_dir)],
+        cwd=other,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    assert Path(out.stdout.strip()).is_relative_to(site)  # the copy ran, not the checkout
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["git_commit"] is None and info["git_dirty"] is None
+    assert info["versions"]["numpy"] == np.__version__
+
+
+def test_resuming_with_other_library_versions_is_logged(tmp_path, caplog):
+    folder = RunFolder(tmp_path)
+    folder.start(_cfg(), [])
+    folder.write_trial(0, _record(0))
+    info = json.loads((tmp_path / "run.json").read_text())
+    info["versions"]["numpy"] = "1.0.0"
+    (tmp_path / "run.json").write_text(json.dumps(info))
+    with caplog.at_level(logging.WARNING, logger="proxexp"):
+        RunFolder(tmp_path).start(_cfg(), [])
+    assert f"numpy 1.0.0 -> {np.__version__}" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="proxexp"):
+        RunFolder(tmp_path).start(_cfg(), [])  # the same libraries again: nothing to say
+    assert "resuming" not in caplog.text

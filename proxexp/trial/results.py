@@ -8,11 +8,14 @@ Layout (``docs/results.md``): ``config.yaml`` and ``run.json`` once per run;
 from __future__ import annotations
 
 import json
+import logging
 import os
+import platform
 import shutil
 import subprocess
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +24,8 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 import proxexp
+
+log = logging.getLogger(__name__)
 
 TRIAL_COLUMNS = [
     "trial",
@@ -39,6 +44,13 @@ TRIAL_COLUMNS = [
     "wall_time_s",
     "status",
 ]
+
+# Trial outcomes are sensitive to floating-point rounding (README), so run.json records the
+# versions of the libraries a trial's numbers pass through (distribution names).
+RECORDED_LIBRARIES = ("numpy", "scipy", "pandas", "pybullet", "hydra-core", "filterpy")
+
+# A git call that hangs (a network filesystem, a lock) must not hold up the run for long.
+GIT_TIMEOUT_S = 5
 
 # Keys that may differ when a run folder is resumed: more trials, where it is written.
 _RESUMABLE_KEYS = {"trials", "first_trial"}
@@ -82,7 +94,8 @@ class RunFolder:
         self.trials_dir.mkdir(parents=True, exist_ok=True)
         resolved = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
         config_path = self.path / "config.yaml"
-        if config_path.exists() and self.finished_trials():
+        resuming = bool(self.finished_trials())
+        if config_path.exists() and resuming:
             previous = OmegaConf.to_container(OmegaConf.load(config_path), resolve=True)
             changed = sorted(_differing_keys(previous, resolved) - _RESUMABLE_KEYS)
             if changed:
@@ -92,13 +105,41 @@ class RunFolder:
                     f"folder (hydra.run.dir=PATH)"
                 )
         _atomic_write_text(config_path, OmegaConf.to_yaml(OmegaConf.create(resolved)))
+        commit, dirty = source_commit()
         info = {
-            "git_commit": git_commit(),
+            "git_commit": commit,
+            "git_dirty": dirty,
+            "versions": library_versions(),
             "proxexp_version": proxexp.__version__,
             "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
             "overrides": list(overrides),
         }
+        if resuming:
+            self._warn_if_provenance_changed(info)
         _atomic_write_text(self.path / "run.json", json.dumps(info, indent=2) + "\n")
+
+    def _warn_if_provenance_changed(self, info: dict[str, Any]) -> None:
+        """Say (in the run's log) when new trials come from other code or libraries.
+
+        run.json describes the latest start only, so the log is where a resumed run's mix of
+        commits or library versions stays on record.
+        """
+        try:
+            previous = json.loads((self.path / "run.json").read_text())
+        except (OSError, ValueError):
+            return
+        if not isinstance(previous, dict):
+            return
+        before, now = _provenance(previous), _provenance(info)
+        changed = [
+            f"{key} {before.get(key)} -> {now[key]}" for key in now if before.get(key) != now[key]
+        ]
+        if changed:
+            log.warning(
+                "resuming %s, whose finished trials ran with other code or libraries: %s",
+                self.path,
+                "; ".join(changed),
+            )
 
     def finished_trials(self) -> set[int]:
         """Indices of trials whose folders are complete."""
@@ -146,29 +187,64 @@ class RunFolder:
         return table
 
 
-def git_commit() -> str:
-    """The commit of the proxexp source, or of the current directory's repo, or "unknown"."""
-    for where in (Path(proxexp.__file__).resolve().parent, Path.cwd()):
+def source_commit(package_dir: Path | None = None) -> tuple[str | None, bool | None]:
+    """The commit of the git checkout proxexp's source runs from, and whether it is dirty.
+
+    Only a work tree that tracks the package's own files counts (an editable install or a
+    run from a checkout): a wheel installed into a virtualenv that happens to sit inside some
+    other repository belongs to no commit, so the answer is ``(None, None)``, never the
+    enclosing or the current directory's repository.
+
+    Args:
+        package_dir: the package's folder (default: where ``proxexp`` was imported from).
+
+    Returns:
+        ``(commit, dirty)``: the checkout's HEAD, and True when proxexp's files in it differ
+        from that commit (uncommitted or untracked changes), so the commit alone does not
+        reproduce the run; ``(None, None)`` when there is no such checkout.
+    """
+    package_dir = Path(package_dir or Path(proxexp.__file__).parent).resolve()
+    tracked = _git(package_dir, "ls-files", "--", "__init__.py")
+    commit = _git(package_dir, "rev-parse", "--verify", "HEAD")
+    if not tracked or not commit:
+        return None, None
+    changes = _git(package_dir, "status", "--porcelain", "--", ".")
+    return commit, bool(changes)
+
+
+def library_versions() -> dict[str, str | None]:
+    """Python's version and each :data:`RECORDED_LIBRARIES` distribution's (None: absent)."""
+    versions: dict[str, str | None] = {"python": platform.python_version()}
+    for name in RECORDED_LIBRARIES:
         try:
-            out = subprocess.run(
-                ["git", "rev-parse", "HEAD"],
-                cwd=where,
-                capture_output=True,
-                text=True,
-                timeout=5,
-                check=True,
-            )
-        except (OSError, subprocess.SubprocessError):
-            continue
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def _git(where: Path, *args: str) -> str | None:
+    """``git args`` run in ``where``: its stripped output, or None when git fails there."""
+    try:
+        out = subprocess.run(
+            ["git", *args],
             cwd=where,
             capture_output=True,
             text=True,
-            timeout=5,
-        ).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "")
-    return "unknown"
+            timeout=GIT_TIMEOUT_S,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip()
+
+
+def _provenance(info: dict[str, Any]) -> dict[str, Any]:
+    """What in ``run.json`` decides a trial's numbers besides the config, flattened."""
+    flat = {key: info.get(key) for key in ("git_commit", "git_dirty", "proxexp_version")}
+    versions = info.get("versions")
+    flat.update(versions if isinstance(versions, dict) else {})
+    return flat
 
 
 def _plain(value: Any) -> Any:
