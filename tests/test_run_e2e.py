@@ -1,13 +1,19 @@
-"""`proxexp run` end to end into a temporary folder: files, resume, reproducibility."""
+"""`proxexp run` end to end into a temporary folder: files, logs, resume, reproducibility."""
 
 import json
+import os
+import re
+import select
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
-from proxexp.trial.results import TRIAL_COLUMNS
+from proxexp import __file__ as PACKAGE_FILE
+from proxexp.trial.results import RECORDED_LIBRARIES, TRIAL_COLUMNS
 
 
 def proxexp(*args: str) -> subprocess.CompletedProcess:
@@ -36,7 +42,8 @@ def test_scripted_run_writes_the_results_layout(scripted_run):
     assert table["goal_dist_mm"].notna().all()
     assert table["avg_pose_err_mm"].notna().all()  # proximity: the filter ran
     info = json.loads((run_dir / "run.json").read_text())
-    assert info["git_commit"]
+    assert info["git_commit"] == _checkout_head()
+    assert set(info["versions"]) == {"python", *RECORDED_LIBRARIES}
     assert "name: scripted" in (run_dir / "config.yaml").read_text()
     for trial in (0, 1):
         steps = pd.read_csv(run_dir / "trials" / f"trial_{trial:04d}" / "steps.csv")
@@ -53,6 +60,83 @@ def test_terminal_shows_a_line_per_trial_and_a_summary(scripted_run):
     _, result = scripted_run
     assert "trial   0 (seed 0)" in result.stderr and "trial   1 (seed 1)" in result.stderr
     assert "summary: " in result.stderr and "goal dist" in result.stderr
+
+
+def test_the_run_folders_log_holds_the_terminals_lines_naming_the_job(scripted_run):
+    run_dir, result = scripted_run
+    log_lines = (run_dir / "proxexp.log").read_text().splitlines()
+    # PyBullet's C code prints its build time straight to the stream, past logging.
+    shown = [line for line in result.stderr.splitlines() if not line.startswith("pybullet")]
+    trial_lines = [line for line in shown if "(seed " in line]
+    assert len(trial_lines) == 2 and any("summary: " in line for line in shown)
+    assert all(f"[{run_dir.name}]" in line for line in shown)  # no terminal: lines name the job
+    assert set(shown) <= set(log_lines)  # what the terminal showed is in the file
+    assert all(f"[{run_dir.name}][INFO]" in line for line in log_lines)
+    # No terminal: no bar, so neither stream holds its redraws or colours.
+    assert "\x1b" not in result.stderr and "\r" not in result.stderr
+    assert not any("\x1b" in line or "\r" in line for line in log_lines)
+
+
+def test_on_a_terminal_a_bar_shows_the_time_remaining(tmp_path):
+    run_dir = tmp_path / "run"
+    shown, code = _on_a_terminal("run", *SHORT, "trials=2", f"hydra.run.dir={run_dir}")
+    assert code == 0, shown
+    plain = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", shown)
+    # After the first trial the bar extrapolates a time remaining (h:mm:ss, not -:--:--).
+    assert re.search(r"1/2 .*remaining \d+:\d\d:\d\d", plain), plain
+    assert "trial   1 (seed 1): failure" in plain or "trial   1 (seed 1): success" in plain
+    log_text = (run_dir / "proxexp.log").read_text()
+    assert "\x1b" not in log_text and "remaining" not in log_text  # the bar stays off the file
+    assert len(re.findall(r"\]\[run\]\[INFO\] trial +\d \(seed \d\)", log_text)) == 2
+
+
+def _on_a_terminal(*args: str, timeout_s: float = 120) -> tuple[str, int]:
+    """Runs ``proxexp ARGS`` with stderr on a pseudo-terminal; returns what it drew."""
+    master, slave = os.openpty()
+    env = dict(os.environ, TERM="xterm-256color", COLUMNS="120")
+    child = subprocess.Popen(
+        [sys.executable, "-m", "proxexp.cli", *args],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=slave,
+        env=env,
+    )
+    os.close(slave)
+    drawn, deadline = b"", time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < deadline:
+            if not select.select([master], [], [], 1.0)[0]:
+                if child.poll() is not None:
+                    break
+                continue
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the child closed the terminal
+                break
+            if not chunk:
+                break
+            drawn += chunk
+    finally:
+        os.close(master)
+        if child.poll() is None:
+            child.kill()
+    return drawn.decode(errors="replace"), child.wait()
+
+
+def _checkout_head() -> str:
+    """HEAD of the checkout proxexp runs from here (these tests run from it)."""
+    top = subprocess.run(
+        ["git", "rev-parse", "--show-toplevel"],
+        cwd=Path(__file__).parent,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    if not Path(PACKAGE_FILE).resolve().is_relative_to(Path(top).resolve()):
+        pytest.skip("proxexp is not imported from this checkout (a wheel install)")
+    return subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=top, capture_output=True, text=True, check=True
+    ).stdout.strip()
 
 
 def test_same_seed_same_numbers_other_seed_other_numbers(scripted_run, tmp_path):
