@@ -1,6 +1,7 @@
 """`proxexp run` end to end into a temporary folder: files, logs, resume, reproducibility."""
 
 import json
+import logging
 import os
 import re
 import select
@@ -11,8 +12,11 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from hydra import compose, initialize_config_dir
 
 from proxexp import __file__ as PACKAGE_FILE
+from proxexp.cli import CONF_DIR
+from proxexp.trial import runner
 from proxexp.trial.results import RECORDED_LIBRARIES, TRIAL_COLUMNS
 
 
@@ -88,6 +92,30 @@ def test_on_a_terminal_a_bar_shows_the_time_remaining(tmp_path):
     log_text = (run_dir / "proxexp.log").read_text()
     assert "\x1b" not in log_text and "remaining" not in log_text  # the bar stays off the file
     assert len(re.findall(r"\]\[run\]\[INFO\] trial +\d \(seed \d\)", log_text)) == 2
+
+
+@pytest.mark.parametrize(
+    ("stop", "said"),
+    [(KeyboardInterrupt(), "interrupted"), (FloatingPointError("nan pose"), "failed with")],
+)
+def test_a_trial_that_stops_the_run_is_named_in_the_log(tmp_path, monkeypatch, caplog, stop, said):
+    real_trial = runner.run_trial
+
+    def trial_one_stops(parts, trial, seed):
+        if trial == 1:
+            raise stop
+        return real_trial(parts, trial, seed)
+
+    monkeypatch.setattr(runner, "run_trial", trial_one_stops)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[*SHORT, "trials=3", "seed=5"])
+    with pytest.raises(type(stop)), caplog.at_level(logging.INFO, logger="proxexp"):
+        runner.run_experiment(cfg, tmp_path / "run")
+    last = caplog.records[-1]
+    assert last.levelname == "ERROR"
+    assert last.getMessage().startswith(f"trial 1 (seed 6) {said}")
+    assert "1 finished trials are kept" in last.getMessage()
+    assert (tmp_path / "run" / "trials" / "trial_0000" / "summary.json").is_file()
 
 
 def _on_a_terminal(*args: str, timeout_s: float = 120) -> tuple[str, int]:

@@ -72,7 +72,21 @@ def run_experiment(
         for trial in wanted:
             if trial in done:
                 continue
-            record = run_trial(parts, trial, trial_seed(cfg.seed, trial))
+            try:
+                record = run_trial(parts, trial, trial_seed(cfg.seed, trial))
+            except BaseException as err:
+                # The log file is the run's record, so it says which trial stopped the run;
+                # the traceback itself is Hydra's to print.
+                log.error(
+                    "trial %d (seed %d) %s: %d finished trials are kept in %s; run the same "
+                    "command again to resume",
+                    trial,
+                    trial_seed(cfg.seed, trial),
+                    _stopped_by(err),
+                    len(folder.finished_trials() & set(wanted)),
+                    folder.path,
+                )
+                raise
             folder.write_trial(trial, record)
             ok = record.summary["status"] == "ok"
             log.log(logging.INFO if ok else logging.WARNING, _trial_line(record.summary))
@@ -107,6 +121,12 @@ def _progress_bar(total: int, completed: int) -> Iterator[Callable[[], None]]:
         # a speed (rich needs two samples) and resumed trials do not count as instant ones.
         progress.advance(bar, 0)
         yield lambda: progress.advance(bar)
+
+
+def _stopped_by(err: BaseException) -> str:
+    if isinstance(err, KeyboardInterrupt):
+        return "interrupted"
+    return f"failed with {type(err).__name__}: {err}"
 
 
 def _trial_line(row: dict) -> str:
