@@ -19,10 +19,14 @@ from proxexp.cli import CONF_DIR
 from proxexp.trial import runner
 from proxexp.trial.results import RECORDED_LIBRARIES, TRIAL_COLUMNS
 
+# rich's switches that would make a pipe count as a terminal (or a terminal not).
+TERMINAL_OVERRIDES = ("FORCE_COLOR", "TTY_COMPATIBLE")
+
 
 def proxexp(*args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in TERMINAL_OVERRIDES}
     return subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True
+        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True, env=env
     )
 
 
@@ -121,7 +125,8 @@ def test_a_trial_that_stops_the_run_is_named_in_the_log(tmp_path, monkeypatch, c
 def _on_a_terminal(*args: str, timeout_s: float = 120) -> tuple[str, int]:
     """Runs ``proxexp ARGS`` with stderr on a pseudo-terminal; returns what it drew."""
     master, slave = os.openpty()
-    env = dict(os.environ, TERM="xterm-256color", COLUMNS="120")
+    env = {k: v for k, v in os.environ.items() if k not in TERMINAL_OVERRIDES}
+    env.update(TERM="xterm-256color", COLUMNS="120")
     child = subprocess.Popen(
         [sys.executable, "-m", "proxexp.cli", *args],
         stdin=subprocess.DEVNULL,
