@@ -18,6 +18,7 @@ from hydra import compose, initialize_config_dir
 import proxexp
 from proxexp.cli import CONF_DIR
 from proxexp.trial.results import (
+    GIT_LOCATION_VARIABLES,
     RECORDED_LIBRARIES,
     TRIAL_COLUMNS,
     RunFolder,
@@ -94,7 +95,10 @@ def test_resuming_with_another_config_is_refused(tmp_path):
 def git(where: Path, *args: str) -> str:
     """git in ``where`` with a fixed identity, so commits work on any machine."""
     identity = ["-c", "user.name=test", "-c", "user.email=test@example.invalid"]
-    out = subprocess.run(["git", *identity, *args], cwd=where, capture_output=True, text=True)
+    env = {k: v for k, v in os.environ.items() if k not in GIT_LOCATION_VARIABLES}
+    out = subprocess.run(
+        ["git", *identity, *args], cwd=where, env=env, capture_output=True, text=True
+    )
     assert out.returncode == 0, out.stderr
     return out.stdout.strip()
 

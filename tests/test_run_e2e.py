@@ -17,7 +17,7 @@ from hydra import compose, initialize_config_dir
 from proxexp import __file__ as PACKAGE_FILE
 from proxexp.cli import CONF_DIR
 from proxexp.trial import runner
-from proxexp.trial.results import RECORDED_LIBRARIES, TRIAL_COLUMNS
+from proxexp.trial.results import GIT_LOCATION_VARIABLES, RECORDED_LIBRARIES, TRIAL_COLUMNS
 
 # rich's switches that would make a pipe count as a terminal (or a terminal not).
 TERMINAL_OVERRIDES = ("FORCE_COLOR", "TTY_COMPATIBLE")
@@ -158,18 +158,16 @@ def _on_a_terminal(*args: str, timeout_s: float = 120) -> tuple[str, int]:
 
 def _checkout_head() -> str:
     """HEAD of the checkout proxexp runs from here (these tests run from it)."""
-    top = subprocess.run(
-        ["git", "rev-parse", "--show-toplevel"],
-        cwd=Path(__file__).parent,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    if not Path(PACKAGE_FILE).resolve().is_relative_to(Path(top).resolve()):
+    env = {k: v for k, v in os.environ.items() if k not in GIT_LOCATION_VARIABLES}
+
+    def git(where, *args):
+        out = subprocess.run(["git", *args], cwd=where, env=env, capture_output=True, text=True)
+        return out.stdout.strip()
+
+    top = git(Path(__file__).parent, "rev-parse", "--show-toplevel")
+    if not top or not Path(PACKAGE_FILE).resolve().is_relative_to(Path(top).resolve()):
         pytest.skip("proxexp is not imported from this checkout (a wheel install)")
-    return subprocess.run(
-        ["git", "rev-parse", "HEAD"], cwd=top, capture_output=True, text=True, check=True
-    ).stdout.strip()
+    return git(top, "rev-parse", "HEAD")
 
 
 def test_same_seed_same_numbers_other_seed_other_numbers(scripted_run, tmp_path):

@@ -51,6 +51,7 @@ RECORDED_LIBRARIES = ("numpy", "scipy", "pandas", "pybullet", "hydra-core", "fil
 
 # A git call that hangs (a network filesystem, a lock) must not hold up the run for long.
 GIT_TIMEOUT_S = 5
+GIT_LOCATION_VARIABLES = ("GIT_DIR", "GIT_WORK_TREE", "GIT_INDEX_FILE")
 
 # Keys that may differ when a run folder is resumed: more trials, where it is written.
 _RESUMABLE_KEYS = {"trials", "first_trial"}
@@ -209,7 +210,7 @@ def source_commit(package_dir: Path | None = None) -> tuple[str | None, bool | N
     if not tracked or not commit:
         return None, None
     changes = _git(package_dir, "status", "--porcelain", "--", ".")
-    return commit, bool(changes)
+    return commit, None if changes is None else bool(changes)
 
 
 def library_versions() -> dict[str, str | None]:
@@ -225,10 +226,13 @@ def library_versions() -> dict[str, str | None]:
 
 def _git(where: Path, *args: str) -> str | None:
     """``git args`` run in ``where``: its stripped output, or None when git fails there."""
+    # Inside a git hook these point git at the hook's repository instead of ``where``.
+    env = {k: v for k, v in os.environ.items() if k not in GIT_LOCATION_VARIABLES}
     try:
         out = subprocess.run(
             ["git", *args],
             cwd=where,
+            env=env,
             capture_output=True,
             text=True,
             timeout=GIT_TIMEOUT_S,
