@@ -1,18 +1,32 @@
-"""`proxexp run` end to end into a temporary folder: files, resume, reproducibility."""
+"""`proxexp run` end to end into a temporary folder: files, logs, resume, reproducibility."""
 
 import json
+import logging
+import os
+import re
+import select
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
+from hydra import compose, initialize_config_dir
 
-from proxexp.trial.results import TRIAL_COLUMNS
+from proxexp import __file__ as PACKAGE_FILE
+from proxexp.cli import CONF_DIR
+from proxexp.trial import runner
+from proxexp.trial.results import GIT_LOCATION_VARIABLES, RECORDED_LIBRARIES, TRIAL_COLUMNS
+
+# rich's switches that would make a pipe count as a terminal (or a terminal not).
+TERMINAL_OVERRIDES = ("FORCE_COLOR", "TTY_COMPATIBLE")
 
 
 def proxexp(*args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in TERMINAL_OVERRIDES}
     return subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True
+        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True, env=env
     )
 
 
@@ -36,7 +50,8 @@ def test_scripted_run_writes_the_results_layout(scripted_run):
     assert table["goal_dist_mm"].notna().all()
     assert table["avg_pose_err_mm"].notna().all()  # proximity: the filter ran
     info = json.loads((run_dir / "run.json").read_text())
-    assert info["git_commit"]
+    assert info["git_commit"] == _checkout_head()
+    assert set(info["versions"]) == {"python", *RECORDED_LIBRARIES}
     assert "name: scripted" in (run_dir / "config.yaml").read_text()
     for trial in (0, 1):
         steps = pd.read_csv(run_dir / "trials" / f"trial_{trial:04d}" / "steps.csv")
@@ -53,6 +68,106 @@ def test_terminal_shows_a_line_per_trial_and_a_summary(scripted_run):
     _, result = scripted_run
     assert "trial   0 (seed 0)" in result.stderr and "trial   1 (seed 1)" in result.stderr
     assert "summary: " in result.stderr and "goal dist" in result.stderr
+
+
+def test_the_run_folders_log_holds_the_terminals_lines_naming_the_job(scripted_run):
+    run_dir, result = scripted_run
+    log_lines = (run_dir / "proxexp.log").read_text().splitlines()
+    # PyBullet's C code prints its build time straight to the stream, past logging.
+    shown = [line for line in result.stderr.splitlines() if not line.startswith("pybullet")]
+    trial_lines = [line for line in shown if "(seed " in line]
+    assert len(trial_lines) == 2 and any("summary: " in line for line in shown)
+    assert all(f"[{run_dir.name}]" in line for line in shown)  # no terminal: lines name the job
+    assert set(shown) <= set(log_lines)  # what the terminal showed is in the file
+    assert all(f"[{run_dir.name}][INFO]" in line for line in log_lines)
+    # No terminal: no bar, so neither stream holds its redraws or colours.
+    assert "\x1b" not in result.stderr and "\r" not in result.stderr
+    assert not any("\x1b" in line or "\r" in line for line in log_lines)
+
+
+def test_on_a_terminal_a_bar_shows_the_time_remaining(tmp_path):
+    run_dir = tmp_path / "run"
+    shown, code = _on_a_terminal("run", *SHORT, "trials=2", f"hydra.run.dir={run_dir}")
+    assert code == 0, shown
+    plain = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", shown)
+    # After the first trial the bar extrapolates a time remaining (h:mm:ss, not -:--:--).
+    assert re.search(r"1/2 .*remaining \d+:\d\d:\d\d", plain), plain
+    assert "trial   1 (seed 1): failure" in plain or "trial   1 (seed 1): success" in plain
+    log_text = (run_dir / "proxexp.log").read_text()
+    assert "\x1b" not in log_text and "remaining" not in log_text  # the bar stays off the file
+    assert len(re.findall(r"\]\[run\]\[INFO\] trial +\d \(seed \d\)", log_text)) == 2
+
+
+@pytest.mark.parametrize(
+    ("stop", "said"),
+    [(KeyboardInterrupt(), "interrupted"), (FloatingPointError("nan pose"), "failed with")],
+)
+def test_a_trial_that_stops_the_run_is_named_in_the_log(tmp_path, monkeypatch, caplog, stop, said):
+    real_trial = runner.run_trial
+
+    def trial_one_stops(parts, trial, seed):
+        if trial == 1:
+            raise stop
+        return real_trial(parts, trial, seed)
+
+    monkeypatch.setattr(runner, "run_trial", trial_one_stops)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[*SHORT, "trials=3", "seed=5"])
+    with pytest.raises(type(stop)), caplog.at_level(logging.INFO, logger="proxexp"):
+        runner.run_experiment(cfg, tmp_path / "run")
+    last = caplog.records[-1]
+    assert last.levelname == "ERROR"
+    assert last.getMessage().startswith(f"trial 1 (seed 6) {said}")
+    assert "1 finished trials are kept" in last.getMessage()
+    assert (tmp_path / "run" / "trials" / "trial_0000" / "summary.json").is_file()
+
+
+def _on_a_terminal(*args: str, timeout_s: float = 120) -> tuple[str, int]:
+    """Runs ``proxexp ARGS`` with stderr on a pseudo-terminal; returns what it drew."""
+    master, slave = os.openpty()
+    env = {k: v for k, v in os.environ.items() if k not in TERMINAL_OVERRIDES}
+    env.update(TERM="xterm-256color", COLUMNS="120")
+    child = subprocess.Popen(
+        [sys.executable, "-m", "proxexp.cli", *args],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=slave,
+        env=env,
+    )
+    os.close(slave)
+    drawn, deadline = b"", time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < deadline:
+            if not select.select([master], [], [], 1.0)[0]:
+                if child.poll() is not None:
+                    break
+                continue
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the child closed the terminal
+                break
+            if not chunk:
+                break
+            drawn += chunk
+    finally:
+        os.close(master)
+        if child.poll() is None:
+            child.kill()
+    return drawn.decode(errors="replace"), child.wait()
+
+
+def _checkout_head() -> str:
+    """HEAD of the checkout proxexp runs from here (these tests run from it)."""
+    env = {k: v for k, v in os.environ.items() if k not in GIT_LOCATION_VARIABLES}
+
+    def git(where, *args):
+        out = subprocess.run(["git", *args], cwd=where, env=env, capture_output=True, text=True)
+        return out.stdout.strip()
+
+    top = git(Path(__file__).parent, "rev-parse", "--show-toplevel")
+    if not top or not Path(PACKAGE_FILE).resolve().is_relative_to(Path(top).resolve()):
+        pytest.skip("proxexp is not imported from this checkout (a wheel install)")
+    return git(top, "rev-parse", "HEAD")
 
 
 def test_same_seed_same_numbers_other_seed_other_numbers(scripted_run, tmp_path):
