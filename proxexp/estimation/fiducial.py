@@ -22,11 +22,17 @@ class FiducialEstimator:
 
     def __init__(self, dt: float, measurement_sigma: float, accel_sigma: float = 0.05):
         self.dt = dt
+        self.accel_sigma = accel_sigma
         kf = KalmanFilter(dim_x=4, dim_z=2)
         kf.F = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], float)
         kf.H = np.array([[1, 0, 0, 0], [0, 1, 0, 0]], float)
         kf.R = np.eye(2) * max(measurement_sigma, 1e-5) ** 2
-        kf.Q = Q_discrete_white_noise(dim=2, dt=dt, var=accel_sigma**2, block_size=2)
+        # filterpy orders the blocks per axis, [x, vx, y, vy], unless told the state's
+        # order, [x, y, vx, vy]: in its default order x's velocity noise would land on y
+        # and x's velocity would barely move, so the estimate lagged along the push.
+        kf.Q = Q_discrete_white_noise(
+            dim=2, dt=dt, var=accel_sigma**2, block_size=2, order_by_dim=False
+        )
         self._kf = kf
         self._initialized = False
 
