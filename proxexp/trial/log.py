@@ -36,8 +36,14 @@ class StepLog:
         estimate: np.ndarray | None = None,
         covariance: np.ndarray | None = None,
         ess: float | None = None,
+        fiducial_estimate: np.ndarray | None = None,
     ) -> dict[str, Any]:
-        """Append the row for one tick and return it."""
+        """Append the row for one tick and return it.
+
+        ``estimate`` is a filter's (proximity, tactile); ``fiducial_estimate`` the fiducial
+        modality's Kalman-filtered tracker pose, kept in its own columns because it is the
+        reference, not an estimate Table I scores.
+        """
         est = _NAN2 if estimate is None else np.asarray(estimate)
         cov = _NAN22 if covariance is None else np.asarray(covariance)
         fid = _NAN2 if obs.fiducial_xy is None else np.asarray(obs.fiducial_xy)
@@ -45,6 +51,12 @@ class StepLog:
         pose_err_fid = (
             float(np.linalg.norm(est - fid))
             if estimate is not None and obs.fiducial_xy is not None
+            else math.nan
+        )
+        fid_est = _NAN2 if fiducial_estimate is None else np.asarray(fiducial_estimate)
+        fid_est_err = (
+            float(np.linalg.norm(fid_est - obs.true_xy))
+            if fiducial_estimate is not None
             else math.nan
         )
         row: dict[str, Any] = {
@@ -63,6 +75,9 @@ class StepLog:
             "ess": math.nan if ess is None else ess,
             "pose_err_mm": pose_err * M_TO_MM,
             "pose_err_fid_mm": pose_err_fid * M_TO_MM,
+            "fid_est_x_mm": fid_est[0] * M_TO_MM,
+            "fid_est_y_mm": fid_est[1] * M_TO_MM,
+            "fid_est_err_mm": fid_est_err * M_TO_MM,
         }
         q = np.degrees(obs.joint_angles)
         q_true = np.degrees(obs.true_joint_angles)

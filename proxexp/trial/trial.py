@@ -121,6 +121,8 @@ def run_trial(
                 estimate=estimate if logged else None,
                 covariance=estimator.covariance() if logged else None,
                 ess=estimator.ess(),
+                # An estimator without a pose error to report is the tracker's Kalman filter.
+                fiducial_estimate=None if logged else estimate,
             )
             if obs.t - t_contact >= next_snapshot:  # copy the cloud only when it is kept
                 snapshot = estimator.particles()
