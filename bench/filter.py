@@ -132,7 +132,7 @@ def main() -> None:
     # The runner's motion model: the dynamics model over one sensor period, for an action
     # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
     period = 1.0 / hand.config.tof_rate_hz
-    model = HandDynamics.from_config(hand, task, DynamicsConfig(), dt=period)
+    model = HandDynamics(hand, task, DynamicsConfig(), dt=period)
     motors = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
     action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
 

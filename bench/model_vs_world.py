@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -117,7 +118,9 @@ def main() -> None:
     parser.add_argument("--sigma", type=float, default=0.3, help="motor target spread [rad]")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--contact-stiffness", type=float, nargs="*", default=[None])
-    parser.add_argument("--substep", type=float, default=DynamicsConfig().substep_s)
+    parser.add_argument(
+        "--substep", type=float, default=None, help="model sub-step [s]; the config's if absent"
+    )
     parser.add_argument("--runs", type=Path, nargs="*", help="run folders of logged trials")
     args = parser.parse_args()
 
@@ -158,17 +161,18 @@ def main() -> None:
         [np.linalg.norm(s[10:, OBJ_XY] - s[:-10, OBJ_XY], axis=1) for s, _ in episodes]
     )
     print(summary("zero-motion predictor, 10 steps", ten_moved))
+    if args.substep is not None:
+        dynamics = replace(dynamics, substep_s=args.substep)
     for k in args.contact_stiffness:
-        cfg = dynamics
-        model = HandDynamics(
-            hand,
-            task,
-            dt=period,
-            substep=args.substep,
-            contact_stiffness=k,
-            palm_friction=cfg.palm_friction,
-            tip_friction=cfg.tip_friction,
+        # The model's contact stiffness is the hand's: another belief is another hand.
+        model_hand = (
+            hand
+            if k is None
+            else HandDescription.from_config(
+                replace(hand_cfg, fingertip_contact_stiffness_n_per_m=k)
+            )
         )
+        model = HandDynamics(model_hand, task, dynamics, dt=period)
         one = np.concatenate([errors(model, s, a, 1) for s, a in episodes])
         ten = np.concatenate([errors(model, s, a, 10) for s, a in episodes])
         label = f"k_contact={model.k_contact:g}"

@@ -1,22 +1,33 @@
-"""The batched hand model: kinematics, tendon and brakes, pushing, and the filter's predictor."""
+"""The batched hand model: kinematics, tendon and brakes, pushing, and the filter's predictor.
+
+The model under test is the one the runs build: from the default ``dynamics`` config, stepping
+the controller period.
+"""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from hydra import compose, initialize_config_dir
 
-from proxexp.config import HandConfig, TaskConfig
+from proxexp.cli import CONF_DIR
+from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
 from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.trial.build import Components
 
 HAND = HandDescription.from_config(HandConfig())
 TASK = TaskConfig()
 R_OBJ = TASK.object_radius_mm * 1e-3
 ONLY_L0_FREE = np.array([False, True, True, True, True, True])
+DYNAMICS = DynamicsConfig()
+PERIOD = 1.0 / MPPIConfig().rate_hz  # one model step: the controller's, 0.2 s
 
 
 @pytest.fixture(scope="module")
 def model():
-    return HandDynamics(HAND, TASK, dt=0.2, substep=0.05)
+    return HandDynamics(HAND, TASK, DYNAMICS, dt=PERIOD)
 
 
 def run(model, state, action, steps):
@@ -54,7 +65,7 @@ def test_motor_is_rate_limited(model):
     x = model.step(
         make_state(np.zeros(6), [0.0, 0.0], [0.0, 0.3])[None], make_action([6.0, 6.0], np.ones(6))
     )
-    np.testing.assert_allclose(x[0, MOTOR], HAND.config.motor_max_speed_rad_s * 0.2)
+    np.testing.assert_allclose(x[0, MOTOR], HAND.config.motor_max_speed_rad_s * PERIOD)
 
 
 def test_brakes_hold_below_and_slip_above_the_holding_torque(model):
@@ -85,8 +96,8 @@ def push_setup(gap=-0.5e-3):
     return make_state(np.zeros(6), [0.0, 0.0], obj), tip
 
 
-# 0.2 s steps the motor needs to take up 1.5 rad of tendon at its rate limit, and a bit.
-STEPS_TO_PULL = int(np.ceil(1.5 / HAND.config.motor_max_speed_rad_s / 0.2)) + 2
+# Model steps the motor needs to take up 1.5 rad of tendon at its rate limit, and a bit.
+STEPS_TO_PULL = int(np.ceil(1.5 / HAND.config.motor_max_speed_rad_s / PERIOD)) + 2
 
 
 def test_pushing_fingertip_moves_object_its_way(model):
@@ -103,7 +114,7 @@ def test_pushing_fingertip_moves_object_its_way(model):
 
 def test_blocked_object_stops_the_finger():
     # Friction no finger can beat: the object stays and the finger stops at the contact.
-    model = HandDynamics(HAND, TASK, support_friction=1e4)
+    model = HandDynamics(HAND, replace(TASK, support_friction=1e4), DYNAMICS, dt=PERIOD)
     start, _ = push_setup()
     x = run(model, start, make_action([1.5, 0.0], ONLY_L0_FREE), 5)
     np.testing.assert_allclose(x[0, OBJ_XY], start[OBJ_XY])
@@ -150,7 +161,7 @@ def test_predict_object_matches_step_per_particle(model):
     assert moved.max() > 0 and moved.min() == 0.0  # near ones pushed, far ones left alone
 
 
-@pytest.mark.parametrize("dt", [1 / 30, 0.2])
+@pytest.mark.parametrize("dt", [1 / HAND.config.tof_rate_hz, PERIOD])
 def test_predict_object_is_step_for_every_hypothesis(model, dt):
     """The filter's path shares one hand state across the hypotheses; it must predict exactly
     what stepping each hypothesis's full state does, also for hypotheses inside a link."""
@@ -232,24 +243,72 @@ def test_motor_limits_keep_free_joints_within_limits(model):
         assert np.all(under[0, Q][free] < HAND.joint_max - 0.05)
 
 
-def test_palm_friction_resists_pushing_the_object_along_the_palm():
-    # The left fingertip presses on an object resting on the palm from above-left, ~61 deg
-    # below horizontal, while j0 flexes. Tip friction off to isolate the palm: frictionless,
-    # the object slides right along the palm; at 0.3 (cos 61 > 0.3 sin 61) it slides less;
-    # at 1 (cos 61 < sin 61) the along-palm part of the push cannot beat the friction.
+def pressed_onto_palm():
+    """The left fingertip presses, ~61 deg below horizontal, on an object resting on the palm
+    while j0 flexes (only j0 free): the state, the action and the object's start."""
     q = np.radians([10.0, 0.0, 58.0, 0.0, 0.0, 0.0])
     tip = HAND.fingertip_centers(q)[0]
     dy = tip[1] - R_OBJ
     dx = np.sqrt((HAND.fingertip_radius + R_OBJ - 1.5e-3) ** 2 - dy**2)
     obj = np.array([tip[0] + dx, R_OBJ])
     slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
-    state = make_state(q, slack, obj)
-    action = make_action(slack + [1.5, 0.0], ONLY_L0_FREE)
+    return make_state(q, slack, obj), make_action(slack + [1.5, 0.0], ONLY_L0_FREE), obj
+
+
+def test_palm_friction_resists_pushing_the_object_along_the_palm():
+    # Tip friction off to isolate the palm: frictionless, the object slides right along the
+    # palm; at 0.3 (cos 61 > 0.3 sin 61) it slides less; at 1 (cos 61 < sin 61) the
+    # along-palm part of the push cannot beat the friction.
+    state, action, obj = pressed_onto_palm()
     moved = {}
     for mu in (0.0, 0.3, 1.0):
-        model = HandDynamics(HAND, TASK, palm_friction=mu, tip_friction=0.0)
+        model = HandDynamics(
+            HAND, TASK, replace(DYNAMICS, palm_friction=mu, tip_friction=0.0), dt=PERIOD
+        )
         x = run(model, state, action, STEPS_TO_PULL)
         assert x[0, 13] >= R_OBJ - 1e-9  # never into the palm
         moved[mu] = x[0, 12] - obj[0]
     assert moved[0.0] > moved[0.3] > 3e-3
     assert abs(moved[1.0]) < 0.1e-3
+
+
+def test_tip_friction_resists_the_object_sliding_across_the_fingertip():
+    # The runs' model has no tip friction (dynamics.tip_friction=0); with it configured the
+    # object, pushed along the palm while the fingertip presses at 61 deg to that direction,
+    # slides across the fingertip: it moves only if the along-palm push F cos 61 beats
+    # mu F sin 61, i.e. below mu = cot 61 = 0.55. Palm friction off to isolate the tip.
+    state, action, obj = pressed_onto_palm()
+    moved = {}
+    for mu in (0.0, 0.3, HAND.config.fingertip_friction):
+        model = HandDynamics(
+            HAND, TASK, replace(DYNAMICS, palm_friction=0.0, tip_friction=mu), dt=PERIOD
+        )
+        moved[mu] = run(model, state, action, STEPS_TO_PULL)[0, 12] - obj[0]
+    assert HAND.config.fingertip_friction > 0.55
+    assert moved[0.0] > moved[0.3] > 3e-3
+    assert abs(moved[HAND.config.fingertip_friction]) < 0.1e-3
+    # null: the hand's PDMS friction
+    pdms = HandDynamics(HAND, TASK, replace(DYNAMICS, tip_friction=None), dt=PERIOD)
+    assert pdms.tip_friction == HAND.config.fingertip_friction
+
+
+def test_runs_build_both_models_from_the_dynamics_group():
+    # MPPI's rollouts and the filter's motion model read the run's `dynamics` overrides, and
+    # nothing else: a default run's models are the ones the tests above exercise.
+    overrides = [
+        "dynamics.substep_s=0.04",
+        "dynamics.palm_friction=0.2",
+        "dynamics.tip_friction=0.1",
+        "dynamics.contact_tolerance_mm=0.8",
+    ]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides)
+    parts = Components.from_config(cfg)
+    mppi = parts.make_controller(np.random.default_rng(0))._mppi.model
+    motion = parts.motion_model()
+    for model, dt in ((mppi, PERIOD), (motion, 1.0 / HAND.config.tof_rate_hz)):
+        assert model.dt == pytest.approx(dt)
+        assert model.substep == 0.04
+        assert model.palm_friction == 0.2
+        assert model.tip_friction == 0.1
+        assert model.contact_tolerance == pytest.approx(0.8e-3)

@@ -4,7 +4,7 @@ and the hand controller's joint limits."""
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, MPPIConfig, TaskConfig, goal_of
+from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig, goal_of
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import (
     HandMPPI,
@@ -179,7 +179,7 @@ def test_hand_commands_never_leave_joint_limits():
     q = contact_pose(HAND, obj, TASK.object_radius_mm * 1e-3)
     slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
     state = make_state(q, slack, obj, contacts=[1, 1])
-    plant = HandDynamics(HAND, TASK)
+    plant = HandDynamics(HAND, TASK, DynamicsConfig(), dt=1.0 / cfg.rate_hz)
     ctrl.reset()
     for _ in range(15):
         cmd = ctrl.command(state)

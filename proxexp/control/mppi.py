@@ -298,9 +298,7 @@ class HandMPPI:
         self.hand = hand
         self.cfg = cfg
         self.period = 1.0 / cfg.rate_hz
-        self.model = model or HandDynamics.from_config(
-            hand, task, dynamics or DynamicsConfig(), dt=self.period
-        )
+        self.model = model or HandDynamics(hand, task, dynamics or DynamicsConfig(), dt=self.period)
         if goal_xy is None:
             goal_xy = goal_of(task)
         self.goal_xy = np.asarray(goal_xy, dtype=float)

@@ -113,63 +113,51 @@ def make_action(motor_targets: np.ndarray, brakes: np.ndarray) -> np.ndarray:
 class HandDynamics:
     """Batched quasi-static model: ``step(state (B, 20), action (B, 8)) -> (B, 20)``.
 
+    Built from the run's configs only, so tests exercise the model the runs use; a test that
+    needs other physics says so with a changed config (``dataclasses.replace``).
+
     Args:
-        hand: the hand description (geometry, tendon, springs, brakes, fingertip contact).
-        task: object radius and mass, nominal support friction.
-        dt: default duration of one :meth:`step` [s] (the controller period).
-        substep: longest internal sub-step [s]; a step is split into equal sub-steps no longer
-            than this.
-        support_friction: Coulomb coefficient with the support; the task's nominal if None.
-        contact_tolerance: a fingertip within this gap of the object counts as touching [m].
-        contact_stiffness: penalty stiffness of the fingertips [N/m]; the PDMS's
-            (``fingertip_contact_stiffness_n_per_m``) if None. A finger pushing a sliding
-            object advances each sub-step by about its torque over this stiffness times the
-            squared lever, so a softer model contact pushes faster per sub-step (the world's
-            push is limited by the motor, not by the contact) at the price of a deeper
-            penetration (``mu m g / k``) in the prediction.
-        palm_friction: Coulomb coefficient between the palm and the object (the world's
-            ``link_friction``): an object pressed onto the palm slides along it only with the
-            part of the push that beats this friction on the pressing force.
-        tip_friction: Coulomb coefficient against the object sliding across a pressing
-            fingertip; the PDMS's (``fingertip_friction``) if None.
+        hand: the hand description (geometry, tendon, springs, brakes, fingertip contact:
+            the model's penalty stiffness is the PDMS's
+            ``fingertip_contact_stiffness_n_per_m``; a finger pushing a sliding object
+            advances each sub-step by about its torque over this stiffness times the squared
+            lever).
+        task: object radius and mass, the support's nominal Coulomb coefficient.
+        cfg: the ``dynamics`` group: the longest internal sub-step (a step is split into
+            equal sub-steps no longer than it), the contact tolerance (a fingertip within it
+            of the object counts as touching), and the model's beliefs of the palm's
+            friction (an object pressed onto the palm slides along it only with the part of
+            the push that beats it) and of the fingertips' against the object sliding across
+            them (null: the hand's ``fingertip_friction``).
+        dt: duration of one :meth:`step` [s]: the control period for MPPI, the sensor period
+            for the filter's motion model.
     """
 
     def __init__(
-        self,
-        hand: HandDescription,
-        task: TaskConfig,
-        dt: float = 0.2,
-        substep: float = 0.05,
-        support_friction: float | None = None,
-        contact_tolerance: float = 0.5e-3,
-        contact_stiffness: float | None = None,
-        palm_friction: float = 0.3,
-        tip_friction: float | None = None,
+        self, hand: HandDescription, task: TaskConfig, cfg: DynamicsConfig, dt: float
     ) -> None:
-        cfg = hand.config
+        hand_cfg = hand.config
         self.hand = hand
         self.dt = float(dt)
-        self.substep = float(substep)
+        self.substep = float(cfg.substep_s)
         self.object_radius = task.object_radius_mm * MM
-        mu = task.support_friction if support_friction is None else support_friction
-        self.support_force = mu * task.object_mass_kg * GRAVITY  # [N], what a push must beat
-        self.contact_tolerance = float(contact_tolerance)
+        # [N], what a push must beat
+        self.support_force = task.support_friction * task.object_mass_kg * GRAVITY
+        self.contact_tolerance = cfg.contact_tolerance_mm * MM
         self.pulley = hand.motor_pulley_radius
         self.arms = hand.tendon_moment_arms  # (3,)
         self.springs = hand.spring_stiffness  # (3,)
-        self.k_tendon = cfg.tendon_stiffness_n_per_m
-        self.preload = cfg.spring_preload_nm
-        self.damping = cfg.joint_damping_nms_per_rad
-        self.holding = cfg.brake_holding_torque_nm
-        self.k_contact = (
-            cfg.fingertip_contact_stiffness_n_per_m
-            if contact_stiffness is None
-            else contact_stiffness
+        self.k_tendon = hand_cfg.tendon_stiffness_n_per_m
+        self.preload = hand_cfg.spring_preload_nm
+        self.damping = hand_cfg.joint_damping_nms_per_rad
+        self.holding = hand_cfg.brake_holding_torque_nm
+        self.k_contact = hand_cfg.fingertip_contact_stiffness_n_per_m
+        self.tip_friction = (
+            hand_cfg.fingertip_friction if cfg.tip_friction is None else cfg.tip_friction
         )
-        self.tip_friction = cfg.fingertip_friction if tip_friction is None else tip_friction
-        self.motor_speed = cfg.motor_max_speed_rad_s
-        self.motor_lo = cfg.motor_min_rad
-        self.motor_hi = cfg.motor_max_rad
+        self.motor_speed = hand_cfg.motor_max_speed_rad_s
+        self.motor_lo = hand_cfg.motor_min_rad
+        self.motor_hi = hand_cfg.motor_max_rad
         self.q_lo = hand.joint_min
         self.q_hi = hand.joint_max
         self.tip_radius = hand.fingertip_radius
@@ -180,8 +168,8 @@ class HandDynamics:
         self.palm_radius = float(caps.radius[palm])
         self.link_radius = hand.link_radius
         self.palm_surface = hand.palm_surface_y
-        self.palm_friction = float(palm_friction)
-        self.palm_tolerance = float(contact_tolerance)
+        self.palm_friction = float(cfg.palm_friction)
+        self.palm_tolerance = self.contact_tolerance
         # Constants shaped to broadcast against joint-major arrays (3, 2, B).
         self.flex_jm = hand.flex_sign[None, :, None]
         self.lengths_jm = hand.link_lengths[:, None, None]
@@ -190,25 +178,6 @@ class HandDynamics:
         self.arms_jm = self.arms[:, None, None]
         self.springs_jm = self.springs[:, None, None]
         self.k_tendon_arms2_jm = self.k_tendon * self.arms_jm**2
-
-    @classmethod
-    def from_config(
-        cls, hand: HandDescription, task: TaskConfig, cfg: DynamicsConfig, dt: float
-    ) -> HandDynamics:
-        """The model a run's ``dynamics`` group describes, stepping ``dt`` [s] per call.
-
-        MPPI builds it with the control period, the filter's motion model with the sensor
-        period; both read the same config, so they believe the same physics.
-        """
-        return cls(
-            hand,
-            task,
-            dt=dt,
-            substep=cfg.substep_s,
-            contact_tolerance=cfg.contact_tolerance_mm * MM,
-            palm_friction=cfg.palm_friction,
-            tip_friction=cfg.tip_friction,
-        )
 
     # ------------------------------------------------------------------ geometry
     # Internally arrays are joint-major, ``(3, 2, B)`` (joint, finger, batch) and ``(2, B)``,

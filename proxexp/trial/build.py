@@ -118,7 +118,7 @@ class Components:
         if self._motion_model is None:
             from proxexp.dynamics.model import HandDynamics
 
-            self._motion_model = HandDynamics.from_config(
+            self._motion_model = HandDynamics(
                 self.hand, self.task, self.dynamics, dt=1.0 / self.hand.config.tof_rate_hz
             )
         return self._motion_model
