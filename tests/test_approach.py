@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from proxexp.config import HandConfig, SimBackendConfig, TaskConfig
-from proxexp.control.approach import JointPositionApproach
+from proxexp.control.approach import CLOSING, JointPositionApproach
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
 from proxexp.world.base import Action, Observation
@@ -87,7 +87,9 @@ def test_approach_reaches_the_target_pose_in_the_world(hand, target_deg):
 
 def test_guarded_close_stops_at_contact_and_gives_up_after_its_range(hand):
     target = np.radians([20, 10, 5, 15, 0, 30])
-    ap = JointPositionApproach(hand, target, settle_samples=1, close_max_rad=np.radians(6.0))
+    # A range that is not a whole number of close steps (1/3 deg per tick): the last is cut.
+    close_max = np.radians(6.2)
+    ap = JointPositionApproach(hand, target, settle_samples=1, close_max_rad=close_max)
     q = target.copy()
     obs = fake_obs(0.0, q)
     ap.action(obs)  # joint 0 of each finger settles
@@ -101,10 +103,19 @@ def test_guarded_close_stops_at_contact_and_gives_up_after_its_range(hand):
     ap.action(touching)
     assert ap.stage.tolist() == [4, 3]
     assert ap.active_target(1) > target[5]
-    for k in range(5, 40):  # 6 deg at 10 deg/s: gives up within a second
-        ap.action(fake_obs(k / 30, q))
+    closed, gave_up_at = [], None
+    for k in range(5, 40):  # 6.2 deg at 10 deg/s: gives up within a second
+        a = ap.action(fake_obs(k / 30, q))
+        if ap.stage[1] == CLOSING:
+            closed.append(ap.active_target(1) - target[5])
+        elif gave_up_at is None:
+            gave_up_at = k / 30
     assert ap.done()
-    assert ap.active_target is not None
+    # The untouched finger closed its whole range and no further, at the close speed from
+    # the tick the close began (3/30 s), then gave up; every brake now holds the pose.
+    assert max(closed) == pytest.approx(close_max)
+    assert gave_up_at - 3 / 30 == pytest.approx(6.2 / 10.0, abs=1.5 / 30)
+    assert a.brakes.all()
 
 
 def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand):
