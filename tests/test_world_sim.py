@@ -4,6 +4,7 @@ import functools
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
 from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFNoiseConfig
 from proxexp.hand import HandDescription, segment_point_distance
@@ -70,12 +71,22 @@ def test_reading_against_a_cylinder_in_front_of_a_sensor_is_the_analytic_distanc
     world.set_state(q, origins[sensor] + (d + radius) * dirs[sensor])
     line = world.noise_free_ranges("line")
     assert line[sensor] == pytest.approx(d, abs=1e-3)
-    # and the reported (noise-off) reading is the same, in whole millimetres
-    obs = hold(world, 1)
-    world.set_state(q, origins[sensor] + (d + radius) * dirs[sensor])
-    obs = world.step(Action(np.zeros(2), ALL_BRAKED)) if obs is None else obs
     cone = world.noise_free_ranges("cone")
     assert cone[sensor] == pytest.approx(d, abs=1e-3)
+    # And the reading the world reports (noise off) is the analytic distance in whole
+    # millimetres, where the step it is read after leaves the object (placed against the
+    # other finger, it is pushed out by up to ~1 mm).
+    obs = world.step(Action(np.zeros(2), ALL_BRAKED))
+    origins, dirs = hand.sensor_poses(obs.true_joint_angles)
+    analytic = ray_circle_distance(origins[sensor], dirs[sensor], world.object_xy(), radius)
+    assert obs.ranges[sensor] == pytest.approx(round(analytic * 1e3) * 1e-3, abs=1e-12)
+
+
+def ray_circle_distance(origin, direction, center, radius):
+    """Distance [m] along a unit ray from ``origin`` to a circle it meets from outside."""
+    along = direction @ (center - origin)
+    miss2 = np.sum((center - origin) ** 2) - along**2
+    return along - np.sqrt(radius**2 - miss2)
 
 
 def marched_hits(hand, q, object_xy, object_radius, pad=0.0, step=5e-5):
@@ -400,12 +411,49 @@ def test_reset_draws_placement_and_friction_from_the_seed(hand):
         np.testing.assert_array_equal(obs.motor_positions, np.zeros(2))
         w.close()
     err_mm = (np.array(starts) - np.array(task.start_mm) * 1e-3) * 1e3
-    assert 0.5 < err_mm[:, 0].std() < 4.0 and np.abs(err_mm).max() < 10.0
+    assert np.abs(err_mm).max() < 10.0 and len(np.unique(err_mm[:, 0])) == 20
     # The nominal start rests on the palm: a draw toward it leaves the object on the palm.
     assert np.all(err_mm[:, 1] >= 0.0) and np.sum(err_mm[:, 1] == 0.0) >= 5
     assert np.sum(err_mm[:, 1] > 0.5) >= 5
-    rel = np.array(frictions) / task.support_friction - 1.0
-    assert 0.02 < rel.std() < 0.25
+    assert len(np.unique(frictions)) == 20
+
+
+# Draws for the spread checks: at 2000, a chi-square interval at a 1e-6 false-alarm rate
+# bounds a measured std within 8 % of the nominal (11 % for the ~1000 unclipped y draws).
+SPREAD_DRAWS = 2000
+FALSE_ALARM = 1e-6
+
+
+def sigma_ratio_interval(dof: int) -> tuple[float, float]:
+    """Two-sided interval of ``sqrt(sum(e^2) / (dof sigma^2))`` for ``dof`` N(0, sigma) draws.
+
+    The mean is known (the nominal), so the sum of squares over sigma^2 is chi-square with
+    ``dof`` degrees of freedom.
+    """
+    lo, hi = chi2.ppf([FALSE_ALARM / 2, 1 - FALSE_ALARM / 2], dof) / dof
+    return float(np.sqrt(lo)), float(np.sqrt(hi))
+
+
+def test_placement_and_friction_spreads_are_the_configured_sigmas(hand):
+    task = TaskConfig()
+    w = SimWorld(hand, task, quiet_backend(), np.random.default_rng(0))
+    starts, frictions = [], []
+    for _ in range(SPREAD_DRAWS):  # each reset draws a new trial's placement and friction
+        w.reset()
+        starts.append(w.actual_start)
+        frictions.append(w.support_friction)
+    w.close()
+    err = (np.array(starts) - np.array(task.start_mm) * 1e-3) / (task.placement_sigma_mm * 1e-3)
+    lo, hi = sigma_ratio_interval(SPREAD_DRAWS)
+    assert lo < np.sqrt(np.mean(err[:, 0] ** 2)) < hi
+    # Across the palm a draw into the palm is clipped to 0: the others are half-normal, whose
+    # squares over sigma^2 are still chi-square with one degree each; about half are clipped.
+    lifted = err[err[:, 1] > 0.0, 1]
+    assert abs(len(lifted) - SPREAD_DRAWS / 2) < 5 * np.sqrt(SPREAD_DRAWS) / 2
+    lo_y, hi_y = sigma_ratio_interval(len(lifted))
+    assert lo_y < np.sqrt(np.mean(lifted**2)) < hi_y
+    rel = (np.array(frictions) / task.support_friction - 1.0) / task.friction_rel_sigma
+    assert lo < np.sqrt(np.mean(rel**2)) < hi
 
 
 def run_trace(hand, seed, steps=20):
