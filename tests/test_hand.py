@@ -147,7 +147,16 @@ def test_finger_contacts_report_normals_pointing_to_the_fingertip(hand):
     xy = np.array([-0.045, 0.045])
     contacts = finger_contacts(hand, 1, xy, 0.04)
     assert len(contacts.q) > 0
-    np.testing.assert_allclose(np.linalg.norm(contacts.normal, axis=1), 1.0)
+    q = np.zeros((len(contacts.q), 6))
+    q[:, 3:] = contacts.q  # the right finger's joints; the left one's do not matter
+    offset = hand.fingertip_centers(q)[:, 1] - xy
+    # From the object's centre toward the fingertip's, which touches the object's surface.
+    np.testing.assert_allclose(
+        contacts.normal, offset / np.linalg.norm(offset, axis=1, keepdims=True), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        np.linalg.norm(offset, axis=1), hand.fingertip_radius + 0.04, atol=2e-3
+    )
 
 
 def test_contact_pose_is_remembered_but_callers_get_their_own_copy(hand):
