@@ -41,8 +41,9 @@ def test_fiducial_trial_logs_the_kalman_estimate_and_its_error_against_truth(fid
 
 
 def test_fiducial_kalman_estimate_is_closer_to_the_truth_than_the_raw_readings(fiducial_steps):
-    # Smoothing the 0.5 mm tracker noise is what the filter is for; both share the tracker's
-    # latency, so the difference is the noise the filter removes.
+    # Smoothing the 0.5 mm tracker noise is what the filter is for. On the scripted slow push
+    # both share the tracker's latency, so the difference is the noise the filter removes (a
+    # fast, accelerating push can make the filter lag more than the latency alone).
     control = fiducial_steps[fiducial_steps["phase"] == "control"]
     true = control[["true_x_mm", "true_y_mm"]].to_numpy()
     raw = control[["fid_x_mm", "fid_y_mm"]].to_numpy()
