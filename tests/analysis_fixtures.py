@@ -45,8 +45,18 @@ TICK_S = 1.0 / 30.0
 APPROACH_S = 0.5
 
 
-def write_config(run_dir: Path, modality: str) -> None:
-    """A resolved config.yaml as the runner writes it (every default filled in)."""
+def write_config(run_dir: Path, modality: str, config: dict | None = None) -> None:
+    """A resolved config.yaml as the runner writes it (every default filled in).
+
+    Args:
+        run_dir: the run folder.
+        modality: the run's modality (ignored when ``config`` is given).
+        config: a resolved config to write as it is (for instance one composed from an
+            experiment's overrides); None: the schemas' defaults.
+    """
+    if config is not None:
+        OmegaConf.save(OmegaConf.create(config), run_dir / "config.yaml")
+        return
     cfg = {
         "hand": asdict(HandConfig()),
         "backend": asdict(SimBackendConfig()),
@@ -183,14 +193,15 @@ def write_run(
     n_trials: int,
     rng: np.random.Generator,
     control_s: tuple[float, float] = (2.0, 4.0),
+    config: dict | None = None,
 ) -> Path:
     """A complete run folder of ``n_trials`` trials of one modality.
 
     Trials last a random time in ``control_s`` after first contact, so their logs differ in
-    length as real ones do.
+    length as real ones do. ``config``: as in :func:`write_config`.
     """
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_config(run_dir, modality)
+    write_config(run_dir, modality, config)
     (run_dir / "run.json").write_text(
         json.dumps(
             {

@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from analysis_fixtures import write_sweep
+from analysis_fixtures import write_run, write_sweep
+from hydra import compose, initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import OmegaConf
 
+from proxexp.analysis.grouping import IGNORED_KEYS
 from proxexp.analysis.loading import Results, Run, Trial, load_results
 from proxexp.analysis.table import (
+    HEADERS,
     comparison_markdown,
     format_mean_std,
     mean_std,
@@ -19,6 +25,7 @@ from proxexp.analysis.table import (
     table1_latex,
     table1_markdown,
 )
+from proxexp.cli import CONF_DIR
 
 NAN = math.nan
 
@@ -129,3 +136,99 @@ def test_table1_from_fixture_files_agrees_with_trials_csv(tmp_path):
     with (sweep / "1_tactile" / "trials.csv").open() as fh:
         fid = np.array([float(r["avg_pose_err_fid_mm"]) for r in csv.DictReader(fh)])
     assert table.loc["tactile"].pose_err_fid_mean_mm == pytest.approx(fid.mean())
+
+
+# What a LaTeX row may hold besides text: escapes of the specials, the +- sign, and the
+# column separators and row end the writer puts there itself.
+TEX_ESCAPES = {
+    r"\textbackslash{}": "\\",
+    r"\textasciitilde{}": "~",
+    r"\textasciicircum{}": "^",
+    r"\_": "_",
+    r"\&": "&",
+    r"\%": "%",
+    r"\#": "#",
+    r"\$": "$",
+    r"\{": "{",
+    r"\}": "}",
+}
+TEX_SPECIALS = set("\\_&%#$~^{}")
+
+
+def tabular_rows(tex: str) -> list[list[str]]:
+    """The header and body rows of the one tabular, each split into its five cells.
+
+    Fails the test when a row holds a LaTeX special that is not escaped: after removing the
+    escapes and ``$\\pm$``, only the four column separators and the row end may remain.
+    """
+    lines = tex.splitlines()
+    body = lines[lines.index(r"\toprule") + 1 : lines.index(r"\bottomrule")]
+    rows = []
+    for line in (b for b in body if b != r"\midrule"):
+        assert line.endswith(r" \\"), line
+        text = line.removesuffix(r" \\")
+        bare = text.replace(r"$\pm$", "")
+        for escape in TEX_ESCAPES:
+            bare = bare.replace(escape, "")
+        assert bare.count(" & ") == 4, f"not five cells, or an unescaped &: {line}"
+        left = [c for c in bare.replace(" & ", "") if c in TEX_SPECIALS]
+        assert not left, f"unescaped {''.join(left)!r} in {line}"
+        rows.append(text.split(" & "))
+    return rows
+
+
+def tex_unescape(cell: str) -> str:
+    for escape, char in TEX_ESCAPES.items():
+        cell = cell.replace(escape, char)
+    return cell
+
+
+def sweep_job_configs(experiment: str) -> list[dict]:
+    """The resolved config of every job of ``+experiment=<experiment>``, one per combination of
+    its sweeper's parameters, composed as the runner composes them."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        base = compose("config", [f"+experiment={experiment}"], return_hydra_config=True)
+        params = dict(base.hydra.sweeper.params)
+        parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
+        axes = [[f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()] for o in parsed]
+        jobs = []
+        for combination in itertools.product(*axes):
+            cfg = compose("config", [f"+experiment={experiment}", *combination])
+            jobs.append((combination, OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)))
+    return jobs
+
+
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+def test_every_experiment_file_is_covered():
+    assert {"table1", "sensor_noise", "object_radius"} <= set(EXPERIMENTS)
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_table1_tex_of_every_sweep_has_no_unescaped_special(experiment, tmp_path):
+    rng = np.random.default_rng(5)
+    jobs = sweep_job_configs(experiment)
+    for job, (_, cfg) in enumerate(jobs):
+        write_run(tmp_path / f"{job}_run", cfg["modality"]["name"], 2, rng, config=cfg)
+    results = load_results([tmp_path])
+
+    # One group per modality and condition; shards (first_trial) or seeds are not conditions.
+    def is_condition(override: str) -> bool:
+        key = override.partition("=")[0]
+        return key == "modality" or key not in IGNORED_KEYS
+
+    groups = {tuple(filter(is_condition, combination)) for combination, _ in jobs}
+    assert len(results.groups()) == len(groups)
+
+    header, *rows = tabular_rows(table1_latex(table1(results)))
+    assert [tex_unescape(c) for c in header[1:]] == list(HEADERS[1:])
+    labels = [tex_unescape(cells[0]) for cells in rows]
+    assert labels == [g[:1].upper() + g[1:] for g in results.groups()]
+
+
+def test_latex_escapes_every_special_once():
+    table = table1(make_results([("a_b & c%d #e $f {g} ~h ^i \\j", True, 1.0, 2.0, 3.0)]))
+    (row,) = tabular_rows(table1_latex(table))[1:]
+    assert tex_unescape(row[0]) == "A_b & c%d #e $f {g} ~h ^i \\j"
+    assert row[1:] == [r"3.0 $\pm$ --", "1/1", r"1.0 $\pm$ --", r"2.0 $\pm$ --"]

@@ -8,6 +8,7 @@ Execution time is over successful trials only, as in the paper.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,11 +139,39 @@ def table1_markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def table1_latex(table: pd.DataFrame) -> str:
-    """Table I as a LaTeX ``table`` (booktabs rules), ready to ``\\input``."""
+# LaTeX's special characters and how each is written as text. A condition sweep's labels
+# carry config keys (``sigma_mm``, ``object_radius_mm``), whose ``_`` alone stops pdflatex.
+LATEX_SPECIALS = {
+    "\\": r"\textbackslash{}",
+    "_": r"\_",
+    "&": r"\&",
+    "%": r"\%",
+    "#": r"\#",
+    "$": r"\$",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+}
+_LATEX_SPECIAL = re.compile("|".join(re.escape(c) for c in LATEX_SPECIALS))
 
-    def tex(cell: str) -> str:
-        return cell.replace(" ± ", r" $\pm$ ").replace(DASH, "--")
+
+def latex_escape(text: str) -> str:
+    """``text`` as LaTeX that typesets it verbatim (one pass, so no escape is re-escaped)."""
+    return _LATEX_SPECIAL.sub(lambda m: LATEX_SPECIALS[m.group()], text)
+
+
+def latex_cell(cell: str) -> str:
+    """A display cell as LaTeX: escaped, then ``±`` as math and the en dash as ``--``."""
+    return latex_escape(cell).replace(" ± ", r" $\pm$ ").replace(DASH, "--")
+
+
+def table1_latex(table: pd.DataFrame) -> str:
+    """Table I as a LaTeX ``table`` (booktabs rules), ready to ``\\input``.
+
+    Every header and cell goes through :func:`latex_cell`, so group labels of any sweep
+    (``Tactile (sigma_mm=3.0)``) compile.
+    """
 
     lines = [
         r"\begin{table}[t]",
@@ -151,11 +180,11 @@ def table1_latex(table: pd.DataFrame) -> str:
         r"\label{tab:results}",
         r"\begin{tabular}{lcccc}",
         r"\toprule",
-        " & ".join(HEADERS[i] if i else "" for i in range(len(HEADERS))) + r" \\",
+        " & ".join(latex_cell(h) if i else "" for i, h in enumerate(HEADERS)) + r" \\",
         r"\midrule",
     ]
     for row in table.itertuples(index=False):
-        lines.append(" & ".join(tex(c) for c in display_cells(row)) + r" \\")
+        lines.append(" & ".join(latex_cell(c) for c in display_cells(row)) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 
