@@ -172,7 +172,8 @@ def write_trial(
         "avg_pose_err_fid_mm": round(float(np.mean(errs)) + 0.1, 4) if has_filter else None,
         "final_x_mm": round(float(true[-1, 0]), 3),
         "final_y_mm": round(float(true[-1, 1]), 3),
-        "control_time_s": round(control_s, 3),
+        # As the runner logs it: the last row is the trial's end.
+        "control_time_s": round(float(t[-1] - APPROACH_S), 4),
         "wall_time_s": 1.0,
         "status": "ok",
     }

@@ -269,3 +269,63 @@ def test_default_target_prefers_the_newest_sweep(tmp_path):
     shutil.rmtree(root / "sweeps")
     os.utime(newer_run / "trials.csv", (stamp + 300, stamp + 300))
     assert default_target(root) == newer_run
+
+
+def test_a_steps_csv_one_row_short_of_the_trial_is_named_and_not_drawn(sweep):
+    steps = sweep / "1_tactile" / "trials" / "trial_0002" / "steps.csv"
+    lines = steps.read_text().splitlines(keepends=True)
+    steps.write_text("".join(lines[:-1]))  # cut at a line end: only the trial's time tells
+    results = load_results([sweep])
+    (why,) = reasons(results, steps)
+    last = float(lines[-2].split(",")[1])
+    assert why.startswith(f"cut short: it ends {last:.2f} s after first contact, the trial ran")
+    assert "left out of the figures" in why
+    trial = next(t for t in results.trials if t.modality == "tactile" and t.trial == 2)
+    assert trial.pose_err is None and not trial.steps_usable
+    assert counts(results)["tactile"] == N  # its Table I row still counts
+
+
+def test_a_steps_csv_cut_mid_line_is_named_and_not_drawn(sweep):
+    steps = sweep / "0_proximity" / "trials" / "trial_0001" / "steps.csv"
+    steps.write_bytes(steps.read_bytes()[:-7])
+    results = load_results([sweep])
+    assert reasons(results, steps) == [
+        "cut short: its last line has no line end (the file stops mid-line); "
+        "left out of the figures"
+    ]
+    trial = next(t for t in results.trials if t.modality == "proximity" and t.trial == 1)
+    assert trial.pose_err is None
+
+
+def test_without_control_time_only_a_partial_line_shows_a_cut(sweep):
+    # trials.csv from before control_time_s was written: a cut at a line end cannot be seen.
+    run = sweep / "0_proximity"
+    table = run / "trials.csv"
+    table.write_text(table.read_text().replace("control_time_s", "control_time_old"))
+    for n in range(N):
+        (run / "trials" / f"trial_{n:04d}" / "summary.json").unlink()
+    whole_cut = run / "trials" / "trial_0000" / "steps.csv"
+    whole_cut.write_text("".join(whole_cut.read_text().splitlines(keepends=True)[:-3]))
+    mid_cut = run / "trials" / "trial_0001" / "steps.csv"
+    mid_cut.write_bytes(mid_cut.read_bytes()[:-3])
+    results = load_results([sweep])
+    assert reasons(results, whole_cut) == []
+    assert "no line end" in reasons(results, mid_cut)[0]
+
+
+def test_figures_leave_out_a_log_cut_short(sweep):
+    from proxexp.analysis.figures import figure6, representative_trial
+
+    tactile = [t for t in load_results([sweep]).trials if t.modality == "tactile"]
+    chosen = representative_trial(tactile)
+    steps = chosen.steps_path
+    steps.write_text("".join(steps.read_text().splitlines(keepends=True)[:-20]))
+    results = load_results([sweep])
+    tactile = [t for t in results.trials if t.modality == "tactile"]
+    again = representative_trial(tactile)
+    assert again is not None and again.trial != chosen.trial  # Fig. 4 shows a whole trial
+    _, art = figure6(results)
+    assert int(art.tracks["tactile"].count.max()) == N - 1  # Fig. 6 rests on whole logs
+    result = analyze([sweep], console=Console(file=io.StringIO()))
+    where = f"1_tactile/trials/trial_{chosen.trial:04d}/steps.csv`: cut short: it ends"
+    assert where in (result.out_dir / "report.md").read_text()

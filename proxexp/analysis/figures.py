@@ -336,12 +336,12 @@ def task_of(cfg: DictConfig) -> TaskConfig:
 
 
 def representative_trial(trials: list[Trial]) -> Trial | None:
-    """The trial closest to the group's median result, among those with a log.
+    """The trial closest to the group's median result, among those with a whole log.
 
     The median of the average pose error for filter modalities, else of the goal distance,
     so the strip shows a typical trial rather than the best or the worst.
     """
-    usable = [t for t in trials if t.trial_dir is not None and t.steps_path.is_file()]
+    usable = [t for t in trials if t.steps_usable]
     if not usable:
         return None
     key = "avg_pose_err" if any(math.isfinite(t.avg_pose_err) for t in usable) else "goal_dist"
@@ -423,7 +423,8 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     from proxexp.config import goal_of  # the runner's own rule for the goal
     from proxexp.viz.topdown import draw_scene
 
-    steps = read_steps(trial.steps_path, problems, ("t_s", "t_contact_s", "true_x_mm"))
+    columns = ("t_s", "t_contact_s", "true_x_mm")
+    steps = read_steps(trial.steps_path, problems, columns, trial.control_time)
     if steps is None:
         return None
     hand = hand_of(cfg)

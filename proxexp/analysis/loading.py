@@ -11,6 +11,7 @@ Files speak millimetres; everything returned here is in SI units (metres, second
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -72,10 +73,14 @@ class Trial:
         avg_pose_err: mean estimate error from first contact to the end [m]; NaN without a
             filter.
         avg_pose_err_fid: the same against the fiducial tracker's reading [m].
+        control_time: first contact to the trial's end [s] (``control_time_s``), which its
+            ``steps.csv`` must reach to be whole; NaN when not recorded.
         backend: ``sim`` or ``real`` ("" if not recorded).
         group: what the trial is pooled with: its modality, plus the config values that
             vary between the analysed runs (see :mod:`proxexp.analysis.grouping`).
         trial_dir: ``trials/trial_NNNN`` or None when the folder is missing.
+        steps_usable: its ``steps.csv`` was read whole when loaded (:func:`read_steps`);
+            only such trials are drawn in Fig. 4 and Fig. 6.
         pose_err_t: ``(S,)`` time since first contact of each logged pose error [s], or None.
         pose_err: ``(S,)`` pose error at those times [m], or None.
     """
@@ -90,9 +95,11 @@ class Trial:
     exec_time: float
     avg_pose_err: float
     avg_pose_err_fid: float
+    control_time: float = math.nan
     backend: str = ""
     group: str = ""
     trial_dir: Path | None = None
+    steps_usable: bool = False
     pose_err_t: np.ndarray | None = None
     pose_err: np.ndarray | None = None
 
@@ -509,6 +516,7 @@ def _parse_trial(
         exec_time = _parse_float(row.get("exec_time_s"))
         pose_err = _parse_float(row.get("avg_pose_err_mm")) * MM
         pose_err_fid = _parse_float(row.get("avg_pose_err_fid_mm")) * MM
+        control_time = _parse_float(row.get("control_time_s"))
         seed_text = row.get("seed", "")
         seed = int(float(seed_text)) if str(seed_text).strip() else None
     except (ValueError, TypeError) as err:
@@ -549,30 +557,39 @@ def _parse_trial(
         exec_time=exec_time,
         avg_pose_err=pose_err,
         avg_pose_err_fid=pose_err_fid,
+        control_time=control_time,
     )
 
 
-def read_steps(path: Path, problems: list[Problem], columns=None) -> pd.DataFrame | None:
+def read_steps(
+    path: Path, problems: list[Problem], columns=None, control_time: float = math.nan
+) -> pd.DataFrame | None:
     """A trial's ``steps.csv`` (mm, as written), or None with a problem when unusable.
+
+    A log cut short (a copy or disk that stopped mid-file) is unusable: drawn, it would show
+    a trial that stopped early. It is recognised by a last line without its line end (the
+    runner ends every line) or by a last row before the trial's end, ``control_time``.
 
     Args:
         path: the ``steps.csv`` file.
         problems: where to record why the file is unusable.
         columns: columns that must be present (None: any).
+        control_time: first contact to the trial's end [s] (``trials.csv``'s
+            ``control_time_s``); NaN: unknown, not checked.
 
     Returns:
-        The table with every column numeric where it parses (``phase`` stays text);
-        rows cut short by a truncated final line keep NaN in their missing cells.
+        The table with every column numeric where it parses (``phase`` stays text).
     """
     if not path.is_file():
         problems.append(Problem(path, "missing; the trial is left out of the figures"))
         return None
     try:
+        raw = path.read_bytes()
         try:
-            steps = pd.read_csv(path, on_bad_lines="error")
+            steps = pd.read_csv(io.BytesIO(raw), on_bad_lines="error")
         except pd.errors.ParserError as err:
             # One garbled line should not cost the whole log: keep the well-formed rows.
-            steps = pd.read_csv(path, on_bad_lines="skip")
+            steps = pd.read_csv(io.BytesIO(raw), on_bad_lines="skip")
             problems.append(Problem(path, f"malformed line(s) skipped ({err})".strip()))
     except pd.errors.EmptyDataError:
         problems.append(Problem(path, "empty (no header); left out of the figures"))
@@ -594,14 +611,39 @@ def read_steps(path: Path, problems: list[Problem], columns=None) -> pd.DataFram
     for col in steps.columns:
         if col != "phase":
             steps[col] = pd.to_numeric(steps[col], errors="coerce")
+    cut = _cut_short(steps, partial_last_line=not raw.endswith(b"\n"), control_time=control_time)
+    if cut:
+        problems.append(Problem(path, f"cut short: {cut}; left out of the figures"))
+        return None
     return steps
+
+
+def _cut_short(steps: pd.DataFrame, partial_last_line: bool, control_time: float) -> str:
+    """Why a parsed ``steps.csv`` is not the whole trial, or "" when it is."""
+    if partial_last_line:
+        return "its last line has no line end (the file stops mid-line)"
+    if not math.isfinite(control_time) or "t_contact_s" not in steps:
+        return ""
+    t_contact = steps["t_contact_s"].to_numpy(dtype=float)
+    t_contact = t_contact[np.isfinite(t_contact)]
+    if len(t_contact) == 0:
+        return f"it ends before first contact, and the trial ran {control_time:.2f} s after it"
+    # The last row is logged at the trial's end; losing even one row puts it a whole
+    # logging interval earlier, so half an interval separates the two beyond any rounding.
+    intervals = np.diff(t_contact)
+    slack = 0.5 * float(np.median(intervals)) if len(intervals) else 0.0
+    end = float(t_contact.max())
+    if end < control_time - slack:
+        return f"it ends {end:.2f} s after first contact, the trial ran {control_time:.2f} s"
+    return ""
 
 
 def _attach_pose_track(trial: Trial, problems: list[Problem]) -> None:
     """Keep the pose error from first contact on, for Fig. 6 (filter modalities only)."""
-    steps = read_steps(trial.steps_path, problems, POSE_TRACK_COLUMNS)
+    steps = read_steps(trial.steps_path, problems, POSE_TRACK_COLUMNS, trial.control_time)
     if steps is None:
         return
+    trial.steps_usable = True
     t = steps["t_contact_s"].to_numpy(dtype=float)
     err = steps["pose_err_mm"].to_numpy(dtype=float) * MM
     keep = np.isfinite(t) & np.isfinite(err)
