@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import io
 import math
+import re
+import subprocess
+import sys
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from analysis_fixtures import write_sweep
@@ -27,12 +30,6 @@ N = 5
 def results(tmp_path_factory):
     sweep = write_sweep(tmp_path_factory.mktemp("figs") / "sweep", n_trials=N, seed=7)
     return load_results([sweep])
-
-
-@pytest.fixture(autouse=True)
-def close_figures():
-    yield
-    plt.close("all")
 
 
 def test_fig5_has_three_panels_with_one_bar_per_modality_with_values(results):
@@ -152,8 +149,6 @@ def test_fig4_strip_without_particles_file_is_drawn_and_reported(results, tmp_pa
 
 
 def test_a_figure_that_fails_is_a_problem_and_the_rest_is_written(tmp_path, monkeypatch):
-    import io
-
     from rich.console import Console
 
     import proxexp.analysis.figures as figs
@@ -173,8 +168,6 @@ def test_a_figure_that_fails_is_a_problem_and_the_rest_is_written(tmp_path, monk
 
 
 def test_strips_of_an_earlier_analysis_are_replaced_not_left_behind(tmp_path):
-    import io
-
     from rich.console import Console
 
     from proxexp.analysis import analyze
@@ -193,3 +186,57 @@ def test_strips_of_an_earlier_analysis_are_replaced_not_left_behind(tmp_path):
     assert (out / "fig4_proximity.png").is_file()
     analyze([sweep], out_dir=foreign, console=Console(file=io.StringIO()))
     assert (foreign / "fig4_keep.png").read_text() == "not ours"
+
+
+def assert_truetype_fonts(pdf: Path) -> None:
+    """The PDF embeds its fonts as TrueType (FontFile2) and has no Type 3 font."""
+    data = pdf.read_bytes()
+    assert data.startswith(b"%PDF")
+    assert re.search(rb"/Subtype\s*/Type3", data) is None, f"{pdf.name} has a Type 3 font"
+    assert b"/FontFile2" in data, f"{pdf.name} embeds no TrueType font"
+
+
+def test_every_pdf_of_an_analysis_embeds_truetype_fonts(tmp_path):
+    from rich.console import Console
+
+    from proxexp.analysis import analyze
+
+    sweep = write_sweep(tmp_path / "sweep", n_trials=2, seed=3)
+    result = analyze([sweep], console=Console(file=io.StringIO()))
+    pdfs = sorted(result.out_dir.glob("*.pdf"))
+    assert {p.name for p in pdfs} >= {"fig5.pdf", "fig6.pdf", "fig4_proximity.pdf"}
+    for pdf in pdfs:
+        assert_truetype_fonts(pdf)
+
+
+def test_proxexp_show_writes_pdfs_with_truetype_fonts(tmp_path):
+    # `proxexp show` is the other writer of figures; its PDFs go into papers too.
+    from proxexp.config import HandConfig
+    from proxexp.hand import HandDescription
+    from proxexp.viz.show import Scene, render
+
+    hand = HandDescription.from_config(HandConfig())
+    scene = Scene(np.zeros(6), np.array([-0.045, 0.045]), 0.04, None, None, title="a pose")
+    assert_truetype_fonts(render(scene, hand, tmp_path / "show.pdf"))
+
+
+def test_analysis_leaves_matplotlibs_backend_and_pyplot_alone(tmp_path):
+    # In a notebook the user's backend is set before proxexp is imported; analysis must
+    # neither switch it nor leave figures in pyplot's list (a notebook would show them).
+    sweep = write_sweep(tmp_path / "sweep", n_trials=1, seed=2, modalities=("proximity",))
+    code = f"""
+import io, sys
+import matplotlib
+matplotlib.use("svg")
+import proxexp.analysis.figures
+from proxexp.analysis import analyze
+from rich.console import Console
+print(matplotlib.get_backend())
+analyze([{str(sweep)!r}], console=Console(file=io.StringIO()))
+print(matplotlib.get_backend())
+pyplot = sys.modules.get("matplotlib.pyplot")
+print(pyplot.get_fignums() if pyplot else [])
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split("\n")[:3] == ["svg", "svg", "[]"]

@@ -121,7 +121,6 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
         except Exception as err:  # noqa: BLE001 - reported as a problem, never swallowed
             reason = f"not drawn ({type(err).__name__}: {err})"
             problems.append(Problem(out / f"{name}.png", reason))
-            figs.plt.close("all")  # whatever the failed figure left open
             return
         if made is None:
             return

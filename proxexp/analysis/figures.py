@@ -4,6 +4,10 @@ Fig. 4-style top-down strips of one trial per group (modality, or modality and c
 Each ``figure*`` function returns the matplotlib Figure and the artists it drew, grouped, so
 callers (and tests) can check what is on the page without parsing pixels. Nothing here
 reruns a trial: every number comes from :mod:`proxexp.analysis.loading`.
+
+Figures are bare :class:`~matplotlib.figure.Figure` objects, never pyplot's: importing or
+drawing leaves matplotlib's backend and pyplot's figure list as the user had them (a
+notebook), and needs no display (a cluster).
 """
 
 from __future__ import annotations
@@ -12,24 +16,20 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.colors import to_rgb
+from matplotlib.container import BarContainer
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from omegaconf import DictConfig, OmegaConf
 
-matplotlib.use("Agg")  # headless: analysis runs on clusters and in CI
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.colors import to_rgb  # noqa: E402
-from matplotlib.container import BarContainer  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from omegaconf import DictConfig, OmegaConf  # noqa: E402
-
-from proxexp.analysis.loading import MM, Problem, Results, Trial, read_steps  # noqa: E402
-from proxexp.analysis.stats import METRICS, Metric, metric_values  # noqa: E402
-from proxexp.config import HandConfig, TaskConfig  # noqa: E402
-from proxexp.hand import HandDescription  # noqa: E402
+from proxexp.analysis.loading import MM, Problem, Results, Trial, read_steps
+from proxexp.analysis.stats import METRICS, Metric, metric_values
+from proxexp.config import HandConfig, TaskConfig
+from proxexp.hand import HandDescription
+from proxexp.viz.export import save_figure_file
 
 # One colour per modality across every figure, so a reader matches them at a glance.
 MODALITY_COLORS = {"fiducial": "#2ca02c", "proximity": "#1f77b4", "tactile": "#d62728"}
@@ -80,13 +80,12 @@ def _short_value(value) -> str:
 
 
 def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
-    """Write ``stem.png`` (150 dpi) and ``stem.pdf`` and close the figure."""
+    """Write ``stem.png`` (150 dpi) and ``stem.pdf`` (fonts embedded as TrueType)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
-    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
-    fig.savefig(paths[1], bbox_inches="tight")
-    plt.close(fig)
-    return paths
+    return [
+        save_figure_file(fig, out_dir / f"{stem}.png", dpi=150, bbox_inches="tight"),
+        save_figure_file(fig, out_dir / f"{stem}.pdf", bbox_inches="tight"),
+    ]
 
 
 # --------------------------------------------------------------------------------- Fig. 5
@@ -128,7 +127,8 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
     frame = results.frame()
     groups = results.groups()
     panel_width = max(4.0, 0.8 * len(groups) + 1.2)
-    fig, axes = plt.subplots(1, len(METRICS), figsize=(panel_width * len(METRICS), 4.4))
+    fig = Figure(figsize=(panel_width * len(METRICS), 4.4))
+    axes = fig.subplots(1, len(METRICS))
     panels = []
     for i, (ax, metric) in enumerate(zip(np.atleast_1d(axes), METRICS, strict=True)):
         present = [g for g in groups if len(metric_values(frame, metric, g))]
@@ -277,9 +277,8 @@ def figure6(results: Results, dt: float = 0.1):
         ``(figure, artists)``; only groups with a logged estimate (filter modalities) get a
         line.
     """
-    fig, (ax, count_ax) = plt.subplots(
-        2, 1, figsize=(7.0, 5.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
-    )
+    fig = Figure(figsize=(7.0, 5.0))
+    ax, count_ax = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     art = Fig6Artists(ax=ax, count_ax=count_ax)
     for group in results.groups():
         track = resample_tracks([t for t in results.trials if t.group == group], dt)
@@ -437,7 +436,8 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
 
     q_cols = [f"q{j}_deg" for j in range(6)]
     tof_cols = [f"tof{j}_mm" for j in range(hand.n_sensors)]
-    fig, axes = plt.subplots(1, len(rows), figsize=(3.2 * len(rows) + 1.8, 3.6))
+    fig = Figure(figsize=(3.2 * len(rows) + 1.8, 3.6))
+    axes = fig.subplots(1, len(rows))
     axes = list(np.atleast_1d(axes))
     scenes = []
     t_all = steps["t_s"].to_numpy(dtype=float)

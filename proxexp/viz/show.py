@@ -36,6 +36,7 @@ from proxexp.config import (
     goal_of,  # the runner's rule, so the picture agrees
 )
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
+from proxexp.viz.export import save_figure_file
 from proxexp.viz.topdown import draw_scene
 
 MM = 1e-3
@@ -194,7 +195,7 @@ def render(scene: Scene, hand: HandDescription, out: Path) -> Path:
         title=scene.title,
     )
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=150)
+    save_figure_file(fig, out, dpi=150)  # PDFs with TrueType fonts, as venues require
     return out
 
 
