@@ -10,6 +10,14 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 
 from proxexp.cli import CONF_DIR
 
+# A tuning seed (100 and up, never reported) that is easy under the defaults: proximity and
+# tactile reach the goal in 2.8 and 2.7 s (seeds 100-109 measured with a 10 s timeout), so
+# a sweep that runs but does not manipulate fails here, inside TIMEOUT_S.
+EASY_SEED = 103
+TIMEOUT_S = 4.0
+# The README's Table I: filter errors of 1-2 mm; a tracking filter stays well below this.
+POSE_ERR_BOUND_MM = 3.0
+
 
 def proxexp(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
@@ -25,7 +33,8 @@ def sweep(tmp_path_factory):
         "-m",
         "modality=proximity,tactile,fiducial",
         "trials=2",
-        "task.timeout_s=4",
+        f"seed={EASY_SEED}",
+        f"task.timeout_s={TIMEOUT_S}",
         f"hydra.sweep.dir={sweep_dir}",
     )
     assert result.returncode == 0, result.stderr[-3000:]
@@ -43,6 +52,17 @@ def test_sweep_writes_one_run_folder_per_job_and_says_which_ran_what(sweep):
         assert trials["trial"].tolist() == [0, 1]
         assert set(trials["modality"]) == {modality}
         assert set(trials["controller"]) == {"mppi"}
+
+
+def test_the_filter_modalities_reach_the_goal_on_an_easy_seed(sweep):
+    for modality in ("proximity", "tactile"):
+        (run,) = sweep.glob(f"*_{modality}")
+        easy = pd.read_csv(run / "trials.csv").set_index("seed").loc[EASY_SEED]
+        outcome = f"{modality}, seed {EASY_SEED}: {easy.to_dict()}"
+        assert easy.success == 1, outcome
+        assert easy.exec_time_s < TIMEOUT_S, outcome
+        assert easy.goal_dist_mm < 2.0, outcome  # success is < 1 mm across the hand
+        assert easy.avg_pose_err_mm < POSE_ERR_BOUND_MM, outcome
 
 
 def test_sweep_end_leaves_the_analysis_in_the_sweep_folder(sweep):
