@@ -639,7 +639,8 @@ def _cut_short(steps: pd.DataFrame, partial_last_line: bool, control_time: float
 
 
 def _attach_pose_track(trial: Trial, problems: list[Problem]) -> None:
-    """Keep the pose error from first contact on, for Fig. 6 (filter modalities only)."""
+    """Check the trial's log is whole (``steps_usable``, for Fig. 4 and Fig. 6) and keep its
+    pose error from first contact on, for Fig. 6 (filter modalities only)."""
     steps = read_steps(trial.steps_path, problems, POSE_TRACK_COLUMNS, trial.control_time)
     if steps is None:
         return

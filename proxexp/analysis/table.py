@@ -172,7 +172,6 @@ def table1_latex(table: pd.DataFrame) -> str:
     Every header and cell goes through :func:`latex_cell`, so group labels of any sweep
     (``Tactile (sigma_mm=3.0)``) compile.
     """
-
     lines = [
         r"\begin{table}[t]",
         r"\centering",
