@@ -220,8 +220,8 @@ def test_analyze_on_corrupted_sweep_reports_and_still_writes_everything(sweep):
     report = (out / "report.md").read_text()
     assert "## Problems found" in report and "truncated or corrupted" in report
     table1_md = (out / "table1.md").read_text()
-    assert re.search(rf"\| Proximity \| [^|]+ \| \d/{N - 1} \|", table1_md), table1_md
-    assert re.search(rf"\| Tactile \| [^|]+ \| \d/{N} \|", table1_md), table1_md
+    assert re.search(rf"\| Proximity \| [^|]+ \| \d/{N - 1} [\[|]", table1_md), table1_md
+    assert re.search(rf"\| Tactile \| [^|]+ \| \d/{N} [\[|]", table1_md), table1_md
     assert (
         f"`{sweep / '0_proximity'}` (proximity: {N - 1}; backend sim; commit {'0' * 40}" in report
     )

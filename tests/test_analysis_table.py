@@ -94,12 +94,22 @@ def test_table1_numbers_on_a_fixed_table():
 def test_table1_markdown_and_latex_cells():
     table = table1(SMALL)
     md = table1_markdown(table)
-    assert "| Tactile | 6.0 ± 2.0 | 2/3 | 12.0 ± 2.0 | 45.0 ± 7.1 |" in md
-    assert "| Fiducial | – | 2/2 | 5.5 ± 0.7 | 21.0 ± 1.4 |" in md
-    assert "| Extra | 1.0 ± – | 1/1 | 3.0 ± – | 10.0 ± – |" in md
+    # Each cell ends in its 95 % interval: with two or three values the bootstrap interval of
+    # the mean is their range; the success rate's is Wilson's (2/3: 0.21-0.94).
+    assert (
+        "| Tactile | 6.0 ± 2.0 [4.0, 8.0] | 2/3 [0.21, 0.94] | 12.0 ± 2.0 [10.0, 14.0] | "
+        "45.0 ± 7.1 [40.0, 50.0] |" in md
+    )
+    fiducial = "| Fiducial | – | 2/2 [0.34, 1.00] | 5.5 ± 0.7 [5.0, 6.0] | 21.0 ± 1.4 [20.0, 22.0]"
+    assert fiducial in md
+    # One value has no interval.
+    assert "| Extra | 1.0 ± – | 1/1 [0.21, 1.00] | 3.0 ± – | 10.0 ± – |" in md
     tex = table1_latex(table)
-    assert r"Tactile & 6.0 $\pm$ 2.0 & 2/3 & 12.0 $\pm$ 2.0 & 45.0 $\pm$ 7.1 \\" in tex
-    assert r"Fiducial & -- & 2/2" in tex
+    assert (
+        r"Tactile & 6.0 $\pm$ 2.0 [4.0, 8.0] & 2/3 [0.21, 0.94] & 12.0 $\pm$ 2.0 [10.0, 14.0] & "
+        r"45.0 $\pm$ 7.1 [40.0, 50.0] \\" in tex
+    )
+    assert r"Fiducial & -- & 2/2 [0.34, 1.00]" in tex
     assert tex.count(r"\begin{tabular}") == 1 and tex.count(r"\end{tabular}") == 1
     assert "–" not in tex  # no raw en dash for LaTeX
 
@@ -107,7 +117,10 @@ def test_table1_markdown_and_latex_cells():
 def test_comparison_puts_the_paper_beside_ours():
     text = comparison_markdown(table1(SMALL))
     lines = text.splitlines()
-    ours = lines.index("| Proximity | ours | 2.5 ± 0.7 | 2/2 | 8.0 ± 1.4 | 32.0 ± 2.8 |")
+    ours = lines.index(
+        "| Proximity | ours | 2.5 ± 0.7 [2.0, 3.0] | 2/2 [0.34, 1.00] | 8.0 ± 1.4 [7.0, 9.0] | "
+        "32.0 ± 2.8 [30.0, 34.0] |"
+    )
     assert (
         lines[ours + 1]
         == "| Proximity | paper (real) | 2.7 ± 0.4 | 10/10 | 7.8 ± 1.3 | 40.0 ± 10.0 |"

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from proxexp.analysis.confidence import ConfidenceSettings
 from proxexp.analysis.loading import (
     AnalysisError,
     NoResultsError,
@@ -30,6 +31,7 @@ from proxexp.analysis.table import table1, table1_latex, table1_markdown
 __all__ = [
     "AnalysisError",
     "AnalysisResult",
+    "ConfidenceSettings",
     "NoResultsError",
     "Problem",
     "Results",
@@ -72,7 +74,12 @@ def default_output_dir(paths: list[Path]) -> Path:
     return Path(os.path.commonpath([f.resolve() for f in folders])) / "analysis"
 
 
-def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> AnalysisResult:
+def analyze(
+    paths: list[Path],
+    out_dir: Path | None = None,
+    console=None,
+    confidence: ConfidenceSettings | None = None,
+) -> AnalysisResult:
     """Analyse run and sweep folders: tables, statistics, figures and report.md.
 
     Args:
@@ -80,6 +87,8 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
         out_dir: where to write; default ``analysis/`` in the folder given (or in the common
             parent of several).
         console: a ``rich.console.Console`` for messages (None: a new one on stderr).
+        confidence: how intervals and power are estimated (None: the defaults of
+            :class:`ConfidenceSettings`, seed included, so every analysis is reproducible).
 
     Returns:
         The tables, statistics, written files and problems.
@@ -102,8 +111,9 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     out.mkdir(parents=True, exist_ok=True)
     _remove_stale_strips(out)
 
-    table = table1(results)
-    stats = pairwise_tests(results)
+    confidence = ConfidenceSettings() if confidence is None else confidence
+    table = table1(results, confidence)
+    stats = pairwise_tests(results, confidence=confidence)
     result = AnalysisResult(out_dir=out, results=results, table=table, stats=stats)
     files = result.files
     files["table1.md"] = _write(out / "table1.md", table1_markdown(table))
@@ -154,7 +164,7 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     result.problems = problems
     files["report.md"] = _write(
         out / "report.md",
-        report_markdown(results, table, stats, result.figures, problems, out),
+        report_markdown(results, table, stats, result.figures, problems, out, confidence),
     )
     _print_summary(console, result)
     return result

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from proxexp.analysis.confidence import ConfidenceSettings
+from proxexp.analysis.findings import findings_markdown
 from proxexp.analysis.loading import Problem, Results
 from proxexp.analysis.stats import stats_markdown
 from proxexp.analysis.table import comparison_markdown, table1_markdown
@@ -33,6 +35,7 @@ def report_markdown(
     figures: dict[str, list[Path]],
     problems: list[Problem],
     out_dir: Path,
+    confidence: ConfidenceSettings | None = None,
 ) -> str:
     """The analysis report, with links relative to ``out_dir`` (where it is written).
 
@@ -43,7 +46,9 @@ def report_markdown(
         figures: figure name -> its written files (PNG first).
         problems: everything that could not be used.
         out_dir: the folder report.md goes to.
+        confidence: the settings ``table`` and ``stats`` were computed with (None: defaults).
     """
+    confidence = ConfidenceSettings() if confidence is None else confidence
     n_trials = len(results.trials)
     lines = [
         "# proxexp analysis",
@@ -57,6 +62,10 @@ def report_markdown(
         "successful trials only; “–”: not applicable (no estimate) or no value. "
         "Avg. pose error is against the exact simulated pose; table1.csv also has it against "
         "the fiducial tracker's reading (pose_err_fid_*), as the paper measured it. "
+        f"In brackets, each cell's {100 * confidence.level:g} % interval: a percentile "
+        f"bootstrap of the mean ({confidence.n_resamples} resamples of the group's trials, "
+        f"seed {confidence.seed}), and a Wilson score interval for the success rate (a "
+        "bootstrap of 10/10 successes would claim [1, 1]). "
         "Files: [table1.md](table1.md), [table1.csv](table1.csv), [table1.tex](table1.tex).",
         "",
         table1_markdown(table),
@@ -68,6 +77,9 @@ def report_markdown(
         "Also in [stats.csv](stats.csv) and [stats.md](stats.md).",
         "",
         stats_markdown(stats),
+        "## The paper's findings: reproduced, and how firmly",
+        "",
+        findings_markdown(results, table, stats, confidence),
         "## Figures",
         "",
     ]

@@ -20,6 +20,12 @@ import numpy as np
 import pandas as pd
 from scipy.stats import mannwhitneyu
 
+from proxexp.analysis.confidence import (
+    ConfidenceSettings,
+    effect_intervals,
+    generator_for,
+    resampled_power,
+)
 from proxexp.analysis.loading import Results
 
 
@@ -63,6 +69,20 @@ STATS_COLUMNS = (
     "stars",
     "r_rank_biserial",
     "method",
+    # How sure (proxexp.analysis.confidence): bootstrap intervals at `level`, power by
+    # resampling power_n trials per group.
+    "r_lo",
+    "r_hi",
+    "diff_mean",
+    "diff_lo",
+    "diff_hi",
+    "ratio_mean",
+    "ratio_lo",
+    "ratio_hi",
+    "level",
+    "power",
+    "power_n",
+    "alpha",
 )
 
 
@@ -147,7 +167,9 @@ def mann_whitney(x: np.ndarray, y: np.ndarray) -> UTest:
     return UTest(n1, n2, u, float(res.pvalue), 1.0 - 2.0 * u / (n1 * n2), method)
 
 
-def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
+def pairwise_tests(
+    results: Results, metrics=METRICS, confidence: ConfidenceSettings | None = None
+) -> pd.DataFrame:
     """Mann–Whitney U between every pair of groups of the same condition, for every metric.
 
     Pairs where either group has no value of the metric (the fiducial modality has no
@@ -156,11 +178,14 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
     Args:
         results: the loaded trials.
         metrics: which metrics to compare.
+        confidence: how effect intervals and power are estimated (None: the defaults of
+            :class:`ConfidenceSettings`).
 
     Returns:
-        One row per (metric, pair), columns :data:`STATS_COLUMNS`; medians in the metric's
-        display unit.
+        One row per (metric, pair), columns :data:`STATS_COLUMNS`; medians, differences and
+        their intervals in the metric's display unit.
     """
+    confidence = ConfidenceSettings() if confidence is None else confidence
     frame = results.frame()
     groups = results.groups()
     condition = {g: results.conditions.get(g, {}) for g in groups}
@@ -173,6 +198,12 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
             if len(x) == 0 or len(y) == 0:
                 continue
             test = mann_whitney(x, y)
+            effect = effect_intervals(
+                x, y, generator_for(confidence, "effect", metric.label, first, second), confidence
+            )
+            power = resampled_power(
+                x, y, generator_for(confidence, "power", metric.label, first, second), confidence
+            )
             rows.append(
                 {
                     "metric": metric.label,
@@ -188,6 +219,18 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
                     "stars": test.stars,
                     "r_rank_biserial": test.r,
                     "method": test.method,
+                    "r_lo": effect.r_lo,
+                    "r_hi": effect.r_hi,
+                    "diff_mean": effect.diff,
+                    "diff_lo": effect.diff_lo,
+                    "diff_hi": effect.diff_hi,
+                    "ratio_mean": effect.ratio,
+                    "ratio_lo": effect.ratio_lo,
+                    "ratio_hi": effect.ratio_hi,
+                    "level": confidence.level,
+                    "power": power,
+                    "power_n": confidence.power_n,
+                    "alpha": confidence.alpha,
                 }
             )
     return pd.DataFrame(rows, columns=list(STATS_COLUMNS))
@@ -195,18 +238,26 @@ def pairwise_tests(results: Results, metrics=METRICS) -> pd.DataFrame:
 
 def stats_markdown(stats: pd.DataFrame) -> str:
     """The tests as a Markdown table with a note on the conventions."""
+    n_power = int(stats["power_n"].iloc[0]) if not stats.empty else None
     lines = [
-        "| metric | group 1 | group 2 | n1 | n2 | median 1 | median 2 | U | p | sig. | r |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| metric | group 1 | group 2 | n1 | n2 | median 1 | median 2 | U | p | sig. | r [95 % CI] "
+        "| mean 1 − mean 2 [95 % CI] | power at n = "
+        f"{n_power if n_power is not None else '–'} |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in stats.itertuples(index=False):
         lines.append(
             f"| {row.metric} ({row.unit}) | {row.group_1} | {row.group_2} | {row.n1} | "
             f"{row.n2} | {row.median_1:.2f} | {row.median_2:.2f} | {row.U:g} | "
-            f"{_format_p(row.p)} | {row.stars} | {row.r_rank_biserial:+.2f} |"
+            f"{_format_p(row.p)} | {row.stars} | "
+            f"{row.r_rank_biserial:+.2f} {format_interval(row.r_lo, row.r_hi, '+.2f')} | "
+            f"{row.diff_mean:+.2f} {format_interval(row.diff_lo, row.diff_hi, '+.2f')} | "
+            f"{row.power:.2f} |"
         )
     if stats.empty:
-        lines.append("| (no pair of groups has values to compare) ||||||||||| ")
+        lines.append("| (no pair of groups has values to compare) ||||||||||||| ")
+    level = f"{100 * stats['level'].iloc[0]:g} %" if not stats.empty else "95 %"
+    alpha = f"{stats['alpha'].iloc[0]:g}" if not stats.empty else "0.05"
     lines += [
         "",
         "Two-sided Mann–Whitney U tests (scipy.stats.mannwhitneyu; exact for small samples "
@@ -216,9 +267,22 @@ def stats_markdown(stats: pd.DataFrame) -> str:
         "Stars: * p < 0.05, ** p < 0.01, *** p < 0.001, n.s. otherwise. "
         "r is the rank-biserial correlation 1 − 2U/(n1·n2): r > 0 means group 1 tends to "
         "have the smaller values (lower error, shorter time), r = ±1 complete separation. "
-        "Exec. time compares successful trials only.",
+        "Exec. time compares successful trials only. "
+        f"Intervals are {level} percentile bootstrap intervals (each group's trials "
+        "resampled with replacement, seeded, reproducible); stats.csv also has the ratio "
+        "mean 2 / mean 1 with its interval. "
+        f"Power: the share of simulated experiments with p < {alpha} when that many trials "
+        "per group are drawn with replacement from the trials at hand, i.e. how often a "
+        "rerun of that size would find this difference.",
     ]
     return "\n".join(lines) + "\n"
+
+
+def format_interval(lo: float, hi: float, spec: str = ".1f") -> str:
+    """``"[5.1, 9.4]"`` with ``spec`` formatting; ``"[–]"`` when undefined."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "[–]"
+    return f"[{lo:{spec}}, {hi:{spec}}]"
 
 
 def _format_p(p: float) -> str:

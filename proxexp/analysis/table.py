@@ -2,7 +2,9 @@
 
 Means with sample standard deviations (ddof = 1), as the paper reports them; "–" where a
 metric does not apply (the fiducial modality has no estimate) or no trial has a value.
-Execution time is over successful trials only, as in the paper.
+Execution time is over successful trials only, as in the paper. Each cell also carries its
+95 % interval (:mod:`proxexp.analysis.confidence`): a bootstrap interval of the mean, and a
+Wilson interval of the success rate.
 """
 
 from __future__ import annotations
@@ -13,6 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from proxexp.analysis.confidence import (
+    ConfidenceSettings,
+    bootstrap_mean_interval,
+    generator_for,
+    wilson_interval,
+)
 from proxexp.analysis.loading import Results
 from proxexp.analysis.stats import (
     EXEC_TIME,
@@ -20,6 +28,7 @@ from proxexp.analysis.stats import (
     METRICS,
     POSE_ERROR,
     POSE_ERROR_FID,
+    format_interval,
     metric_values,
 )
 
@@ -60,6 +69,18 @@ TABLE1_COLUMNS = (
     "pose_err_fid_mean_mm",
     "pose_err_fid_std_mm",
     "pose_err_fid_n",
+    # 95 % intervals (proxexp.analysis.confidence): Wilson for the rate, bootstrap for means.
+    "success_rate",
+    "success_ci_lo",
+    "success_ci_hi",
+    "pose_err_ci_lo_mm",
+    "pose_err_ci_hi_mm",
+    "goal_dist_ci_lo_mm",
+    "goal_dist_ci_hi_mm",
+    "exec_time_ci_lo_s",
+    "exec_time_ci_hi_s",
+    "pose_err_fid_ci_lo_mm",
+    "pose_err_fid_ci_hi_mm",
 )
 _PREFIX = {
     POSE_ERROR.key: "pose_err",
@@ -87,14 +108,21 @@ def format_mean_std(mean: float, std: float, digits: int = 1) -> str:
     return f"{mean:.{digits}f} ± {spread}"
 
 
-def table1(results: Results) -> pd.DataFrame:
+def table1(results: Results, confidence: ConfidenceSettings | None = None) -> pd.DataFrame:
     """Table I's numbers, one row per group (modality, or modality and condition).
+
+    Args:
+        results: the loaded trials.
+        confidence: how the intervals are estimated (None: the defaults of
+            :class:`ConfidenceSettings`).
 
     Returns:
         Columns :data:`TABLE1_COLUMNS`: counts, ``success`` as ``"k/n"``, and per metric its
         mean, sample std and number of values (mm for lengths, s for times); the pose error
-        against the fiducial tracker (the paper's measure) rides along for the CSV.
+        against the fiducial tracker (the paper's measure) rides along for the CSV. Each
+        cell's interval is in ``*_ci_lo_*`` / ``*_ci_hi_*`` (NaN with fewer than two values).
     """
+    confidence = ConfidenceSettings() if confidence is None else confidence
     frame = results.frame()
     rows = []
     for group in results.groups():
@@ -106,7 +134,11 @@ def table1(results: Results) -> pd.DataFrame:
             "n_trials": len(trials),
             "n_success": n_success,
             "success": f"{n_success}/{len(trials)}",
+            "success_rate": n_success / len(trials),
         }
+        row["success_ci_lo"], row["success_ci_hi"] = wilson_interval(
+            n_success, len(trials), confidence.level
+        )
         for metric in (*METRICS, POSE_ERROR_FID):
             values = metric_values(frame, metric, group)
             mean, std = mean_std(values)
@@ -115,23 +147,49 @@ def table1(results: Results) -> pd.DataFrame:
             row[f"{prefix}_mean_{unit}"] = mean
             row[f"{prefix}_std_{unit}"] = std
             row[f"{prefix}_n"] = len(values)
+            rng = generator_for(confidence, "table1", metric.label, group)
+            lo, hi = bootstrap_mean_interval(values, rng, confidence)
+            row[f"{prefix}_ci_lo_{unit}"] = lo
+            row[f"{prefix}_ci_hi_{unit}"] = hi
         rows.append(row)
     return pd.DataFrame(rows, columns=list(TABLE1_COLUMNS))
 
 
+def with_interval(cell: str, lo: float, hi: float, spec: str = ".1f") -> str:
+    """``cell`` followed by its interval, ``"7.3 ± 3.6 [5.1, 9.4]"``; a dash cell stays a dash."""
+    if cell == DASH or not (math.isfinite(lo) and math.isfinite(hi)):
+        return cell
+    return f"{cell} {format_interval(lo, hi, spec)}"
+
+
 def display_cells(row) -> list[str]:
-    """One row of :func:`table1` as the five display cells (label, pose, success, goal, time)."""
+    """One row of :func:`table1` as the five display cells (label, pose, success, goal, time).
+
+    Each value cell ends in its 95 % interval where it has one.
+    """
     return [
         str(row.group)[:1].upper() + str(row.group)[1:],
-        format_mean_std(row.pose_err_mean_mm, row.pose_err_std_mm),
-        row.success,
-        format_mean_std(row.goal_dist_mean_mm, row.goal_dist_std_mm),
-        format_mean_std(row.exec_time_mean_s, row.exec_time_std_s),
+        with_interval(
+            format_mean_std(row.pose_err_mean_mm, row.pose_err_std_mm),
+            row.pose_err_ci_lo_mm,
+            row.pose_err_ci_hi_mm,
+        ),
+        with_interval(row.success, row.success_ci_lo, row.success_ci_hi, ".2f"),
+        with_interval(
+            format_mean_std(row.goal_dist_mean_mm, row.goal_dist_std_mm),
+            row.goal_dist_ci_lo_mm,
+            row.goal_dist_ci_hi_mm,
+        ),
+        with_interval(
+            format_mean_std(row.exec_time_mean_s, row.exec_time_std_s),
+            row.exec_time_ci_lo_s,
+            row.exec_time_ci_hi_s,
+        ),
     ]
 
 
 def table1_markdown(table: pd.DataFrame) -> str:
-    """Table I as Markdown, formatted as in the paper (one decimal, mean ± std)."""
+    """Table I as Markdown, formatted as in the paper (one decimal, mean ± std), with intervals."""
     lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
     for row in table.itertuples(index=False):
         lines.append("| " + " | ".join(display_cells(row)) + " |")
@@ -147,7 +205,8 @@ def table1_latex(table: pd.DataFrame) -> str:
     lines = [
         r"\begin{table}[t]",
         r"\centering",
-        r"\caption{The results of the in-hand manipulation trials (mean $\pm$ sample std).}",
+        r"\caption{The results of the in-hand manipulation trials (mean $\pm$ sample std, "
+        r"[95\,\% interval]: bootstrap of the mean, Wilson for the success rate).}",
         r"\label{tab:results}",
         r"\begin{tabular}{lcccc}",
         r"\toprule",
