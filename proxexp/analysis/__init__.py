@@ -96,6 +96,7 @@ def analyze(
     Raises:
         NoResultsError: when no usable trial is found; the message names every problem.
     """
+    from proxexp.analysis import cloud
     from proxexp.analysis import figures as figs
     from proxexp.analysis.grouping import slug
     from proxexp.analysis.report import report_markdown
@@ -142,6 +143,13 @@ def analyze(
 
     draw("fig5", lambda: figs.figure5(results, stats))
     draw("fig6", lambda: figs.figure6(results))
+    tracks = cloud.load_cloud_tracks(results)
+    cloud_table = cloud.cloud_summary(tracks, confidence)
+    cloud_table.to_csv(out / "cloud.csv", index=False, float_format="%.6g")
+    files["cloud.csv"] = out / "cloud.csv"
+    cloud_md = cloud.cloud_markdown(results, tracks, cloud_table)
+    files["cloud.md"] = _write(out / "cloud.md", cloud_md)
+    draw("fig6_cloud", lambda: cloud.figure_cloud(tracks, results))
     for group in results.groups():
         name = f"fig4_{slug(group)}"
         candidates = [
@@ -164,7 +172,9 @@ def analyze(
     result.problems = problems
     files["report.md"] = _write(
         out / "report.md",
-        report_markdown(results, table, stats, result.figures, problems, out, confidence),
+        report_markdown(
+            results, table, stats, result.figures, problems, out, confidence, cloud=cloud_md
+        ),
     )
     _print_summary(console, result)
     return result

@@ -36,6 +36,7 @@ def report_markdown(
     problems: list[Problem],
     out_dir: Path,
     confidence: ConfidenceSettings | None = None,
+    cloud: str | None = None,
 ) -> str:
     """The analysis report, with links relative to ``out_dir`` (where it is written).
 
@@ -47,6 +48,7 @@ def report_markdown(
         problems: everything that could not be used.
         out_dir: the folder report.md goes to.
         confidence: the settings ``table`` and ``stats`` were computed with (None: defaults).
+        cloud: :func:`proxexp.analysis.cloud.cloud_markdown` (None: no such section).
     """
     confidence = ConfidenceSettings() if confidence is None else confidence
     n_trials = len(results.trials)
@@ -80,12 +82,24 @@ def report_markdown(
         "## The paper's findings: reproduced, and how firmly",
         "",
         findings_markdown(results, table, stats, confidence),
+    ]
+    if cloud is not None:
+        lines += [
+            "## The particle cloud: spread and splits",
+            "",
+            "Also in [cloud.csv](cloud.csv) and [cloud.md](cloud.md).",
+            "",
+            cloud,
+        ]
+    lines += [
         "## Figures",
         "",
     ]
     captions = {
         "fig5": "Fig. 5: mean ± 1 std per modality with significance brackets.",
         "fig6": "Fig. 6: pose error over time since first contact, mean ± 1 std shaded.",
+        "fig6_cloud": "Fig. 6's companion: the particle cloud's spread across and along the "
+        "contact line (mean ± 1 std) and the share of trials with a split cloud, over time.",
     }
     for name, paths in figures.items():
         png = next((p for p in paths if p.suffix == ".png"), paths[0])

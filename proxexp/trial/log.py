@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from proxexp.control.brakes import config_index
+from proxexp.estimation.cloud import CloudShape
 from proxexp.world import Action, Observation
 
 M_TO_MM = 1e3
@@ -36,8 +37,13 @@ class StepLog:
         estimate: np.ndarray | None = None,
         covariance: np.ndarray | None = None,
         ess: float | None = None,
+        cloud: CloudShape | None = None,
     ) -> dict[str, Any]:
-        """Append the row for one tick and return it."""
+        """Append the row for one tick and return it.
+
+        ``cloud`` is the particle cloud's shape, measured on control ticks only; its columns
+        are empty (NaN) on every other row and for modalities without a filter.
+        """
         est = _NAN2 if estimate is None else np.asarray(estimate)
         cov = _NAN22 if covariance is None else np.asarray(covariance)
         fid = _NAN2 if obs.fiducial_xy is None else np.asarray(obs.fiducial_xy)
@@ -82,6 +88,9 @@ class StepLog:
             row[f"tof{s}_mm"] = int(ranges_mm[s])
         row["contact_left"] = int(bool(obs.contacts[0]))
         row["contact_right"] = int(bool(obs.contacts[1]))
+        row["cloud_along_mm"] = math.nan if cloud is None else cloud.along * M_TO_MM
+        row["cloud_across_mm"] = math.nan if cloud is None else cloud.across * M_TO_MM
+        row["cloud_split"] = math.nan if cloud is None else float(cloud.split)
         self._rows.append(row)
         return row
 

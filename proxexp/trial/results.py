@@ -33,6 +33,7 @@ TRIAL_COLUMNS = [
     "exec_time_s",
     "avg_pose_err_mm",
     "avg_pose_err_fid_mm",
+    "split_share",
     "final_x_mm",
     "final_y_mm",
     "control_time_s",

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from proxexp.estimation.cloud import CloudShape, cloud_shape
 from proxexp.trial.build import Components
 from proxexp.trial.log import StepLog, brake_config_of
 from proxexp.trial.results import TrialRecord
@@ -111,6 +112,7 @@ def run_trial(
             tick += 1
             if on_tick:
                 on_tick(obs)
+            shape = _cloud_on_control_tick(components, estimator, obs, tick % ticks_per_control)
             logged = estimator.reports_pose_error
             log.add(
                 obs,
@@ -121,6 +123,7 @@ def run_trial(
                 estimate=estimate if logged else None,
                 covariance=estimator.covariance() if logged else None,
                 ess=estimator.ess(),
+                cloud=shape,
             )
             if obs.t - t_contact >= next_snapshot:  # copy the cloud only when it is kept
                 snapshot = estimator.particles()
@@ -150,6 +153,7 @@ def run_trial(
         "exec_time_s": (success_t - t_contact) if success_t is not None else math.nan,
         "avg_pose_err_mm": _mean_or_nan(control["pose_err_mm"]),
         "avg_pose_err_fid_mm": _mean_or_nan(control["pose_err_fid_mm"]),
+        "split_share": _mean_or_nan(control["cloud_split"]),
         "final_x_mm": obs.true_xy[0] * M_TO_MM,
         "final_y_mm": obs.true_xy[1] * M_TO_MM,
         "control_time_s": obs.t - t_contact,
@@ -162,6 +166,17 @@ def run_trial(
         {key: np.stack(values) for key, values in particles.items()} if particles["t_s"] else None
     )
     return TrialRecord(summary=summary, steps=steps, particles=snapshots)
+
+
+def _cloud_on_control_tick(components, estimator, obs, phase: int) -> CloudShape | None:
+    """The cloud's shape when the next tick is a control tick (the cloud the controller acts
+    on), for a particle filter; None otherwise, so the 30 Hz loop pays only at 5 Hz."""
+    if phase != 0:
+        return None
+    cloud = estimator.particles()
+    if cloud is None:
+        return None
+    return cloud_shape(components.hand, obs.joint_angles, cloud[0], cloud[1])
 
 
 def _mean_or_nan(values) -> float:

@@ -8,6 +8,15 @@ Two ways to say what to draw:
   (``proxexp.world.sim.SimWorld.noise_free_ranges``, PyBullet ``rayTestBatch``) when that
   module is importable, else by the filter's numpy caster
   (``proxexp.estimation.expected_ranges``); the figure's title says which.
+* a logged trial replayed: ``--run DIR --trial N --animate FILE.gif`` writes one frame per
+  control tick (5 Hz) of the trial's ``steps.csv``: the hand, the beams, the true object,
+  the estimate and the latest particle snapshot of ``particles.npz`` (kept every 0.5 s, so
+  the cloud moves in steps), with the cloud's logged spread across and along the contact
+  line and whether it is split in the title, so a reader sees what ``cloud.csv`` describes.
+  Frames are drawn on a bare Figure (no pyplot) and written with Pillow on one fixed
+  palette of the drawing's own colours (:func:`gif_palette`): per-frame adaptive palettes,
+  as matplotlib's Pillow writer leaves them to Pillow, drop a colour a frame holds only a
+  few pixels of, and the particles then flicker red.
 * a logged step: ``--run DIR --trial N --step K`` redraws row K of
   ``DIR/trials/trial_NNNN/steps.csv`` (see ``docs/results.md``) with the run's own hand and
   task from ``DIR/config.yaml`` and the nearest particle snapshot of ``particles.npz``.
@@ -18,15 +27,19 @@ SI once, here, before it reaches the hand description or the drawing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import typer
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
+from PIL import Image
 
 from proxexp.config import (
     HandConfig,
@@ -36,6 +49,7 @@ from proxexp.config import (
     goal_of,  # the runner's rule, so the picture agrees
 )
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
+from proxexp.viz import topdown
 from proxexp.viz.topdown import draw_scene
 
 MM = 1e-3
@@ -389,6 +403,182 @@ def _nearest_particles(path: Path, t: float) -> tuple[np.ndarray | None, str]:
         )
 
 
+# ------------------------------------------------------------------ --animate: a replay
+
+FRAME_PERIOD_S = 0.2  # one frame per control tick at the paper's 5 Hz
+PLAYBACK_SPEEDUP = 2.0  # a 60 s trial plays in 30 s
+FRAME_DPI = 80  # keeps a 300-frame GIF to a few MB
+
+
+def _snapshots(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """All particle snapshots: ``(K,)`` times [s] and ``(K, N, 2)`` positions [m]."""
+    if not path.is_file():
+        return None
+    with np.load(path) as snap:
+        times = np.asarray(snap["t_s"], dtype=float)
+        if times.size == 0:
+            return None
+        return times, np.asarray(snap["particles_mm"], dtype=float) * MM
+
+
+def frame_rows(steps: pd.DataFrame, period: float = FRAME_PERIOD_S) -> list[int]:
+    """Rows of ``steps`` one ``period`` apart in ``t_s``, the first and the last included."""
+    t = steps["t_s"].to_numpy(dtype=float)
+    marks = np.arange(t[0], t[-1] + 1e-9, period)
+    rows = np.searchsorted(t, marks - 1e-9)
+    rows = np.clip(rows, 0, len(t) - 1)
+    return list(dict.fromkeys([*rows.tolist(), len(t) - 1]))
+
+
+def _cloud_note(steps: pd.DataFrame, row: int) -> str:
+    """The latest logged cloud shape at or before ``row``, as a line of the title."""
+    if "cloud_along_mm" not in steps.columns:
+        return ""
+    logged = steps["cloud_along_mm"].iloc[: row + 1].dropna()
+    if logged.empty:
+        return ""
+    k = logged.index[-1]
+    split = steps.at[k, "cloud_split"] == 1
+    return (
+        f"\ncloud: across {steps.at[k, 'cloud_across_mm']:.1f} mm, "
+        f"along {steps.at[k, 'cloud_along_mm']:.1f} mm, {'SPLIT' if split else 'one cluster'}"
+    )
+
+
+def animate_trial(run: Path, trial: int, out: Path, speedup: float = PLAYBACK_SPEEDUP) -> int:
+    """Write ``out`` (.gif) replaying trial ``trial`` of run folder ``run``.
+
+    Returns:
+        The number of frames written.
+
+    Raises:
+        typer.BadParameter: as :func:`proxexp.viz.show.logged_scene` for a bad run or trial,
+            or when ``out`` is not a .gif.
+    """
+    if out.suffix.lower() != ".gif":
+        raise typer.BadParameter(f"{out} must end in .gif", param_hint="--animate")
+    first, hand = logged_scene(run, trial, 0)  # validates the run, its config and the trial
+    trial_dir = run / "trials" / f"trial_{trial:04d}"
+    steps = pd.read_csv(trial_dir / "steps.csv")
+    snapshots = _snapshots(trial_dir / "particles.npz")
+    rows = frame_rows(steps)
+    path = np.array([[r.true_x_mm, r.true_y_mm] for r in steps.itertuples()], dtype=float) * MM
+    limits = _fixed_limits(hand, steps, rows, first, path)
+
+    fig = Figure(figsize=(8.0, 6.0), dpi=FRAME_DPI, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    palette = gif_palette()
+    modality = OmegaConf.select(OmegaConf.load(run / "config.yaml"), "modality.name", default="?")
+    frames = []
+    for row in rows:
+        ax.clear()
+        scene = _row_scene(steps, row, first, snapshots, trial_dir, hand.n_sensors)
+        t = float(steps.at[row, "t_s"])
+        title = (
+            f"{run.name}: trial {trial}, {modality}, t = {t:.1f} s ({steps.at[row, 'phase']})"
+            f"{_cloud_note(steps, row)}"
+        )
+        draw_scene(
+            ax,
+            hand,
+            scene.q,
+            scene.object_xy,
+            scene.object_radius,
+            ranges=scene.ranges,
+            goal_xy=scene.goal_xy,
+            particles=scene.particles,
+            estimate_xy=scene.estimate_xy,
+            title=title,
+        )
+        # The same view in every frame, or the hand would jump as the fit follows it.
+        ax.set_xlim(*limits[0])
+        ax.set_ylim(*limits[1])
+        trace = path[: row + 1] / MM
+        ax.plot(trace[:, 0], trace[:, 1], color=topdown.TRUTH_COLOR, lw=0.8)
+        canvas.draw()
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())).convert("RGB")
+        frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    frames[0].save(
+        out,
+        save_all=True,
+        append_images=frames[1:],
+        duration=round(1000 * FRAME_PERIOD_S / speedup),
+        loop=0,
+    )
+    return len(frames)
+
+
+def gif_palette() -> Image.Image:
+    """A fixed 256-colour palette: a grey ramp (text, edges) and every colour of the
+    top-down drawing, each blended toward white (transparency) and toward black."""
+    colours = [(v, v, v) for v in np.linspace(0.0, 1.0, 64)]
+    for name in (
+        "LINK_COLOR", "PALM_COLOR", "FINGERTIP_COLOR", "FINGERTIP_EDGE", "JOINT_COLOR",
+        "SENSOR_COLOR", "BEAM_COLOR", "TRUTH_COLOR", "ESTIMATE_COLOR", "GOAL_COLOR",
+        "PARTICLE_COLOR",
+    ):  # fmt: skip
+        base = np.array(to_rgb(getattr(topdown, name)))
+        colours += [tuple(base + (1.0 - base) * f) for f in np.linspace(0.0, 0.9, 12)]
+        colours += [tuple(base * f) for f in (0.4, 0.55, 0.7, 0.85)]
+    table = np.rint(np.clip(colours, 0.0, 1.0) * 255).astype(np.uint8)
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(table.ravel().tolist())
+    return palette
+
+
+def _row_scene(
+    steps: pd.DataFrame,
+    row: int,
+    first: Scene,
+    snapshots: tuple[np.ndarray, np.ndarray] | None,
+    trial_dir: Path,
+    n_sensors: int,
+) -> Scene:
+    """The scene of one row: the logged pose and readings, the latest particle snapshot."""
+    r = steps.iloc[row]
+    q = _joint_angles(r, trial_dir / "steps.csv")
+    tof = [f"tof{j}_mm" for j in range(n_sensors)]
+    ranges = np.array([r[c] for c in tof], dtype=float) * MM if all(c in r for c in tof) else None
+    particles = None
+    if snapshots is not None:
+        times, clouds = snapshots
+        k = int(np.searchsorted(times, float(r["t_s"]) + 1e-9)) - 1  # latest, never a future one
+        particles = clouds[k] if k >= 0 else None
+    return Scene(
+        q,
+        _finite_xy(r, "true_x_mm", "true_y_mm"),
+        first.object_radius,
+        ranges,
+        first.goal_xy,
+        particles=particles,
+        estimate_xy=_finite_xy(r, "est_x_mm", "est_y_mm"),
+    )
+
+
+def _fixed_limits(
+    hand: HandDescription, steps: pd.DataFrame, rows: list[int], first: Scene, path: np.ndarray
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """One view (mm) holding the hand in every frame's pose, the object's path and the goal."""
+    pts = []
+    for r in rows:
+        caps = hand.capsules(_joint_angles(steps.iloc[r], Path("steps.csv")))
+        pts += [caps.start - caps.radius[:, None], caps.end + caps.radius[:, None]]
+        pts += [caps.start + caps.radius[:, None], caps.end - caps.radius[:, None]]
+    finite = path[np.all(np.isfinite(path), axis=1)]
+    for centre in (finite, first.goal_xy):
+        if centre is not None and np.size(centre):
+            c = np.reshape(centre, (-1, 2))
+            pts += [c - first.object_radius, c + first.object_radius]
+    allp = np.concatenate([np.reshape(p, (-1, 2)) for p in pts]) / MM
+    margin = 15.0
+    lo, hi = allp.min(axis=0) - margin, allp.max(axis=0) + margin
+    if not all(math.isfinite(v) for v in (*lo, *hi)):
+        raise typer.BadParameter("the logged poses hold no finite positions", param_hint="--run")
+    return (float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1]))
+
+
 def show_command(
     q: str | None = typer.Option(
         None,
@@ -413,8 +603,22 @@ def show_command(
         help="Beam model of the ray cast for a pose: 'line' (drawn exactly) or 'cone'.",
     ),
     out: Path = typer.Option(Path("show.png"), "--out", help="Image to write (.png or .pdf)."),
+    animate: Path | None = typer.Option(
+        None,
+        "--animate",
+        help="With --run: write a GIF replaying the whole trial (hand, beams, object, "
+        "particle cloud) instead of one step.",
+    ),
 ) -> None:
     """Draw the hand, its ToF beams, the object and the goal from above, into an image."""
+    if animate is not None:
+        if run is None:
+            raise typer.BadParameter(
+                "needs --run (a logged trial to replay)", param_hint="--animate"
+            )
+        frames = animate_trial(run, trial, animate)
+        typer.echo(f"wrote {animate} ({frames} frames)")
+        return
     if out.suffix.lower() not in OUT_SUFFIXES:
         raise typer.BadParameter(
             f"{out} must end in {' or '.join(OUT_SUFFIXES)}", param_hint="--out"
