@@ -132,8 +132,8 @@ def _metric_sentence(claim: Claim, row, better: str, worse: str, alpha: float) -
     else:
         size = "too few trials for an interval"
     text = (
-        f"- **{claim.wording.capitalize()}** (paper: {claim.paper_worse:g} vs "
-        f"{claim.paper_better:g} {unit}, ratio {paper_ratio:.2f}). "
+        f"- **{claim.wording.capitalize()}** (paper: {claim.paper_worse:.1f} vs "
+        f"{claim.paper_better:.1f} {unit}, ratio {paper_ratio:.2f}). "
         f"Ours: tactile/proximity ratio of means {ratio:.2f} {format_interval(lo, hi, '.2f')}; "
         f"Mann–Whitney p = {_fmt_p(row.p)}, r = {r:+.2f} {format_interval(r_lo, r_hi, '+.2f')}, "
         f"{n_worse} tactile vs {n_better} proximity trials. "
