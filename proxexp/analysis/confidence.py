@@ -13,7 +13,9 @@ the intervals of the others.
 - **Effect sizes** of a comparison of group 1 with group 2: the rank-biserial correlation
   ``r = 1 - 2U/(n1 n2)`` (> 0: group 1 smaller, as in ``stats.csv``), the difference of
   means ``mean_1 - mean_2`` and the ratio ``mean_2 / mean_1``, each with a percentile
-  bootstrap interval that resamples both groups independently.
+  bootstrap interval that resamples both groups independently. With complete separation
+  (every value of one group below every value of the other) every resample of r is ±1 and
+  its interval collapses to a point; the power then says more about a rerun.
 - **Success rates** are compared with Fisher's exact test (two-sided); its power is found the
   same way, by drawing ``power_n`` outcomes with replacement from each group's trials.
 - **Power** of an experiment with :attr:`ConfidenceSettings.power_n` trials per group to
