@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from proxexp.analysis.confidence import ConfidenceSettings
 from proxexp.analysis.loading import (
     AnalysisError,
     NoResultsError,
@@ -30,6 +31,7 @@ from proxexp.analysis.table import table1, table1_latex, table1_markdown
 __all__ = [
     "AnalysisError",
     "AnalysisResult",
+    "ConfidenceSettings",
     "NoResultsError",
     "Problem",
     "Results",
@@ -72,7 +74,12 @@ def default_output_dir(paths: list[Path]) -> Path:
     return Path(os.path.commonpath([f.resolve() for f in folders])) / "analysis"
 
 
-def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> AnalysisResult:
+def analyze(
+    paths: list[Path],
+    out_dir: Path | None = None,
+    console=None,
+    confidence: ConfidenceSettings | None = None,
+) -> AnalysisResult:
     """Analyse run and sweep folders: tables, statistics, figures and report.md.
 
     Args:
@@ -80,6 +87,8 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
         out_dir: where to write; default ``analysis/`` in the folder given (or in the common
             parent of several).
         console: a ``rich.console.Console`` for messages (None: a new one on stderr).
+        confidence: how intervals and power are estimated (None: the defaults of
+            :class:`ConfidenceSettings`, seed included, so every analysis is reproducible).
 
     Returns:
         The tables, statistics, written files and problems.
@@ -87,6 +96,7 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     Raises:
         NoResultsError: when no usable trial is found; the message names every problem.
     """
+    from proxexp.analysis import cloud
     from proxexp.analysis import figures as figs
     from proxexp.analysis.grouping import slug
     from proxexp.analysis.report import report_markdown
@@ -102,8 +112,9 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     out.mkdir(parents=True, exist_ok=True)
     _remove_stale_strips(out)
 
-    table = table1(results)
-    stats = pairwise_tests(results)
+    confidence = ConfidenceSettings() if confidence is None else confidence
+    table = table1(results, confidence)
+    stats = pairwise_tests(results, confidence=confidence)
     result = AnalysisResult(out_dir=out, results=results, table=table, stats=stats)
     files = result.files
     files["table1.md"] = _write(out / "table1.md", table1_markdown(table))
@@ -131,6 +142,13 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
 
     draw("fig5", lambda: figs.figure5(results, stats))
     draw("fig6", lambda: figs.figure6(results))
+    tracks = cloud.load_cloud_tracks(results)
+    cloud_table = cloud.cloud_summary(tracks, confidence)
+    cloud_table.to_csv(out / "cloud.csv", index=False, float_format="%.6g")
+    files["cloud.csv"] = out / "cloud.csv"
+    cloud_md = cloud.cloud_markdown(results, tracks, cloud_table)
+    files["cloud.md"] = _write(out / "cloud.md", cloud_md)
+    draw("fig6_cloud", lambda: cloud.figure_cloud(tracks, results))
     for group in results.groups():
         name = f"fig4_{slug(group)}"
         candidates = [
@@ -153,7 +171,9 @@ def analyze(paths: list[Path], out_dir: Path | None = None, console=None) -> Ana
     result.problems = problems
     files["report.md"] = _write(
         out / "report.md",
-        report_markdown(results, table, stats, result.figures, problems, out),
+        report_markdown(
+            results, table, stats, result.figures, problems, out, confidence, cloud=cloud_md
+        ),
     )
     _print_summary(console, result)
     return result

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from proxexp.control.brakes import config_index
+from proxexp.estimation.cloud import CloudShape
 from proxexp.world import Action, Observation
 
 M_TO_MM = 1e3
@@ -37,12 +38,15 @@ class StepLog:
         covariance: np.ndarray | None = None,
         ess: float | None = None,
         fiducial_estimate: np.ndarray | None = None,
+        cloud: CloudShape | None = None,
     ) -> dict[str, Any]:
         """Append the row for one tick and return it.
 
         ``estimate`` is a filter's (proximity, tactile); ``fiducial_estimate`` the fiducial
         modality's Kalman-filtered tracker pose, kept in its own columns because it is the
-        reference, not an estimate Table I scores.
+        reference, not an estimate Table I scores. ``cloud`` is the particle cloud's shape,
+        measured on control ticks only; its columns are empty (NaN) on every other row and for
+        modalities without a filter.
         """
         est = _NAN2 if estimate is None else np.asarray(estimate)
         cov = _NAN22 if covariance is None else np.asarray(covariance)
@@ -97,6 +101,9 @@ class StepLog:
             row[f"tof{s}_mm"] = int(ranges_mm[s])
         row["contact_left"] = int(bool(obs.contacts[0]))
         row["contact_right"] = int(bool(obs.contacts[1]))
+        row["cloud_along_mm"] = math.nan if cloud is None else cloud.along * M_TO_MM
+        row["cloud_across_mm"] = math.nan if cloud is None else cloud.across * M_TO_MM
+        row["cloud_split"] = math.nan if cloud is None else float(cloud.split)
         self._rows.append(row)
         return row
 
