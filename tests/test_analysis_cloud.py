@@ -15,7 +15,6 @@ from proxexp.analysis.cloud import (
     load_cloud_tracks,
 )
 from proxexp.analysis.confidence import ConfidenceSettings
-from proxexp.analysis.figures import plt
 from proxexp.analysis.loading import load_results
 
 FAST = ConfidenceSettings(n_resamples=300)
@@ -87,15 +86,12 @@ def test_logs_without_the_columns_are_left_out_quietly(tmp_path):
 def test_figure_draws_spread_and_split_share_per_group(sweep):
     results = load_results([sweep])
     fig, art = figure_cloud(load_cloud_tracks(results), results)
-    try:
-        across = art.lines[("across", "tactile")].get_ydata()
-        assert np.nanmax(np.abs(across - 6.0)) < 1e-9
-        split = art.lines[("split", "tactile")].get_ydata()
-        assert 0.0 < np.nanmean(split) < 1.0
-        assert np.nanmax(art.lines[("split", "proximity")].get_ydata()) == 0.0
-        assert ("across", "fiducial") not in art.lines
-    finally:
-        plt.close(fig)
+    across = art.lines[("across", "tactile")].get_ydata()
+    assert np.nanmax(np.abs(across - 6.0)) < 1e-9
+    split = art.lines[("split", "tactile")].get_ydata()
+    assert 0.0 < np.nanmean(split) < 1.0
+    assert np.nanmax(art.lines[("split", "proximity")].get_ydata()) == 0.0
+    assert ("across", "fiducial") not in art.lines
 
 
 def test_analyze_writes_cloud_files_figure_and_report_section(sweep, tmp_path):

@@ -244,4 +244,4 @@ def test_latex_escapes_every_special_once():
     table = table1(make_results([("a_b & c%d #e $f {g} ~h ^i \\j", True, 1.0, 2.0, 3.0)]))
     (row,) = tabular_rows(table1_latex(table))[1:]
     assert tex_unescape(row[0]) == "A_b & c%d #e $f {g} ~h ^i \\j"
-    assert row[1:] == [r"3.0 $\pm$ --", "1/1", r"1.0 $\pm$ --", r"2.0 $\pm$ --"]
+    assert row[1:] == [r"3.0 $\pm$ --", "1/1 [0.21, 1.00]", r"1.0 $\pm$ --", r"2.0 $\pm$ --"]

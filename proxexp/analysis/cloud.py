@@ -23,13 +23,14 @@ from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
 from proxexp.analysis.confidence import (
     ConfidenceSettings,
     bootstrap_mean_interval,
     generator_for,
 )
-from proxexp.analysis.figures import group_color, plt, resample_tracks
+from proxexp.analysis.figures import group_color, resample_tracks
 from proxexp.analysis.loading import MM, Problem, Results, read_steps
 from proxexp.analysis.stats import format_interval, mann_whitney
 
@@ -195,7 +196,8 @@ def figure_cloud(tracks: dict[str, list[CloudTrack]], results: Results, dt: floa
     """
     if not tracks:
         return None
-    fig, axes = plt.subplots(3, 1, figsize=(7.0, 7.0), sharex=True)
+    fig = Figure(figsize=(7.0, 7.0))
+    axes = fig.subplots(3, 1, sharex=True)
     art = CloudFigureArtists(axes=dict(zip(("across", "along", "split"), axes, strict=True)))
     panels = (
         ("across", "spread across the\ncontact line [mm]", 1e3),
