@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
 import shutil
@@ -329,3 +330,23 @@ def test_figures_leave_out_a_log_cut_short(sweep):
     result = analyze([sweep], console=Console(file=io.StringIO()))
     where = f"1_tactile/trials/trial_{chosen.trial:04d}/steps.csv`: cut short: it ends"
     assert where in (result.out_dir / "report.md").read_text()
+
+
+def test_report_names_each_runs_commit_and_library_versions(sweep, tmp_path):
+    versions = {"python": "3.11.9", "numpy": "2.4.6", "pybullet": "3.2.7", "filterpy": None}
+    for name, commit, numpy in [("0_proximity", "a" * 40, "2.4.6"), ("1_tactile", None, "1.26.4")]:
+        path = sweep / name / "run.json"
+        info = json.loads(path.read_text())
+        info.update(git_commit=commit, git_dirty=None, versions={**versions, "numpy": numpy})
+        path.write_text(json.dumps(info))
+    analyze([sweep], out_dir=tmp_path / "out", console=Console(file=io.StringIO()))
+    report = (tmp_path / "out" / "report.md").read_text()
+    folders = report.split("## Folders analysed")[1]
+    assert f"commit {'a' * 40}" in folders
+    assert "no git checkout recorded" in folders  # a wheel's null, never "commit None"
+    assert "None" not in folders.split("## Library versions")[0]
+    section = report.split("## Library versions")[1]
+    assert "different library versions" in section
+    assert "numpy 2.4.6, pybullet 3.2.7, filterpy not installed: `0_proximity`" in section
+    assert "numpy 1.26.4" in section and "`1_tactile`" in section
+    assert "not recorded" in section and "`2_fiducial`" in section  # the fixture's old run.json

@@ -122,8 +122,16 @@ class Run:
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def git_commit(self) -> str:
-        return str(self.info.get("git_commit", "unknown"))
+    def git_commit(self) -> str | None:
+        """The commit of proxexp's checkout that ran it; None for a wheel or when unrecorded."""
+        commit = self.info.get("git_commit")
+        return None if commit is None else str(commit)
+
+    @property
+    def versions(self) -> dict[str, str | None]:
+        """The library versions the run recorded (``{}`` for a run.json from before them)."""
+        versions = self.info.get("versions")
+        return dict(versions) if isinstance(versions, dict) else {}
 
 
 @dataclass

@@ -10,7 +10,7 @@ import pandas as pd
 
 from proxexp.analysis.confidence import ConfidenceSettings
 from proxexp.analysis.findings import findings_markdown
-from proxexp.analysis.loading import Problem, Results
+from proxexp.analysis.loading import Problem, Results, Run
 from proxexp.analysis.stats import stats_markdown
 from proxexp.analysis.table import comparison_markdown, table1_markdown
 
@@ -127,9 +127,38 @@ def report_markdown(
         backends = sorted({t.backend for t in run.trials if t.backend})
         if backends:
             detail += f"; backend {'/'.join(backends)}"
-        detail += f"; commit {run.git_commit}"
+        detail += f"; {_provenance(run)}"
         overrides = run.info.get("overrides")
         if overrides:
             detail += "; overrides `" + " ".join(str(o) for o in overrides) + "`"
         lines.append(f"- `{folder}` ({detail})")
+    lines += ["", *_versions_section(results.runs)]
     return "\n".join(lines) + "\n"
+
+
+def _provenance(run: Run) -> str:
+    if run.git_commit is None:
+        return "no git checkout recorded"
+    dirty = " with uncommitted changes" if run.info.get("git_dirty") else ""
+    return f"commit {run.git_commit}{dirty}"
+
+
+def _versions_section(runs: list[Run]) -> list[str]:
+    """Which library versions produced the numbers: outcomes move with rounding (README)."""
+    lines = ["## Library versions", ""]
+    by_versions: dict[str, list[str]] = {}
+    for run in runs:
+        versions = run.versions
+        label = (
+            ", ".join(f"{name} {version or 'not installed'}" for name, version in versions.items())
+            if versions
+            else "not recorded (a run.json from before proxexp recorded versions)"
+        )
+        by_versions.setdefault(label, []).append(run.path.name)
+    if len(by_versions) > 1:
+        lines.append("**The runs analysed together used different library versions.**")
+        lines.append("")
+    lines += [
+        f"- {label}: {', '.join(f'`{n}`' for n in names)}" for label, names in by_versions.items()
+    ]
+    return lines
