@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import itertools
 import sys
+from enum import Enum
+from importlib.metadata import version
 from pathlib import Path
 
 import hydra
 import typer
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
+from typer.core import TyperCommand
 
 from proxexp.config import register_configs
 from proxexp.viz.show import show_command
@@ -25,28 +29,79 @@ PRECHECK_MAX_JOBS = 256
 register_configs()
 
 
-def _config_groups() -> dict[str, list[str]]:
-    """The config groups under ``proxexp/conf`` and their options (schemas left out)."""
-    groups = {}
-    for folder in sorted(p for p in CONF_DIR.iterdir() if p.is_dir()):
-        options = sorted(f.stem for f in folder.glob("*.yaml"))
-        if options:
-            groups[folder.name] = options
+class ConfigPart(str, Enum):
+    """What ``--cfg`` prints (Hydra's choices)."""
+
+    job = "job"
+    hydra = "hydra"
+    all = "all"
+
+
+class InfoTopic(str, Enum):
+    """What ``--info`` prints (Hydra's choices; a bare ``--info`` means ``all``, as in Hydra)."""
+
+    all = "all"
+    config = "config"
+    defaults = "defaults"
+    defaults_tree = "defaults-tree"
+    plugins = "plugins"
+    searchpath = "searchpath"
+
+
+INFO_FLAGS = ("--info", "-i")
+
+
+def _group_options() -> dict[str, list[str]]:
+    """Every config group a user picks from, with the options Hydra would accept.
+
+    Asked of Hydra's own config loader, so plugin launchers and ours (``cluster``) both appear
+    and the list cannot drift from what composes; the schemas behind the groups are left out.
+    """
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    folders = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "hydra")
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        loader = GlobalHydra.instance().config_loader()
+        groups = {}
+        for group in [*folders, "hydra/launcher"]:
+            options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
+            if options:
+                groups[group] = options
     return groups
 
 
 def _groups_epilog() -> str:
     lines = ["Config groups (pick one with GROUP=OPTION; keys with GROUP.KEY=VALUE):"]
-    for group, options in _config_groups().items():
+    for group, options in _group_options().items():
         prefix = "+" if group == "experiment" else ""
-        lines.append(f"  {prefix}{group}: {', '.join(options)}")
-    lines.append(
-        "  hydra/launcher: basic, joblib (sweeps' default), submitit_slurm, submitit_local"
-    )
+        default = " (sweeps' default: joblib)" if group == "hydra/launcher" else ""
+        lines.append(f"  {prefix}{group}: {', '.join(options)}{default}")
     lines.append("Top-level keys: trials=N (>= 1), seed=S (>= 0), first_trial=K (>= 0).")
     lines.append("Examples: proxexp run modality=tactile trials=10;")
     lines.append("proxexp run -m modality=proximity,tactile,fiducial;  proxexp run --cfg job")
     return "\n\n".join(lines)
+
+
+class RunCommand(TyperCommand):
+    """``proxexp run``: Hydra's command-line conventions on top of typer's parsing."""
+
+    def parse_args(self, ctx, args: list[str]) -> list[str]:
+        # Hydra's --info takes an optional topic (argparse nargs="?"); typer's options cannot,
+        # so a bare --info is spelled out as --info=all before typer parses.
+        topics = {topic.value for topic in InfoTopic}
+        spelled = [
+            "--info=all"
+            if arg in INFO_FLAGS and (i + 1 == len(args) or args[i + 1] not in topics)
+            else arg
+            for i, arg in enumerate(args)
+        ]
+        return super().parse_args(ctx, spelled)
+
+    def format_epilog(self, ctx, formatter) -> None:
+        # Built when help is asked for, not at import: it needs Hydra's config loader.
+        self.epilog = _groups_epilog()
+        super().format_epilog(ctx, formatter)
 
 
 app = typer.Typer(
@@ -55,6 +110,25 @@ app = typer.Typer(
     rich_markup_mode=None,
     help="Proximity-sensing in-hand manipulation experiments (PyBullet sim or the real hand).",
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"proxexp {version('proxexp')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def proxexp_options(
+    show_version: bool = typer.Option(
+        False,
+        "--version",
+        callback=_print_version,
+        is_eager=True,
+        help="Print proxexp's version and exit.",
+    ),
+) -> None:
+    """Proximity-sensing in-hand manipulation experiments (PyBullet sim or the real hand)."""
 
 
 class BadOverride(Exception):
@@ -81,37 +155,74 @@ def _format_hydra_error(err: Exception) -> str:
 
 
 def _expand_sweeps(overrides: list[str]) -> list[list[str]]:
-    """The override lists of every job a sweep would launch (basic sweeper semantics)."""
+    """The override lists of every job a sweep would launch (basic sweeper semantics).
+
+    As Hydra's basic sweeper does, a later override of a key replaces an earlier one in place,
+    so the command line wins over an experiment file's ``hydra.sweeper.params`` (which come
+    first) and the jobs keep the sweeper's order.
+    """
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    parsed = OverridesParser.create().parse_overrides(overrides)
-    choices = []
-    for override in parsed:
+    choices: dict[str, list[str]] = {}
+    for override in OverridesParser.create().parse_overrides(overrides):
+        key = override.get_key_element()
         if override.is_sweep_override():
-            key = override.get_key_element()
-            choices.append([f"{key}={value}" for value in override.sweep_string_iterator()])
+            choices[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
         else:
-            choices.append([override.input_line])
-    return [list(job) for job in itertools.islice(itertools.product(*choices), PRECHECK_MAX_JOBS)]
+            choices[key] = [f"{key}={override.get_value_element_as_str()}"]
+    jobs = itertools.product(*choices.values())
+    return [list(job) for job in itertools.islice(jobs, PRECHECK_MAX_JOBS)]
 
 
-def precheck(overrides: list[str], multirun: bool) -> None:
-    """Compose and validate every job's config; raise :class:`BadOverride` naming the problem."""
+def _sweep_of(overrides: list[str], mode: RunMode | None) -> list[str] | None:
+    """The sweep's overrides (experiment file's params, then the command line), or None.
+
+    None means one run: ``mode`` is RUN, or it is None (as the config says) and no experiment
+    file sets ``hydra.mode: MULTIRUN``. The mode and the params are read from the config the
+    command line composes without its sweeps, as Hydra reads the mode before it launches.
+    """
+    from hydra import compose
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    if mode == RunMode.RUN:
+        return None
+    fixed = [
+        o.input_line
+        for o in OverridesParser.create().parse_overrides(overrides)
+        if not o.is_sweep_override()
+    ]
+    hydra_cfg = compose(config_name="config", overrides=fixed, return_hydra_config=True).hydra
+    if mode is None and hydra_cfg.mode != RunMode.MULTIRUN:
+        return None
+    params = hydra_cfg.sweeper.get("params") or {}
+    return [f"{key}={value}" for key, value in params.items()] + overrides
+
+
+def precheck(overrides: list[str], mode: RunMode | None) -> None:
+    """Compose and validate every job's config; raise :class:`BadOverride` naming the problem.
+
+    ``mode`` is Hydra's: RUN checks the one config the overrides compose (what ``--cfg``
+    prints), MULTIRUN every job of their sweep, None whichever the config's ``hydra.mode``
+    says. A sweep's jobs are those of the command line's sweeps and of an experiment file's
+    ``hydra.sweeper.params`` together, the command line's values winning.
+    """
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
     from proxexp.validation import ConfigError, validate
 
-    try:
-        jobs = _expand_sweeps(overrides) if multirun else [overrides]
-    except HydraException as err:
-        raise BadOverride(_format_hydra_error(err)) from None
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="proxexp"):
+    compose_errors = (HydraException, OmegaConfBaseException, ValueError)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        try:
+            sweep = _sweep_of(overrides, mode)
+            jobs = [overrides] if sweep is None else _expand_sweeps(sweep)
+        except compose_errors as err:
+            raise BadOverride(_format_hydra_error(err)) from None
         for job in jobs:
             try:
                 cfg = compose(config_name="config", overrides=job)
-            except (HydraException, OmegaConfBaseException, ValueError) as err:
+            except compose_errors as err:
                 raise BadOverride(_format_hydra_error(err)) from None
             try:
                 validate(cfg)
@@ -137,30 +248,82 @@ def hydra_job(cfg: DictConfig) -> None:
         sys.exit(2)
 
 
-@app.command(
-    context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
-    epilog=_groups_epilog(),
-)
+def _fail(message: str) -> None:
+    typer.echo(f"proxexp run: error: {message}", err=True)
+    raise typer.Exit(code=2)
+
+
+@app.command(cls=RunCommand, epilog="(config groups)")
 def run(
-    ctx: typer.Context,
+    overrides: list[str] | None = typer.Argument(
+        None, metavar="OVERRIDES", help="Hydra overrides: KEY=VALUE, GROUP=OPTION, +experiment=NAME, ..."
+    ),
     multirun: bool = typer.Option(
         False, "-m", "--multirun", help="Sweep: one job per combination of comma-separated values."
     ),
-    cfg: str | None = typer.Option(
+    cfg: ConfigPart | None = typer.Option(
         None, "--cfg", "-c", help="Print the composed config (job, hydra or all) and exit."
     ),
+    resolve: bool = typer.Option(
+        False, "--resolve", help="With --cfg: resolve interpolations before printing."
+    ),
+    package: str | None = typer.Option(
+        None, "--package", "-p", help="With --cfg: print only this package, e.g. task."
+    ),
+    info: InfoTopic | None = typer.Option(
+        None,
+        *INFO_FLAGS,
+        help="Print Hydra's information (all when bare: config, defaults, defaults-tree, "
+        "plugins, searchpath) and exit.",
+    ),
+    hydra_help: bool = typer.Option(False, "--hydra-help", help="Print Hydra's help and exit."),
+    shell_completion: bool = typer.Option(
+        False,
+        "--shell-completion",
+        "-sc",
+        help="Shell completion: install=bash (or zsh, fish), uninstall=SHELL; e.g. "
+        'eval "$(proxexp run -sc install=bash)".',
+    ),
 ) -> None:
-    """Run trials: proxexp run [OVERRIDES...], e.g. modality=tactile trials=10 seed=3."""
-    overrides = list(ctx.args)
-    if cfg is None:
+    """Run trials: proxexp run [OVERRIDES]..., e.g. modality=tactile trials=10 seed=3."""
+    overrides = list(overrides or [])
+    commands = [
+        name
+        for name, given in [
+            ("--multirun", multirun),
+            ("--cfg", cfg is not None),
+            ("--info", info is not None),
+            ("--shell-completion", shell_completion),
+        ]
+        if given
+    ]
+    if len(commands) > 1:
+        _fail(f"{' and '.join(commands)} cannot be combined: give one of them")
+    if resolve and cfg is None:
+        _fail("--resolve only goes with --cfg")
+    if package is not None and cfg is None:
+        _fail("--package only goes with --cfg")
+    # Hydra's help and completion do not compose the overrides (completion's are commands such
+    # as install=bash); everything else is checked first, so a bad override reads the same
+    # whether it would run trials or print a config.
+    if not (hydra_help or shell_completion):
+        printing = cfg is not None or info is not None
+        mode = RunMode.RUN if printing else RunMode.MULTIRUN if multirun else None
         try:
-            precheck(overrides, multirun)
+            precheck(overrides, mode)
         except BadOverride as err:
-            typer.echo(f"proxexp run: error: {err}", err=True)
-            raise typer.Exit(code=2) from None
+            _fail(str(err))
     argv = [sys.argv[0]]
-    if cfg is not None:  # Hydra takes one command: printing the config wins over a sweep
-        argv += ["--cfg", cfg]
+    if hydra_help:
+        argv.append("--hydra-help")
+    elif shell_completion:
+        argv.append("--shell-completion")
+    elif cfg is not None:
+        argv += ["--cfg", cfg.value]
+        argv += ["--resolve"] if resolve else []
+        argv += ["--package", package] if package is not None else []
+    elif info is not None:
+        argv += ["--info", info.value]
     elif multirun:
         argv.append("--multirun")
     sys.argv = argv + overrides

@@ -25,6 +25,8 @@ hydra:
     dir: results/sweeps/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${modality.name}
   job:
+    # Names the log file (proxexp.log) and the Slurm job; Hydra would take the module's (cli).
+    name: proxexp
     chdir: false
   callbacks:
     # When a sweep ends, its folder gets jobs.csv and analysis/ (tables, statistics, figures).
