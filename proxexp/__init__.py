@@ -1,3 +1,6 @@
 """proxexp: proximity-sensing in-hand manipulation experiments (sim and real hand)."""
 
-__version__ = "0.1.0"
+from importlib.metadata import version
+
+# One source for the version: the package metadata (pyproject.toml), as `proxexp --version`.
+__version__ = version("proxexp")

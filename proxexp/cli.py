@@ -256,7 +256,9 @@ def _fail(message: str) -> None:
 @app.command(cls=RunCommand, epilog="(config groups)")
 def run(
     overrides: list[str] | None = typer.Argument(
-        None, metavar="OVERRIDES", help="Hydra overrides: KEY=VALUE, GROUP=OPTION, +experiment=NAME, ..."
+        None,
+        metavar="OVERRIDES",
+        help="Hydra overrides: KEY=VALUE, GROUP=OPTION, +experiment=NAME, ...",
     ),
     multirun: bool = typer.Option(
         False, "-m", "--multirun", help="Sweep: one job per combination of comma-separated values."
