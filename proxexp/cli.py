@@ -198,13 +198,22 @@ def _sweep_of(overrides: list[str], mode: RunMode | None) -> list[str] | None:
     return [f"{key}={value}" for key, value in params.items()] + overrides
 
 
+def jobs_of(overrides: list[str], mode: RunMode | None) -> list[list[str]]:
+    """The override list of every job the command line launches (at most PRECHECK_MAX_JOBS).
+
+    ``mode`` is Hydra's: RUN is one job of the overrides as given (what ``--cfg`` prints),
+    MULTIRUN a sweep, None whichever the config's ``hydra.mode`` says. Call it with Hydra
+    initialised on :data:`CONF_DIR`.
+    """
+    sweep = _sweep_of(overrides, mode)
+    return [overrides] if sweep is None else _expand_sweeps(sweep)
+
+
 def precheck(overrides: list[str], mode: RunMode | None) -> None:
     """Compose and validate every job's config; raise :class:`BadOverride` naming the problem.
 
-    ``mode`` is Hydra's: RUN checks the one config the overrides compose (what ``--cfg``
-    prints), MULTIRUN every job of their sweep, None whichever the config's ``hydra.mode``
-    says. A sweep's jobs are those of the command line's sweeps and of an experiment file's
-    ``hydra.sweeper.params`` together, the command line's values winning.
+    The jobs are :func:`jobs_of`'s: a sweep's are those of the command line's sweeps and of
+    an experiment file's ``hydra.sweeper.params`` together, the command line's values winning.
     """
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
@@ -215,8 +224,7 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
     compose_errors = (HydraException, OmegaConfBaseException, ValueError)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:
-            sweep = _sweep_of(overrides, mode)
-            jobs = [overrides] if sweep is None else _expand_sweeps(sweep)
+            jobs = jobs_of(overrides, mode)
         except compose_errors as err:
             raise BadOverride(_format_hydra_error(err)) from None
         for job in jobs:

@@ -1,0 +1,134 @@
+"""Hydra's and typer's conventions hold through ``proxexp``: flags, version, help, job name.
+
+What reaches Hydra runs the installed ``proxexp`` in a subprocess: Hydra configures logging
+once per process, onto a stream that typer's test runner closes after each call.
+"""
+
+import subprocess
+import sys
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+from typer.testing import CliRunner
+
+from proxexp.cli import app
+
+runner = CliRunner()
+PROXEXP = Path(sys.executable).parent / "proxexp"  # the console script pip installed
+
+
+def proxexp(*args: str):
+    """``proxexp ARGS`` in this process, for what is refused or printed before Hydra runs."""
+    return runner.invoke(app, list(args), prog_name="proxexp")
+
+
+def proxexp_process(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(PROXEXP), *args], capture_output=True, text=True, timeout=300)
+
+
+def test_version_is_the_package_metadatas():
+    result = proxexp("--version")
+    assert result.exit_code == 0, result.output
+    assert result.output.strip() == f"proxexp {version('proxexp')}"
+
+
+def test_run_help_shows_overrides_in_usage_and_every_launcher():
+    result = proxexp("run", "--help")
+    assert result.exit_code == 0, result.output
+    usage = result.output.splitlines()[0]
+    assert usage == "Usage: proxexp run [OPTIONS] [OVERRIDES]..."
+    launchers = "hydra/launcher: basic, cluster, joblib, submitit_local, submitit_slurm"
+    assert launchers in " ".join(result.output.split())
+    for flag in ["--cfg", "--resolve", "--package", "--info", "--hydra-help", "-sc"]:
+        assert flag in result.output
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [("trials=abc", ["trials", "Integer"]), ("trials=-1", ["trials", ">= 1"])],
+)
+@pytest.mark.parametrize("command", [["--cfg", "job"], ["--info", "defaults"]])
+def test_printing_a_config_refuses_a_bad_override_as_a_run_does(
+    command, override, expected, tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)  # were the run not refused, it would write here
+    as_run = proxexp("run", override)
+    printing = proxexp("run", *command, override)
+    assert printing.exit_code == as_run.exit_code == 2, printing.output
+    assert printing.output == as_run.output
+    assert printing.output.startswith("proxexp run: error: ")
+    for text in expected:
+        assert text in printing.output
+    assert "HYDRA_FULL_ERROR" not in printing.output
+
+
+def test_cfg_package_and_resolve_print_one_resolved_package():
+    result = proxexp_process(
+        "run", "--cfg", "job", "--resolve", "--package", "task", "task.start_mm=[-40,45]"
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("# @package task\n")
+    printed = OmegaConf.create(result.stdout)
+    assert list(printed.start_mm) == [-40.0, 45.0]
+    assert "hand" not in printed
+
+
+def test_job_is_named_proxexp_for_the_log_file_and_the_slurm_job():
+    result = proxexp_process("run", "--cfg", "hydra", "hydra/launcher=cluster")
+    assert result.returncode == 0, result.stderr
+    hydra_cfg = OmegaConf.create(result.stdout).hydra
+    assert hydra_cfg.job.name == "proxexp"  # Hydra's job log is named after it
+    assert hydra_cfg.launcher.name == "proxexp"  # submitit's Slurm job name
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["-i", "searchpath"], ["Config search path", "proxexp/conf"]),
+        (["--info", "defaults", "modality=tactile"], ["Defaults List", "modality/tactile"]),
+        (["modality=tactile", "--info"], ["Defaults List", "modality/tactile"]),
+        (["--hydra-help"], ["== Flags ==", "--multirun"]),
+        (
+            ["--shell-completion", "install=bash"],
+            ["hydra_bash_completion", "-F hydra_bash_completion proxexp"],
+        ),
+    ],
+)
+def test_hydras_own_flags_reach_hydra(args, expected):
+    result = proxexp_process("run", *args)
+    assert result.returncode == 0, result.stderr
+    for text in expected:
+        assert text in result.stdout
+
+
+def test_bare_info_means_all_topics():
+    bare = proxexp_process("run", "--info")
+    assert bare.returncode == 0, bare.stderr
+    for text in ["Installed Hydra Plugins", "Config search path", "Defaults List"]:
+        assert text in bare.stdout
+    assert bare.stdout == proxexp_process("run", "--info", "all").stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["-m", "--cfg", "job"], "--multirun and --cfg cannot be combined"),
+        (["--cfg", "job", "--info"], "--cfg and --info cannot be combined"),
+        (["--resolve"], "--resolve only goes with --cfg"),
+        (["--package", "task"], "--package only goes with --cfg"),
+    ],
+)
+def test_flags_that_do_not_go_together_exit_2_saying_so(args, message, tmp_path):
+    result = proxexp("run", *args, f"hydra.run.dir={tmp_path}/run")
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_unknown_flag_is_refused_not_taken_for_an_override(tmp_path):
+    result = proxexp("run", "--trials", "3", f"hydra.run.dir={tmp_path}/run")
+    assert result.exit_code == 2
+    assert "No such option: --trials" in result.output
+    assert not (tmp_path / "run").exists()

@@ -1,0 +1,90 @@
+"""Every shipped experiment file sweeps only conditions the hand can run (SPEC §9).
+
+Each file's jobs are expanded by the CLI's own pre-check (``proxexp.cli.jobs_of``), counted
+against the file's ``hydra.sweeper.params`` read here independently, then composed and
+validated one by one, so a sweep that would fail in a job is caught here, not on a cluster.
+"""
+
+import math
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import OmegaConf
+from typer.testing import CliRunner
+
+from proxexp.cli import CONF_DIR, app, jobs_of
+from proxexp.validation import validate
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+EXPERIMENT_NAMES = sorted(f.stem for f in EXPERIMENTS.glob("*.yaml"))
+
+
+@pytest.fixture
+def hydra_on_conf():
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        yield
+
+
+def test_experiments_folder_holds_the_shipped_sweeps():
+    assert EXPERIMENTS.resolve() == (CONF_DIR / "experiment").resolve()
+    assert {"table1", "sensor_noise", "object_radius"} <= set(EXPERIMENT_NAMES)
+
+
+@pytest.mark.parametrize("name", EXPERIMENT_NAMES)
+def test_every_job_of_the_experiment_composes_and_validates(name, hydra_on_conf):
+    params = OmegaConf.load(EXPERIMENTS / f"{name}.yaml").hydra.sweeper.params
+    expected_jobs = math.prod(len(str(values).split(",")) for values in params.values())
+    jobs = jobs_of([f"+experiment={name}"], mode=None)
+    assert len(jobs) == expected_jobs > 1
+    for job in jobs:
+        cfg = compose(config_name="config", overrides=job)
+        validate(cfg)  # raises ConfigError naming the key if the hand cannot do it
+
+
+@pytest.mark.parametrize(
+    "command_line",
+    [
+        ["+experiment=table1"],
+        ["+experiment=table1", "modality=tactile"],
+        ["+experiment=table1", "modality=tactile,fiducial", "seed=3"],
+        ["+experiment=object_radius", "task.object_radius_mm=40"],
+    ],
+)
+def test_jobs_are_those_hydras_basic_sweeper_launches(command_line, hydra_on_conf):
+    params = compose(
+        config_name="config", overrides=command_line[:1], return_hydra_config=True
+    ).hydra.sweeper.params
+    hydra_input = [f"{key}={value}" for key, value in params.items()] + command_line
+    parsed = OverridesParser.create().parse_overrides(hydra_input)
+    (hydras_jobs,) = BasicSweeper.split_arguments(parsed, max_batch_size=None)
+    assert jobs_of(command_line, mode=None) == hydras_jobs
+
+
+def test_command_line_value_replaces_the_experiment_files_sweep(hydra_on_conf):
+    jobs = jobs_of(["+experiment=table1", "modality=tactile"], mode=None)
+    assert [job[:2] for job in jobs] == [
+        ["modality=tactile", "first_trial=0"],
+        ["modality=tactile", "first_trial=5"],
+    ]
+
+
+def test_bad_value_in_an_experiment_files_sweep_fails_before_any_job(tmp_path):
+    # The file's own sweep (first_trial 0 and 5) with one impossible shard: nothing may run.
+    result = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "+experiment=table1",
+            "hydra.sweeper.params.first_trial='0,-5'",
+            "trials=1",
+            "task.timeout_s=0.5",
+            f"hydra.sweep.dir={tmp_path}/sweep",
+        ],
+    )
+    assert result.exit_code == 2, result.output
+    assert "first_trial=-5" in result.output
+    assert "first_trial: must be a whole number >= 0, got -5" in result.output
+    assert not (tmp_path / "sweep").exists(), "no job may start"

@@ -1,0 +1,110 @@
+"""Every refusal of :func:`proxexp.validation.validate`, with the message a user reads.
+
+Each case composes the shipped config with one bad override, as ``proxexp run`` does, and
+checks the key named and the whole message; the default config itself passes.
+"""
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from proxexp.cli import CONF_DIR
+from proxexp.validation import ConfigError, validate
+
+THREE_LENGTHS = "must be three positive lengths (one per link)"
+WEIGHTS = "w_hit and w_rand must be >= 0 and not both 0"
+NOT_FIT = "the object does not fit the hand at {}: no pose within the joint limits lets the"
+
+REFUSALS = [
+    # (overrides, key named, the message after "key: ")
+    (["trials=0"], "trials", "must be a whole number >= 1, got 0"),
+    (["seed=-1"], "seed", "must be a whole number >= 0, got -1"),
+    (["first_trial=-2"], "first_trial", "must be a whole number >= 0, got -2"),
+    (["hand.link_lengths_mm=[60,30]"], "hand.link_lengths_mm", THREE_LENGTHS),
+    (["hand.link_lengths_mm=[60,0,30]"], "hand.link_lengths_mm", THREE_LENGTHS),
+    (["task.object_radius_mm=0"], "task.object_radius_mm", "must be > 0, got 0.0"),
+    (["task.object_height_mm=0"], "task.object_height_mm", "must be > 0"),
+    (["task.object_mass_kg=0"], "task.object_mass_kg", "must be > 0"),
+    (["task.start_mm=[-45]"], "task.start_mm", "must be [x, y] in mm"),
+    (
+        ["task.goal_mm=[45,45,0]"],
+        "task.goal_mm",
+        "must be [x, y] in mm, or null for the start mirrored across the hand",
+    ),
+    (["task.timeout_s=0"], "task.timeout_s", "must be > 0"),
+    (["task.success_tol_mm=0"], "task.success_tol_mm", "must be > 0"),
+    (["task.support_friction=-0.1"], "task.support_friction", "must be >= 0"),
+    (["task.placement_sigma_mm=-1"], "task.placement_sigma_mm", "must be >= 0"),
+    (
+        ["modality=tactile", "modality.truncate_mm=0"],
+        "modality.truncate_mm",
+        "must be > 0 mm, or null for no truncation",
+    ),
+    (["filter.particles=0"], "filter.particles", "must be >= 1, got 0"),
+    (["filter.sigma_mm=0"], "filter.sigma_mm", "must be > 0"),
+    (["filter.w_hit=-0.5"], "filter.w_hit", WEIGHTS),
+    (["filter.w_rand=-0.5"], "filter.w_hit", WEIGHTS),
+    (["filter.w_hit=0", "filter.w_rand=0"], "filter.w_hit", WEIGHTS),
+    (["filter.resample_ess_fraction=0"], "filter.resample_ess_fraction", "must be in (0, 1]"),
+    (["filter.resample_ess_fraction=1.5"], "filter.resample_ess_fraction", "must be in (0, 1]"),
+    (["controller.rate_hz=0"], "controller.rate_hz", "must be > 0"),
+    (["controller=scripted", "controller.rate_hz=-5"], "controller.rate_hz", "must be > 0"),
+    (
+        ["controller.rollouts=100"],
+        "controller.rollouts",
+        "must be a positive multiple of 9 (rollouts per braking configuration x 9), got 100",
+    ),
+    (
+        ["controller.rollouts=0"],
+        "controller.rollouts",
+        "must be a positive multiple of 9 (rollouts per braking configuration x 9), got 0",
+    ),
+    (["controller.horizon=0"], "controller.horizon", "must be >= 1"),
+    (["controller.lambda_=0"], "controller.lambda_", "must be > 0"),
+    (["controller.switch_threshold=1"], "controller.switch_threshold", "must be in [0, 1)"),
+    (["controller.switch_threshold=-0.1"], "controller.switch_threshold", "must be in [0, 1)"),
+    (["backend.timestep_s=0"], "backend.timestep_s", "must be > 0"),
+    (["backend.tof.cone_rays=0"], "backend.tof.cone_rays", "must be >= 1"),
+    (["backend.tof.sigma_mm=-1"], "backend.tof.sigma_mm", "must be >= 0"),
+    (["backend.tof.outlier_prob=1.5"], "backend.tof.outlier_prob", "must be in [0, 1]"),
+    (["backend.tof.outlier_prob=-0.1"], "backend.tof.outlier_prob", "must be in [0, 1]"),
+    (["backend.tof.dropout_prob=2"], "backend.tof.dropout_prob", "must be in [0, 1]"),
+]
+
+
+def refusal_of(overrides: list[str]) -> ConfigError:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides)
+    with pytest.raises(ConfigError) as caught:
+        validate(cfg)
+    return caught.value
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key", "message"), REFUSALS, ids=[" ".join(o) for o, _, _ in REFUSALS]
+)
+def test_refusal_names_the_key_and_what_is_allowed(overrides, key, message):
+    err = refusal_of(overrides)
+    assert err.key == key
+    assert str(err) == f"{key}: {message}"
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key", "where"),
+    [
+        # Too small: at the paper's start no fingertip pose touches it without a link inside it.
+        (["task.object_radius_mm=30"], "task.object_radius_mm", "task.start_mm"),
+        # Too large for the fingers to reach round it.
+        (["task.object_radius_mm=50"], "task.object_radius_mm", "task.start_mm"),
+        # A goal the fingertips cannot reach, from a start they can.
+        (["task.goal_mm=[0,200]"], "task.goal_mm", "task.goal_mm"),
+    ],
+)
+def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrides, key, where):
+    err = refusal_of(overrides)
+    assert err.key == key
+    assert str(err).startswith(f"{key}: {NOT_FIT.format(where)}")
+
+
+def test_the_shipped_defaults_pass():
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        validate(compose(config_name="config"))
