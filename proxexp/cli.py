@@ -7,7 +7,11 @@ here, so a bad override fails with a message naming the key before any trial sta
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
+import os
+import re
 import sys
 from enum import Enum
 from importlib.metadata import version
@@ -256,6 +260,25 @@ def hydra_job(cfg: DictConfig) -> None:
         sys.exit(2)
 
 
+def _completion_line_for_hydra() -> bool:
+    """Make a shell's ``proxexp run ...`` line one Hydra completes; False if it is not run's.
+
+    Hydra's completion reads the line from ``COMP_LINE`` and drops only the app's name, but
+    a proxexp line also names its command. Completing the command word itself, the commands
+    are offered instead.
+    """
+    line = os.environ.get("COMP_LINE")
+    if line is None:  # not asked by a shell: install=/uninstall= need no line
+        return True
+    words = line.split()
+    if len(words) >= 2 and words[1] == "run" and (len(words) > 2 or line.endswith(" ")):
+        os.environ["COMP_LINE"] = re.sub(r"^(\s*\S+\s+)run\b\s*", r"\1", line, count=1)
+        return True
+    if len(words) == 1 or (len(words) == 2 and not line.endswith(" ")):
+        typer.echo(" ".join(sorted(typer.main.get_command(app).commands)))
+    return False
+
+
 def _fail(message: str) -> None:
     typer.echo(f"proxexp run: error: {message}", err=True)
     raise typer.Exit(code=2)
@@ -327,6 +350,8 @@ def run(
     if hydra_help:
         argv.append("--hydra-help")
     elif shell_completion:
+        if not _completion_line_for_hydra():
+            return
         argv.append("--shell-completion")
     elif cfg is not None:
         argv += ["--cfg", cfg.value]
@@ -337,6 +362,13 @@ def run(
     elif multirun:
         argv.append("--multirun")
     sys.argv = argv + overrides
+    if shell_completion and "COMP_LINE" in os.environ:
+        # Hydra offers every option of a group, the schemas behind them too: not for users.
+        with contextlib.redirect_stdout(io.StringIO()) as offered:
+            hydra_job()
+        words = offered.getvalue().split()
+        typer.echo(" ".join(w for w in words if not w.rstrip("=.").endswith("_schema")))
+        return
     hydra_job()
 
 
@@ -365,6 +397,10 @@ app.command("show")(show_command)
 
 def main() -> None:
     """Console-script entry point."""
+    # Hydra's bash completion asks `proxexp -sc query=bash`, naming the app but no command,
+    # as --hydra-help's `eval "$(proxexp -sc install=bash)"` does: both mean run's.
+    if sys.argv[1:2] in (["-sc"], ["--shell-completion"]):
+        sys.argv.insert(1, "run")
     app()
 
 

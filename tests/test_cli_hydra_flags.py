@@ -4,6 +4,7 @@ What reaches Hydra runs the installed ``proxexp`` in a subprocess: Hydra configu
 once per process, onto a stream that typer's test runner closes after each call.
 """
 
+import os
 import subprocess
 import sys
 from importlib.metadata import version
@@ -132,3 +133,28 @@ def test_an_unknown_flag_is_refused_not_taken_for_an_override(tmp_path):
     assert result.exit_code == 2
     assert "No such option: --trials" in result.output
     assert not (tmp_path / "run").exists()
+
+
+def test_installed_bash_completion_completes_run_overrides_and_commands():
+    # What a user gets after eval "$(proxexp -sc install=bash)": press TAB on each line.
+    script = """
+    eval "$(proxexp -sc install=bash)"
+    press_tab() {
+        COMP_LINE="$1"; COMP_POINT=${#1}; read -ra COMP_WORDS <<< "$1"
+        COMP_CWORD=$(( ${#COMP_WORDS[@]} - 1 ))
+        hydra_bash_completion; echo "${COMPREPLY[*]}"
+    }
+    press_tab "proxexp run modality=ta"
+    press_tab "proxexp run +experiment=table1 controller=scr"
+    press_tab "proxexp r"
+    """
+    path = f"{PROXEXP.parent}{os.pathsep}{os.environ['PATH']}"
+    result = subprocess.run(
+        ["bash", "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PATH": path},
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == ["modality=tactile", "controller=scripted", "run"]
