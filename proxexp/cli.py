@@ -279,6 +279,20 @@ def _completion_line_for_hydra() -> bool:
     return False
 
 
+def _check_completion_request(args: list[str]) -> None:
+    """Refuse anything but one ``install|uninstall|query=SHELL``, before Hydra's traceback."""
+    from hydra.core.plugins import Plugins
+    from hydra.plugins.completion_plugin import CompletionPlugin
+
+    shells = sorted(plugin.provides() for plugin in Plugins.instance().discover(CompletionPlugin))
+    command, _, shell = args[0].partition("=") if len(args) == 1 else ("", "", "")
+    if command not in ("install", "uninstall", "query") or shell not in shells:
+        _fail(
+            "--shell-completion takes one of install=SHELL, uninstall=SHELL, query=SHELL with "
+            f"SHELL one of {', '.join(shells)}; got {' '.join(args) or 'nothing'}"
+        )
+
+
 def _fail(message: str) -> None:
     typer.echo(f"proxexp run: error: {message}", err=True)
     raise typer.Exit(code=2)
@@ -350,6 +364,7 @@ def run(
     if hydra_help:
         argv.append("--hydra-help")
     elif shell_completion:
+        _check_completion_request(overrides)
         if not _completion_line_for_hydra():
             return
         argv.append("--shell-completion")

@@ -119,6 +119,8 @@ def test_bare_info_means_all_topics():
         (["--cfg", "job", "--info"], "--cfg and --info cannot be combined"),
         (["--resolve"], "--resolve only goes with --cfg"),
         (["--package", "task"], "--package only goes with --cfg"),
+        (["-sc"], "--shell-completion takes one of install=SHELL"),
+        (["-sc", "install=tcsh"], "SHELL one of bash, fish, zsh; got install=tcsh"),
     ],
 )
 def test_flags_that_do_not_go_together_exit_2_saying_so(args, message, tmp_path):
