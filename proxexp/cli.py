@@ -279,6 +279,28 @@ def _completion_line_for_hydra() -> bool:
     return False
 
 
+def _check_hydra_part_resolves(overrides: list[str]) -> None:
+    """Refuse ``--cfg hydra --resolve`` where Hydra would fail with a traceback.
+
+    Hydra resolves its part of the config alone, but our folder names (``hydra.run.dir``)
+    interpolate the job's keys, which that part does not hold.
+    """
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        hydra_part = compose("config", overrides, return_hydra_config=True).hydra
+    alone = OmegaConf.create({"hydra": OmegaConf.to_container(hydra_part, resolve=False)})
+    try:
+        OmegaConf.resolve(alone)
+    except OmegaConfBaseException as err:
+        _fail(
+            f"--cfg hydra --resolve: {err}: Hydra's part of the config names the job's keys "
+            "and cannot be resolved alone; use --cfg all --resolve"
+        )
+
+
 def _check_completion_request(args: list[str]) -> None:
     """Refuse anything but one ``install|uninstall|query=SHELL``, before Hydra's traceback."""
     from hydra.core.plugins import Plugins
@@ -360,6 +382,8 @@ def run(
             precheck(overrides, mode)
         except BadOverride as err:
             _fail(str(err))
+    if cfg == ConfigPart.hydra and resolve:
+        _check_hydra_part_resolves(overrides)
     argv = [sys.argv[0]]
     if hydra_help:
         argv.append("--hydra-help")

@@ -130,6 +130,15 @@ def test_flags_that_do_not_go_together_exit_2_saying_so(args, message, tmp_path)
     assert not (tmp_path / "run").exists()
 
 
+def test_resolving_hydras_part_alone_is_refused_where_it_names_the_jobs_keys():
+    # hydra.run.dir names ${modality.name}, which Hydra's part of the config does not hold.
+    result = proxexp("run", "--cfg", "hydra", "--resolve")
+    assert result.exit_code == 2
+    assert "'modality.name' not found" in result.output
+    assert "use --cfg all --resolve" in result.output
+    assert "Traceback" not in result.output
+
+
 def test_an_unknown_flag_is_refused_not_taken_for_an_override(tmp_path):
     result = proxexp("run", "--trials", "3", f"hydra.run.dir={tmp_path}/run")
     assert result.exit_code == 2
