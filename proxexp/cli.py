@@ -55,32 +55,35 @@ class InfoTopic(str, Enum):
 INFO_FLAGS = ("--info", "-i")
 
 
-def _group_options() -> dict[str, list[str]]:
-    """Every config group a user picks from, with the options Hydra would accept.
+def _group_options() -> dict[str, tuple[list[str], str | None]]:
+    """Every config group a user picks from: the options Hydra would accept and the default.
 
     Asked of Hydra's own config loader, so plugin launchers and ours (``cluster``) both appear
     and the list cannot drift from what composes; the schemas behind the groups are left out.
     """
-    from hydra import initialize_config_dir
+    from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
     folders = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "hydra")
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         loader = GlobalHydra.instance().config_loader()
+        defaults = compose(config_name="config", return_hydra_config=True).hydra.runtime.choices
         groups = {}
         for group in [*folders, "hydra/launcher"]:
             options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
             if options:
-                groups[group] = options
+                groups[group] = (options, defaults.get(group))
     return groups
 
 
 def _groups_epilog() -> str:
     lines = ["Config groups (pick one with GROUP=OPTION; keys with GROUP.KEY=VALUE):"]
-    for group, options in _group_options().items():
+    for group, (options, default) in _group_options().items():
         prefix = "+" if group == "experiment" else ""
-        default = " (sweeps' default: joblib)" if group == "hydra/launcher" else ""
-        lines.append(f"  {prefix}{group}: {', '.join(options)}{default}")
+        # A run uses no launcher: the default one is the sweeps'.
+        default_is = "sweeps' default" if group == "hydra/launcher" else "default"
+        tail = f" ({default_is}: {default})" if default else ""
+        lines.append(f"  {prefix}{group}: {', '.join(options)}{tail}")
     lines.append("Top-level keys: trials=N (>= 1), seed=S (>= 0), first_trial=K (>= 0).")
     lines.append("Examples: proxexp run modality=tactile trials=10;")
     lines.append("proxexp run -m modality=proximity,tactile,fiducial;  proxexp run --cfg job")
@@ -108,12 +111,7 @@ class RunCommand(TyperCommand):
         super().format_epilog(ctx, formatter)
 
 
-app = typer.Typer(
-    add_completion=False,
-    no_args_is_help=True,
-    rich_markup_mode=None,
-    help="Proximity-sensing in-hand manipulation experiments (PyBullet sim or the real hand).",
-)
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None)
 
 
 def _print_version(value: bool) -> None:
@@ -320,7 +318,7 @@ def _fail(message: str) -> None:
     raise typer.Exit(code=2)
 
 
-@app.command(cls=RunCommand, epilog="(config groups)")
+@app.command(cls=RunCommand)
 def run(
     overrides: list[str] | None = typer.Argument(
         None,
@@ -354,7 +352,10 @@ def run(
         'eval "$(proxexp run -sc install=bash)".',
     ),
 ) -> None:
-    """Run trials: proxexp run [OVERRIDES]..., e.g. modality=tactile trials=10 seed=3."""
+    """Run trials of one configuration, or a sweep of several (-m).
+
+    For example: proxexp run modality=tactile trials=10 seed=3
+    """
     overrides = list(overrides or [])
     commands = [
         name
