@@ -76,11 +76,11 @@ def test_cfg_package_and_resolve_print_one_resolved_package():
     assert "hand" not in printed
 
 
-def test_job_is_named_proxexp_for_the_log_file_and_the_slurm_job():
+def test_job_is_named_proxexp_not_after_the_module():
     result = proxexp_process("run", "--cfg", "hydra", "hydra/launcher=cluster")
     assert result.returncode == 0, result.stderr
     hydra_cfg = OmegaConf.create(result.stdout).hydra
-    assert hydra_cfg.job.name == "proxexp"  # Hydra's job log is named after it
+    assert hydra_cfg.job.name == "proxexp"  # Hydra took the module's name, cli
     assert hydra_cfg.launcher.name == "proxexp"  # submitit's Slurm job name
 
 
