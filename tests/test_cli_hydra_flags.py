@@ -65,15 +65,20 @@ def test_printing_a_config_refuses_a_bad_override_as_a_run_does(
     assert "HYDRA_FULL_ERROR" not in printing.output
 
 
-def test_cfg_package_and_resolve_print_one_resolved_package():
-    result = proxexp_process(
-        "run", "--cfg", "job", "--resolve", "--package", "task", "task.start_mm=[-40,45]"
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith("# @package task\n")
-    printed = OmegaConf.create(result.stdout)
-    assert list(printed.start_mm) == [-40.0, 45.0]
-    assert "hand" not in printed
+def test_cfg_package_and_resolve_print_one_resolved_package(tmp_path):
+    def launcher(*flags: str):
+        sweep = f"hydra.sweep.dir={tmp_path}"
+        args = ["run", "--cfg", "all", *flags, "--package", "hydra.launcher", sweep]
+        result = proxexp_process(*args, "hydra/launcher=cluster")
+        assert result.returncode == 0, result.stderr
+        assert result.stdout.startswith("# @package hydra.launcher\n")
+        return OmegaConf.create(result.stdout)
+
+    unresolved = OmegaConf.to_container(launcher())
+    assert unresolved["submitit_folder"] == "${hydra.sweep.dir}/.submitit/%j"
+    resolved = launcher("--resolve")
+    assert resolved.submitit_folder == f"{tmp_path}/.submitit/%j"
+    assert "trials" not in resolved and "partition" in resolved
 
 
 def test_job_is_named_proxexp_not_after_the_module():
