@@ -13,6 +13,7 @@ import itertools
 import os
 import re
 import sys
+from collections.abc import Iterator
 from enum import Enum
 from importlib.metadata import version
 from pathlib import Path
@@ -28,6 +29,7 @@ from proxexp.config import register_configs
 from proxexp.viz.show import show_command
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
+# Composing a job's config takes ~0.1 s: a longer sweep starts after checking this many.
 PRECHECK_MAX_JOBS = 256
 
 register_configs()
@@ -156,7 +158,7 @@ def _format_hydra_error(err: Exception) -> str:
     return "\n".join(lines).strip()
 
 
-def _expand_sweeps(overrides: list[str]) -> list[list[str]]:
+def _expand_sweeps(overrides: list[str]) -> Iterator[list[str]]:
     """The override lists of every job a sweep would launch (basic sweeper semantics).
 
     As Hydra's basic sweeper does, a later override of a key replaces an earlier one in place,
@@ -172,8 +174,7 @@ def _expand_sweeps(overrides: list[str]) -> list[list[str]]:
             choices[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
         else:
             choices[key] = [f"{key}={override.get_value_element_as_str()}"]
-    jobs = itertools.product(*choices.values())
-    return [list(job) for job in itertools.islice(jobs, PRECHECK_MAX_JOBS)]
+    return (list(job) for job in itertools.product(*choices.values()))
 
 
 def _sweep_of(overrides: list[str], mode: RunMode | None) -> list[str] | None:
@@ -200,15 +201,15 @@ def _sweep_of(overrides: list[str], mode: RunMode | None) -> list[str] | None:
     return [f"{key}={value}" for key, value in params.items()] + overrides
 
 
-def jobs_of(overrides: list[str], mode: RunMode | None) -> list[list[str]]:
-    """The override list of every job the command line launches (at most PRECHECK_MAX_JOBS).
+def jobs_of(overrides: list[str], mode: RunMode | None) -> Iterator[list[str]]:
+    """The override list of every job the command line launches, in Hydra's order.
 
     ``mode`` is Hydra's: RUN is one job of the overrides as given (what ``--cfg`` prints),
     MULTIRUN a sweep, None whichever the config's ``hydra.mode`` says. Call it with Hydra
     initialised on :data:`CONF_DIR`.
     """
     sweep = _sweep_of(overrides, mode)
-    return [overrides] if sweep is None else _expand_sweeps(sweep)
+    return iter([overrides]) if sweep is None else _expand_sweeps(sweep)
 
 
 def precheck(overrides: list[str], mode: RunMode | None) -> None:
@@ -229,7 +230,14 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
             jobs = jobs_of(overrides, mode)
         except compose_errors as err:
             raise BadOverride(_format_hydra_error(err)) from None
-        for job in jobs:
+        for n, job in enumerate(jobs):
+            if n == PRECHECK_MAX_JOBS:
+                typer.echo(
+                    f"proxexp run: note: the sweep has more than {PRECHECK_MAX_JOBS} jobs; only "
+                    "the first were checked, a bad value in a later one fails when it starts",
+                    err=True,
+                )
+                break
             try:
                 cfg = compose(config_name="config", overrides=job)
             except compose_errors as err:

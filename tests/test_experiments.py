@@ -12,9 +12,11 @@ import pytest
 from hydra import compose, initialize_config_dir
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.types import RunMode
 from omegaconf import OmegaConf
 from typer.testing import CliRunner
 
+from proxexp import cli
 from proxexp.cli import CONF_DIR, app, jobs_of
 from proxexp.validation import validate
 
@@ -37,7 +39,7 @@ def test_experiments_folder_holds_the_shipped_sweeps():
 def test_every_job_of_the_experiment_composes_and_validates(name, hydra_on_conf):
     params = OmegaConf.load(EXPERIMENTS / f"{name}.yaml").hydra.sweeper.params
     expected_jobs = math.prod(len(str(values).split(",")) for values in params.values())
-    jobs = jobs_of([f"+experiment={name}"], mode=None)
+    jobs = list(jobs_of([f"+experiment={name}"], mode=None))
     assert len(jobs) == expected_jobs > 1
     for job in jobs:
         cfg = compose(config_name="config", overrides=job)
@@ -60,11 +62,11 @@ def test_jobs_are_those_hydras_basic_sweeper_launches(command_line, hydra_on_con
     hydra_input = [f"{key}={value}" for key, value in params.items()] + command_line
     parsed = OverridesParser.create().parse_overrides(hydra_input)
     (hydras_jobs,) = BasicSweeper.split_arguments(parsed, max_batch_size=None)
-    assert jobs_of(command_line, mode=None) == hydras_jobs
+    assert list(jobs_of(command_line, mode=None)) == hydras_jobs
 
 
 def test_command_line_value_replaces_the_experiment_files_sweep(hydra_on_conf):
-    jobs = jobs_of(["+experiment=table1", "modality=tactile"], mode=None)
+    jobs = list(jobs_of(["+experiment=table1", "modality=tactile"], mode=None))
     assert [job[:2] for job in jobs] == [
         ["modality=tactile", "first_trial=0"],
         ["modality=tactile", "first_trial=5"],
@@ -88,3 +90,13 @@ def test_bad_value_in_an_experiment_files_sweep_fails_before_any_job(tmp_path):
     assert "first_trial=-5" in result.output
     assert "first_trial: must be a whole number >= 0, got -5" in result.output
     assert not (tmp_path / "sweep").exists(), "no job may start"
+
+
+def test_a_sweep_longer_than_the_check_says_that_later_jobs_went_unchecked(monkeypatch, capsys):
+    monkeypatch.setattr(cli, "PRECHECK_MAX_JOBS", 2)
+    cli.precheck(["trials=1,2"], RunMode.MULTIRUN)
+    assert "note" not in capsys.readouterr().err
+    cli.precheck(["trials=1,2,0"], RunMode.MULTIRUN)  # the third, bad, job is not checked
+    assert "the sweep has more than 2 jobs; only the first were checked" in capsys.readouterr().err
+    with pytest.raises(cli.BadOverride, match="trials: must be a whole number >= 1, got 0"):
+        cli.precheck(["trials=0,1,2"], RunMode.MULTIRUN)
