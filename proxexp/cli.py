@@ -29,7 +29,7 @@ from proxexp.config import register_configs
 from proxexp.viz.show import show_command
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
-# Composing a job's config takes ~0.1 s: a longer sweep starts after checking this many.
+# Composing a job's config takes 0.2-0.4 s here: a longer sweep starts after checking this many.
 PRECHECK_MAX_JOBS = 256
 
 register_configs()
