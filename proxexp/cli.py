@@ -7,54 +7,132 @@ here, so a bad override fails with a message naming the key before any trial sta
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
+import os
+import re
 import sys
+from collections.abc import Iterator
+from enum import Enum
+from importlib.metadata import version
 from pathlib import Path
 
 import hydra
 import typer
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
+from typer.core import TyperCommand
 
 from proxexp.config import register_configs
 from proxexp.viz.show import show_command
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
+# Composing a job's config takes 0.2-0.4 s here: a longer sweep starts after checking this many.
 PRECHECK_MAX_JOBS = 256
 
 register_configs()
 
 
-def _config_groups() -> dict[str, list[str]]:
-    """The config groups under ``proxexp/conf`` and their options (schemas left out)."""
-    groups = {}
-    for folder in sorted(p for p in CONF_DIR.iterdir() if p.is_dir()):
-        options = sorted(f.stem for f in folder.glob("*.yaml"))
-        if options:
-            groups[folder.name] = options
+class ConfigPart(str, Enum):
+    """What ``--cfg`` prints (Hydra's choices)."""
+
+    job = "job"
+    hydra = "hydra"
+    all = "all"
+
+
+class InfoTopic(str, Enum):
+    """What ``--info`` prints (Hydra's choices; a bare ``--info`` means ``all``, as in Hydra)."""
+
+    all = "all"
+    config = "config"
+    defaults = "defaults"
+    defaults_tree = "defaults-tree"
+    plugins = "plugins"
+    searchpath = "searchpath"
+
+
+INFO_FLAGS = ("--info", "-i")
+
+
+def _group_options() -> dict[str, tuple[list[str], str | None]]:
+    """Every config group a user picks from: the options Hydra would accept and the default.
+
+    Asked of Hydra's own config loader, so plugin launchers and ours (``cluster``) both appear
+    and the list cannot drift from what composes; the schemas behind the groups are left out.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    folders = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "hydra")
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        loader = GlobalHydra.instance().config_loader()
+        defaults = compose(config_name="config", return_hydra_config=True).hydra.runtime.choices
+        groups = {}
+        for group in [*folders, "hydra/launcher"]:
+            options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
+            if options:
+                groups[group] = (options, defaults.get(group))
     return groups
 
 
 def _groups_epilog() -> str:
     lines = ["Config groups (pick one with GROUP=OPTION; keys with GROUP.KEY=VALUE):"]
-    for group, options in _config_groups().items():
+    for group, (options, default) in _group_options().items():
         prefix = "+" if group == "experiment" else ""
-        lines.append(f"  {prefix}{group}: {', '.join(options)}")
-    lines.append(
-        "  hydra/launcher: basic, joblib (sweeps' default), submitit_slurm, submitit_local"
-    )
+        # A run uses no launcher: the default one is the sweeps'.
+        default_is = "sweeps' default" if group == "hydra/launcher" else "default"
+        tail = f" ({default_is}: {default})" if default else ""
+        lines.append(f"  {prefix}{group}: {', '.join(options)}{tail}")
     lines.append("Top-level keys: trials=N (>= 1), seed=S (>= 0), first_trial=K (>= 0).")
     lines.append("Examples: proxexp run modality=tactile trials=10;")
     lines.append("proxexp run -m modality=proximity,tactile,fiducial;  proxexp run --cfg job")
     return "\n\n".join(lines)
 
 
-app = typer.Typer(
-    add_completion=False,
-    no_args_is_help=True,
-    rich_markup_mode=None,
-    help="Proximity-sensing in-hand manipulation experiments (PyBullet sim or the real hand).",
-)
+class RunCommand(TyperCommand):
+    """``proxexp run``: Hydra's command-line conventions on top of typer's parsing."""
+
+    def parse_args(self, ctx, args: list[str]) -> list[str]:
+        # Hydra's --info takes an optional topic (argparse nargs="?"); typer's options cannot,
+        # so a bare --info is spelled out as --info=all before typer parses.
+        topics = {topic.value for topic in InfoTopic}
+        spelled = [
+            "--info=all"
+            if arg in INFO_FLAGS and (i + 1 == len(args) or args[i + 1] not in topics)
+            else arg
+            for i, arg in enumerate(args)
+        ]
+        return super().parse_args(ctx, spelled)
+
+    def format_epilog(self, ctx, formatter) -> None:
+        # Built when help is asked for, not at import: it needs Hydra's config loader.
+        self.epilog = _groups_epilog()
+        super().format_epilog(ctx, formatter)
+
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"proxexp {version('proxexp')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def proxexp_options(
+    show_version: bool = typer.Option(
+        False,
+        "--version",
+        callback=_print_version,
+        is_eager=True,
+        help="Print proxexp's version and exit.",
+    ),
+) -> None:
+    """Proximity-sensing in-hand manipulation experiments (PyBullet sim or the real hand)."""
 
 
 class BadOverride(Exception):
@@ -80,38 +158,89 @@ def _format_hydra_error(err: Exception) -> str:
     return "\n".join(lines).strip()
 
 
-def _expand_sweeps(overrides: list[str]) -> list[list[str]]:
-    """The override lists of every job a sweep would launch (basic sweeper semantics)."""
+def _expand_sweeps(overrides: list[str]) -> Iterator[list[str]]:
+    """The override lists of every job a sweep would launch (basic sweeper semantics).
+
+    As Hydra's basic sweeper does, a later override of a key replaces an earlier one in place,
+    so the command line wins over an experiment file's ``hydra.sweeper.params`` (which come
+    first) and the jobs keep the sweeper's order.
+    """
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    parsed = OverridesParser.create().parse_overrides(overrides)
-    choices = []
-    for override in parsed:
+    choices: dict[str, list[str]] = {}
+    for override in OverridesParser.create().parse_overrides(overrides):
+        key = override.get_key_element()
         if override.is_sweep_override():
-            key = override.get_key_element()
-            choices.append([f"{key}={value}" for value in override.sweep_string_iterator()])
+            choices[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
         else:
-            choices.append([override.input_line])
-    return [list(job) for job in itertools.islice(itertools.product(*choices), PRECHECK_MAX_JOBS)]
+            choices[key] = [f"{key}={override.get_value_element_as_str()}"]
+    return (list(job) for job in itertools.product(*choices.values()))
 
 
-def precheck(overrides: list[str], multirun: bool) -> None:
-    """Compose and validate every job's config; raise :class:`BadOverride` naming the problem."""
+def _sweep_of(overrides: list[str], mode: RunMode | None) -> list[str] | None:
+    """The sweep's overrides (experiment file's params, then the command line), or None.
+
+    None means one run: ``mode`` is RUN, or it is None (as the config says) and no experiment
+    file sets ``hydra.mode: MULTIRUN``. The mode and the params are read from the config the
+    command line composes without its sweeps, as Hydra reads the mode before it launches.
+    """
+    from hydra import compose
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    if mode == RunMode.RUN:
+        return None
+    fixed = [
+        o.input_line
+        for o in OverridesParser.create().parse_overrides(overrides)
+        if not o.is_sweep_override()
+    ]
+    hydra_cfg = compose(config_name="config", overrides=fixed, return_hydra_config=True).hydra
+    if mode is None and hydra_cfg.mode != RunMode.MULTIRUN:
+        return None
+    params = hydra_cfg.sweeper.get("params") or {}
+    return [f"{key}={value}" for key, value in params.items()] + overrides
+
+
+def jobs_of(overrides: list[str], mode: RunMode | None) -> Iterator[list[str]]:
+    """The override list of every job the command line launches, in Hydra's order.
+
+    ``mode`` is Hydra's: RUN is one job of the overrides as given (what ``--cfg`` prints),
+    MULTIRUN a sweep, None whichever the config's ``hydra.mode`` says. Call it with Hydra
+    initialised on :data:`CONF_DIR`.
+    """
+    sweep = _sweep_of(overrides, mode)
+    return iter([overrides]) if sweep is None else _expand_sweeps(sweep)
+
+
+def precheck(overrides: list[str], mode: RunMode | None) -> None:
+    """Compose and validate every job's config; raise :class:`BadOverride` naming the problem.
+
+    The jobs are :func:`jobs_of`'s: a sweep's are those of the command line's sweeps and of
+    an experiment file's ``hydra.sweeper.params`` together, the command line's values winning.
+    """
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
     from proxexp.validation import ConfigError, validate
 
-    try:
-        jobs = _expand_sweeps(overrides) if multirun else [overrides]
-    except HydraException as err:
-        raise BadOverride(_format_hydra_error(err)) from None
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="proxexp"):
-        for job in jobs:
+    compose_errors = (HydraException, OmegaConfBaseException, ValueError)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        try:
+            jobs = jobs_of(overrides, mode)
+        except compose_errors as err:
+            raise BadOverride(_format_hydra_error(err)) from None
+        for n, job in enumerate(jobs):
+            if n == PRECHECK_MAX_JOBS:
+                typer.echo(
+                    f"proxexp run: note: the sweep has more than {PRECHECK_MAX_JOBS} jobs; only "
+                    "the first were checked, a bad value in a later one fails when it starts",
+                    err=True,
+                )
+                break
             try:
                 cfg = compose(config_name="config", overrides=job)
-            except (HydraException, OmegaConfBaseException, ValueError) as err:
+            except compose_errors as err:
                 raise BadOverride(_format_hydra_error(err)) from None
             try:
                 validate(cfg)
@@ -137,33 +266,157 @@ def hydra_job(cfg: DictConfig) -> None:
         sys.exit(2)
 
 
-@app.command(
-    context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
-    epilog=_groups_epilog(),
-)
+def _completion_line_for_hydra() -> bool:
+    """Make a shell's ``proxexp run ...`` line one Hydra completes; False if it is not run's.
+
+    Hydra's completion reads the line from ``COMP_LINE`` and drops only the app's name, but
+    a proxexp line also names its command. Completing the command word itself, the commands
+    are offered instead.
+    """
+    line = os.environ.get("COMP_LINE")
+    if line is None:  # not asked by a shell: install=/uninstall= need no line
+        return True
+    words = line.split()
+    if len(words) >= 2 and words[1] == "run" and (len(words) > 2 or line.endswith(" ")):
+        os.environ["COMP_LINE"] = re.sub(r"^(\s*\S+\s+)run\b\s*", r"\1", line, count=1)
+        return True
+    if len(words) == 1 or (len(words) == 2 and not line.endswith(" ")):
+        typer.echo(" ".join(sorted(typer.main.get_command(app).commands)))
+    return False
+
+
+def _check_hydra_part_resolves(overrides: list[str]) -> None:
+    """Refuse ``--cfg hydra --resolve`` where Hydra would fail with a traceback.
+
+    Hydra resolves its part of the config alone, but our folder names (``hydra.run.dir``)
+    interpolate the job's keys, which that part does not hold.
+    """
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        hydra_part = compose("config", overrides, return_hydra_config=True).hydra
+    alone = OmegaConf.create({"hydra": OmegaConf.to_container(hydra_part, resolve=False)})
+    try:
+        OmegaConf.resolve(alone)
+    except OmegaConfBaseException as err:
+        _fail(
+            f"--cfg hydra --resolve: {err}: Hydra's part of the config names the job's keys "
+            "and cannot be resolved alone; use --cfg all --resolve"
+        )
+
+
+def _check_completion_request(args: list[str]) -> None:
+    """Refuse anything but one ``install|uninstall|query=SHELL``, before Hydra's traceback."""
+    from hydra.core.plugins import Plugins
+    from hydra.plugins.completion_plugin import CompletionPlugin
+
+    shells = sorted(plugin.provides() for plugin in Plugins.instance().discover(CompletionPlugin))
+    command, _, shell = args[0].partition("=") if len(args) == 1 else ("", "", "")
+    if command not in ("install", "uninstall", "query") or shell not in shells:
+        _fail(
+            "--shell-completion takes one of install=SHELL, uninstall=SHELL, query=SHELL with "
+            f"SHELL one of {', '.join(shells)}; got {' '.join(args) or 'nothing'}"
+        )
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"proxexp run: error: {message}", err=True)
+    raise typer.Exit(code=2)
+
+
+@app.command(cls=RunCommand)
 def run(
-    ctx: typer.Context,
+    overrides: list[str] | None = typer.Argument(
+        None,
+        metavar="OVERRIDES",
+        help="Hydra overrides: KEY=VALUE, GROUP=OPTION, +experiment=NAME, ...",
+    ),
     multirun: bool = typer.Option(
         False, "-m", "--multirun", help="Sweep: one job per combination of comma-separated values."
     ),
-    cfg: str | None = typer.Option(
+    cfg: ConfigPart | None = typer.Option(
         None, "--cfg", "-c", help="Print the composed config (job, hydra or all) and exit."
     ),
+    resolve: bool = typer.Option(
+        False, "--resolve", help="With --cfg: resolve interpolations before printing."
+    ),
+    package: str | None = typer.Option(
+        None, "--package", "-p", help="With --cfg: print only this package, e.g. task."
+    ),
+    info: InfoTopic | None = typer.Option(
+        None,
+        *INFO_FLAGS,
+        help="Print Hydra's information (all when bare: config, defaults, defaults-tree, "
+        "plugins, searchpath) and exit.",
+    ),
+    hydra_help: bool = typer.Option(False, "--hydra-help", help="Print Hydra's help and exit."),
+    shell_completion: bool = typer.Option(
+        False,
+        "--shell-completion",
+        "-sc",
+        help="Shell completion: install=bash (or zsh, fish), uninstall=SHELL; e.g. "
+        'eval "$(proxexp run -sc install=bash)".',
+    ),
 ) -> None:
-    """Run trials: proxexp run [OVERRIDES...], e.g. modality=tactile trials=10 seed=3."""
-    overrides = list(ctx.args)
-    if cfg is None:
+    """Run trials of one configuration, or a sweep of several (-m).
+
+    For example: proxexp run modality=tactile trials=10 seed=3
+    """
+    overrides = list(overrides or [])
+    commands = [
+        name
+        for name, given in [
+            ("--multirun", multirun),
+            ("--cfg", cfg is not None),
+            ("--info", info is not None),
+            ("--shell-completion", shell_completion),
+        ]
+        if given
+    ]
+    if len(commands) > 1:
+        _fail(f"{' and '.join(commands)} cannot be combined: give one of them")
+    if resolve and cfg is None:
+        _fail("--resolve only goes with --cfg")
+    if package is not None and cfg is None:
+        _fail("--package only goes with --cfg")
+    # Hydra's help and completion do not compose the overrides (completion's are commands such
+    # as install=bash); everything else is checked first, so a bad override reads the same
+    # whether it would run trials or print a config.
+    if not (hydra_help or shell_completion):
+        printing = cfg is not None or info is not None
+        mode = RunMode.RUN if printing else RunMode.MULTIRUN if multirun else None
         try:
-            precheck(overrides, multirun)
+            precheck(overrides, mode)
         except BadOverride as err:
-            typer.echo(f"proxexp run: error: {err}", err=True)
-            raise typer.Exit(code=2) from None
+            _fail(str(err))
+    if cfg == ConfigPart.hydra and resolve:
+        _check_hydra_part_resolves(overrides)
     argv = [sys.argv[0]]
-    if cfg is not None:  # Hydra takes one command: printing the config wins over a sweep
-        argv += ["--cfg", cfg]
+    if hydra_help:
+        argv.append("--hydra-help")
+    elif shell_completion:
+        _check_completion_request(overrides)
+        if not _completion_line_for_hydra():
+            return
+        argv.append("--shell-completion")
+    elif cfg is not None:
+        argv += ["--cfg", cfg.value]
+        argv += ["--resolve"] if resolve else []
+        argv += ["--package", package] if package is not None else []
+    elif info is not None:
+        argv += ["--info", info.value]
     elif multirun:
         argv.append("--multirun")
     sys.argv = argv + overrides
+    if shell_completion and "COMP_LINE" in os.environ:
+        # Hydra offers every option of a group, the schemas behind them too: not for users.
+        with contextlib.redirect_stdout(io.StringIO()) as offered:
+            hydra_job()
+        words = offered.getvalue().split()
+        typer.echo(" ".join(w for w in words if not w.rstrip("=.").endswith("_schema")))
+        return
     hydra_job()
 
 
@@ -192,6 +445,10 @@ app.command("show")(show_command)
 
 def main() -> None:
     """Console-script entry point."""
+    # Hydra's bash completion asks `proxexp -sc query=bash`, naming the app but no command,
+    # as --hydra-help's `eval "$(proxexp -sc install=bash)"` does: both mean run's.
+    if sys.argv[1:2] in (["-sc"], ["--shell-completion"]):
+        sys.argv.insert(1, "run")
     app()
 
 
