@@ -147,6 +147,93 @@ class SimBackendConfig(BackendConfig):
     contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
 
 
+class Placement(str, Enum):
+    """How the object gets to its start before a trial on the real hand."""
+
+    prompt = "prompt"  # the operator places it and presses Enter
+    tracker = "tracker"  # wait until the tracker sees it at the start (unattended)
+
+
+class TrialAbort(str, Enum):
+    """What a run does after a trial aborted on a bus fault."""
+
+    next = "next"  # record it as aborted and go on with the next trial
+    stop = "stop"  # record it and end the run
+
+
+@dataclass
+class BusIdsConfig:
+    """Dynamixel IDs of the devices on the hand's bus (docs/hardware.md)."""
+
+    motors: list[int] = field(default_factory=lambda: [1, 2])  # left finger's motor first
+    fingertips: list[int] = field(default_factory=lambda: [11, 12])  # left fingertip first
+    encoders: int = 21
+    brakes: int = 31
+
+
+@dataclass
+class BusCalibrationConfig:
+    """Raw counts at the hand's zero, and the sign of each count (README: calibration).
+
+    A joint angle is ``direction * (raw - zero) * 2 pi / 4096``; a motor angle likewise from
+    Present Position. Motor zero is the tendon's slack end, joint zero the extended finger.
+    """
+
+    motor_zero_ticks: list[int] = field(default_factory=lambda: [64, 64])
+    motor_directions: list[int] = field(default_factory=lambda: [1, 1])
+    encoder_zero_ticks: list[int] = field(default_factory=lambda: [0] * 6)
+    encoder_directions: list[int] = field(default_factory=lambda: [1] * 6)
+
+
+@dataclass
+class TrackerConfig:
+    """The external tracker's pose stream (JSON lines over UDP on loopback)."""
+
+    udp_port: int = 9870
+    # The stream is 30 Hz; this long without a datagram ends the trial as a fault.
+    timeout_s: float = 0.5
+    sigma_mm: float = 0.5  # its measurement noise, for the fiducial modality's Kalman filter
+
+
+@dataclass
+class RealBackendConfig(BackendConfig):
+    """The physical hand over a Dynamixel Protocol 2.0 bus (SPEC §2, docs/hardware.md)."""
+
+    name: str = "real"
+    port: str = "/dev/ttyUSB0"
+    # 1 Mbps: one 30 Hz tick's packets take ~3 ms of the 33 ms period (bench/bus.py);
+    # the XM430's factory 57600 would need 32 ms and is refused at start-up.
+    baud_rate: int = 1_000_000
+    # Every device waits this long before it answers (Return Delay Time, 2 us steps).
+    return_delay_us: int = 20
+    # The USB adapter holds received bytes up to its latency timer: FTDI's default 16 ms
+    # would cost 64 ms per tick; set it to 1 (README: wiring). Counted once per reply.
+    usb_latency_ms: float = 1.0
+    # The bus may take at most this share of a sensor period; the rest is the host's.
+    bus_budget_fraction: float = 0.5
+    ids: BusIdsConfig = field(default_factory=BusIdsConfig)
+    calibration: BusCalibrationConfig = field(default_factory=BusCalibrationConfig)
+    # The ToF modules' beam, for the filter's expected readings (only the cone keys are
+    # used on the real hand; the noise is the hardware's own).
+    tof: ToFNoiseConfig = field(default_factory=ToFNoiseConfig)
+    fiducial: TrackerConfig = field(default_factory=TrackerConfig)
+    placement: Placement = Placement.tracker
+    placement_tol_mm: float = 3.0  # the object counts as placed within this of the start...
+    placement_hold_s: float = 0.5  # ...for this long
+    placement_timeout_s: float = 120.0
+    # Attempts of one transaction (a write or a read of a group) before the trial aborts.
+    attempts: int = 3
+    # A board whose sequence counter has not moved for this many ticks has stopped sampling.
+    stale_ticks: int = 10
+    # A joint measured this far past its limit refuses commands that would flex it further.
+    joint_limit_margin_deg: float = 5.0
+    # A ToF reading within the PDMS thickness plus this counts as a fingertip contact.
+    contact_tolerance_mm: float = 2.0
+    # Brakes on every exit: released is the de-energised state of an electrostatic brake,
+    # and lets the springs open the hand.
+    safe_brakes_engaged: bool = False
+
+
 @dataclass
 class TaskConfig:
     """The object, its start and goal, and what makes a trial succeed (SPEC §5)."""
@@ -322,6 +409,8 @@ class ProxexpConfig:
     # (first_trial=0 and 5 with trials=5) that run on different cores with the same seeds.
     first_trial: int = 0
     seed: int = 0
+    # After a trial aborted on a bus fault (real hand): go on with the next, or stop.
+    trial_abort: TrialAbort = TrialAbort.next
 
 
 SCHEMAS = {
@@ -340,5 +429,6 @@ def register_configs() -> None:
     for group, schema in SCHEMAS.items():
         cs.store(group=group, name=f"{group}_schema", node=schema)
     cs.store(group="backend", name="sim_schema", node=SimBackendConfig)
+    cs.store(group="backend", name="real_schema", node=RealBackendConfig)
     cs.store(group="controller", name="mppi_schema", node=MPPIConfig)
     cs.store(group="controller", name="scripted_schema", node=ScriptedConfig)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from omegaconf import DictConfig
 
-from proxexp.config import HandConfig, TaskConfig
+from proxexp.config import HandConfig, RealBackendConfig, TaskConfig
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
 
@@ -124,3 +124,103 @@ def validate(cfg: DictConfig) -> None:
             _require(backend.tof[key] >= 0, f"backend.tof.{key}", "must be >= 0")
         for key in ("outlier_prob", "dropout_prob"):
             _require(0 <= backend.tof[key] <= 1, f"backend.tof.{key}", "must be in [0, 1]")
+    elif backend.name == "real":
+        _validate_real_backend(to_dataclass(backend, RealBackendConfig), hand)
+
+
+# The rates pyserial and the SDK's PortHandler accept.
+SDK_BAUD_RATES = (
+    9600,
+    19200,
+    38400,
+    57600,
+    115200,
+    230400,
+    460800,
+    500000,
+    576000,
+    921600,
+    1000000,
+    1152000,
+    2000000,
+    2500000,
+    3000000,
+    3500000,
+    4000000,
+)
+
+
+def _validate_real_backend(real: RealBackendConfig, hand: HandDescription) -> None:
+    """The bus settings of ``backend=real``, and whether one tick fits its budget."""
+    from proxexp.bus.budget import tick_budget
+    from proxexp.bus.tables import TICKS_PER_REV
+
+    _require(bool(real.port), "backend.port", "must name the serial port, e.g. /dev/ttyUSB0")
+    _require(
+        real.baud_rate in SDK_BAUD_RATES,
+        "backend.baud_rate",
+        f"must be one of {', '.join(map(str, SDK_BAUD_RATES))}; got {real.baud_rate}",
+    )
+    _require(
+        0 <= real.return_delay_us <= 508 and real.return_delay_us % 2 == 0,
+        "backend.return_delay_us",
+        f"must be an even number of us in [0, 508] (2 us steps), got {real.return_delay_us}",
+    )
+    ids = real.ids
+    _require(len(ids.motors) == 2, "backend.ids.motors", "must be two IDs, left finger first")
+    _require(
+        len(ids.fingertips) == 2, "backend.ids.fingertips", "must be two IDs, left fingertip first"
+    )
+    every = [*ids.motors, *ids.fingertips, ids.encoders, ids.brakes]
+    _require(
+        len(set(every)) == len(every) and all(0 <= i <= 252 for i in every),
+        "backend.ids",
+        f"must be distinct IDs in [0, 252], got {every}",
+    )
+    cal = real.calibration
+    for key, values, n in (
+        ("motor_zero_ticks", cal.motor_zero_ticks, 2),
+        ("motor_directions", cal.motor_directions, 2),
+        ("encoder_zero_ticks", cal.encoder_zero_ticks, 6),
+        ("encoder_directions", cal.encoder_directions, 6),
+    ):
+        _require(len(values) == n, f"backend.calibration.{key}", f"must have {n} values")
+    for key in ("motor_directions", "encoder_directions"):
+        _require(
+            all(d in (-1, 1) for d in getattr(cal, key)),
+            f"backend.calibration.{key}",
+            "must be 1 or -1 each",
+        )
+    # Position control (Operating Mode 3) spans one turn: the motor's range must fit in it.
+    per_rad = TICKS_PER_REV / (2 * np.pi)
+    lo, hi = hand.config.motor_min_rad, hand.config.motor_max_rad
+    for m, (zero, sign) in enumerate(zip(cal.motor_zero_ticks, cal.motor_directions, strict=True)):
+        ends = [zero + sign * lo * per_rad, zero + sign * hi * per_rad]
+        _require(
+            0 <= min(ends) and max(ends) <= TICKS_PER_REV - 1,
+            "backend.calibration.motor_zero_ticks",
+            f"motor {m}: its range [{lo}, {hi}] rad spans ticks {min(ends):.0f}..{max(ends):.0f}, "
+            f"outside one turn (0..{TICKS_PER_REV - 1}) of position control",
+        )
+    _require(real.attempts >= 1, "backend.attempts", f"must be >= 1, got {real.attempts}")
+    _require(real.stale_ticks >= 1, "backend.stale_ticks", "must be >= 1")
+    _require(real.fiducial.timeout_s > 0, "backend.fiducial.timeout_s", "must be > 0")
+    _require(
+        1 <= real.fiducial.udp_port <= 65535, "backend.fiducial.udp_port", "must be in 1..65535"
+    )
+    _require(real.placement_tol_mm > 0, "backend.placement_tol_mm", "must be > 0")
+    _require(real.placement_hold_s >= 0, "backend.placement_hold_s", "must be >= 0")
+    _require(real.placement_timeout_s > 0, "backend.placement_timeout_s", "must be > 0")
+    _require(0 < real.bus_budget_fraction <= 1, "backend.bus_budget_fraction", "must be in (0, 1]")
+    budget = tick_budget(real)
+    period = 1.0 / hand.config.tof_rate_hz
+    allowed = real.bus_budget_fraction * period
+    _require(
+        budget.total_s <= allowed,
+        "backend.baud_rate",
+        f"one tick needs {budget.total_s * 1e3:.1f} ms of bus time at {real.baud_rate} baud "
+        f"({budget.bytes} bytes, {budget.replies} return delays of {real.return_delay_us} us, "
+        f"{real.usb_latency_ms} ms USB latency per reply), more than "
+        f"{real.bus_budget_fraction:.0%} of the {period * 1e3:.1f} ms sensor period: "
+        "raise the baud rate (docs/hardware.md, bus budget)",
+    )

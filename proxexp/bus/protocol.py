@@ -26,6 +26,7 @@ PREAMBLE_BYTES = 7
 CRC_BYTES = 2
 # Longest packet the parser accepts; the SDK's own buffers are 1 KiB.
 MAX_PACKET_BYTES = 1024
+BITS_PER_BYTE = 10  # on the wire: 8 data bits, a start and a stop bit
 
 
 class Instruction(IntEnum):

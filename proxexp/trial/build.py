@@ -21,6 +21,7 @@ from proxexp.config import (
     HandConfig,
     ModalityConfig,
     MPPIConfig,
+    RealBackendConfig,
     ScriptedConfig,
     SimBackendConfig,
     TaskConfig,
@@ -265,7 +266,18 @@ class ScriptedControl:
         return self._script.command(state.t)
 
 
-WORLDS: dict[str, Callable[[Components, np.random.Generator], World]] = {"sim": _sim_world}
+def _real_world(parts: Components, rng: np.random.Generator) -> World:
+    # The real hand draws nothing: its noise is the hardware's own.
+    from proxexp.world.real import RealWorld
+
+    backend = to_dataclass(parts.cfg.backend, RealBackendConfig)
+    return RealWorld(parts.hand, parts.task, backend)
+
+
+WORLDS: dict[str, Callable[[Components, np.random.Generator], World]] = {
+    "sim": _sim_world,
+    "real": _real_world,
+}
 ESTIMATORS: dict[Estimator, Callable[[Components, np.random.Generator], TrialEstimator]] = {
     Estimator.fiducial: FiducialTracking,
     Estimator.particle_filter: FilterTracking,

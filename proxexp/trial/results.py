@@ -56,11 +56,13 @@ class TrialRecord:
         summary: the trial's row of ``trials.csv`` (keys :data:`TRIAL_COLUMNS`).
         steps: the per-step log, one row per 30 Hz tick.
         particles: ``t_s``, ``particles_mm``, ``weights`` snapshots, or None.
+        fault: why an ``aborted`` trial ended (device and fault), written to ``fault.txt``.
     """
 
     summary: dict[str, Any]
     steps: pd.DataFrame
     particles: dict[str, np.ndarray] | None = None
+    fault: str | None = None
 
 
 class RunFolder:
@@ -123,6 +125,8 @@ class RunFolder:
         record.steps.to_csv(tmp / "steps.csv", index=False, float_format="%.6g")
         if record.particles is not None:
             np.savez_compressed(tmp / "particles.npz", **record.particles)
+        if record.fault is not None:
+            (tmp / "fault.txt").write_text(record.fault + "\n")
         summary = {key: _plain(record.summary.get(key)) for key in TRIAL_COLUMNS}
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         if final.exists():

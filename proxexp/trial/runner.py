@@ -10,6 +10,7 @@ from omegaconf import DictConfig
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from proxexp.config import TrialAbort
 from proxexp.trial.build import Components
 from proxexp.trial.results import RunFolder
 from proxexp.trial.trial import run_trial
@@ -64,6 +65,11 @@ def run_experiment(
             folder.write_trial(trial, record)
             progress.console.print(_trial_line(record.summary))
             progress.advance(bar)
+            if record.fault is not None:
+                progress.console.print(f"[red]trial {trial} aborted:[/] {record.fault}")
+                if cfg.trial_abort == TrialAbort.stop:
+                    progress.console.print("trial_abort=stop: the run ends here")
+                    break
     table = folder.write_index()
     table = table[table["trial"].isin(wanted)]
     console.print(summary_text(table))

@@ -17,7 +17,7 @@ import numpy as np
 from proxexp.trial.build import Components
 from proxexp.trial.log import StepLog, brake_config_of
 from proxexp.trial.results import TrialRecord
-from proxexp.world import Action, Observation
+from proxexp.world import Action, Observation, WorldFault
 
 M_TO_MM = 1e3
 PARTICLE_SNAPSHOT_PERIOD_S = 0.5
@@ -68,6 +68,11 @@ def run_trial(
     world = components.make_world(world_rng)
     log = StepLog()
     particles: dict[str, list[np.ndarray]] = {"t_s": [], "particles_mm": [], "weights": []}
+    # A backend fault ends the trial as aborted; what was recorded before it is kept.
+    fault: WorldFault | None = None
+    obs: Observation | None = None
+    t_contact = math.nan
+    success_t: float | None = None
     try:
         obs = world.reset()
         approach = components.make_approach()
@@ -134,9 +139,13 @@ def run_trial(
                 break
             if obs.t - t_contact >= task.timeout_s:
                 break
+    except WorldFault as err:
+        fault = err
     finally:
         world.close()
     steps = log.frame()
+    if fault is not None:
+        return _aborted_record(components, trial, seed, steps, obs, t_contact, fault, wall_start)
     control = steps[steps["phase"] == "control"]
     goal_dist = float(np.linalg.norm(obs.true_xy - components.goal_xy)) * M_TO_MM
     summary = {
@@ -162,6 +171,39 @@ def run_trial(
         {key: np.stack(values) for key, values in particles.items()} if particles["t_s"] else None
     )
     return TrialRecord(summary=summary, steps=steps, particles=snapshots)
+
+
+def _aborted_record(
+    components: Components,
+    trial: int,
+    seed: int,
+    steps,
+    obs: Observation | None,
+    t_contact: float,
+    fault: WorldFault,
+    wall_start: float,
+) -> TrialRecord:
+    """The record of a trial a backend fault ended: its steps so far, no outcome."""
+    cfg = components.cfg
+    final = obs.true_xy if obs is not None else np.full(2, np.nan)
+    summary = {
+        "trial": trial,
+        "seed": seed,
+        "modality": cfg.modality.name,
+        "backend": cfg.backend.name,
+        "controller": cfg.controller.name,
+        "success": 0,
+        "goal_dist_mm": math.nan,
+        "exec_time_s": math.nan,
+        "avg_pose_err_mm": math.nan,
+        "avg_pose_err_fid_mm": math.nan,
+        "final_x_mm": final[0] * M_TO_MM,
+        "final_y_mm": final[1] * M_TO_MM,
+        "control_time_s": (obs.t - t_contact) if obs is not None else math.nan,
+        "wall_time_s": time.perf_counter() - wall_start,
+        "status": "aborted",
+    }
+    return TrialRecord(summary=summary, steps=steps, fault=str(fault))
 
 
 def _mean_or_nan(values) -> float:

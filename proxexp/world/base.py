@@ -58,8 +58,28 @@ class Observation:
     contacts: np.ndarray
 
 
+class WorldFault(RuntimeError):
+    """A backend fault that ends the trial (a device past its retries, a silent tracker).
+
+    The trial is recorded as ``status=aborted`` with this message; the world has already made
+    the hand safe (or does so in :meth:`World.close`, which the trial always calls).
+
+    Attributes:
+        device: the device at fault, as the user knows it ("fingertip board (ID 11)").
+        fault: what went wrong ("no reply after 3 attempts").
+    """
+
+    def __init__(self, device: str, fault: str) -> None:
+        super().__init__(f"{device}: {fault}")
+        self.device = device
+        self.fault = fault
+
+
 class World(Protocol):
-    """A backend the trial runner can drive. Implementations: ``proxexp.world.sim.SimWorld``."""
+    """A backend the trial runner can drive.
+
+    Implementations: ``proxexp.world.sim.SimWorld``, ``proxexp.world.real.RealWorld``.
+    """
 
     hand: HandDescription
 
