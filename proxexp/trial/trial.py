@@ -74,6 +74,10 @@ def run_trial(
     t_contact = math.nan
     success_t: float | None = None
     try:
+        # Built before the approach, not at contact: on the real hand time runs on while they
+        # are built (the first trial's imports took 2.4 s), and nothing in them draws yet.
+        estimator = components.make_estimator(estimator_rng)
+        controller = components.make_controller(controller_rng)
         obs = world.reset()
         approach = components.make_approach()
         action = Action(np.zeros(2), np.ones(6, dtype=bool))
@@ -87,9 +91,7 @@ def run_trial(
             if obs.contacts.all() or approach.done(obs) or obs.t >= task.approach_timeout_s:
                 break
         t_contact = obs.t
-        estimator = components.make_estimator(estimator_rng)
         estimator.initialize(obs)
-        controller = components.make_controller(controller_rng)
         controller.reset(action)
         ticks_per_control = max(1, round(1.0 / (world.sensor_period * controller.rate_hz)))
         tick = 0
