@@ -22,6 +22,7 @@ import json
 import os
 import select
 import socket
+import sys
 import threading
 import time
 import tty
@@ -215,7 +216,11 @@ class EmulatedBus:
         self._reader = PacketReader()
         self._udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._threads: list[threading.Thread] = []
+        self._regs = threading.Lock()  # the devices' memory
+        self._plant = threading.Lock()  # the PyBullet world
+        self._outbox: list[tuple[float, bytes]] = []  # replies and their delays [s]
+        self._reset_pending = False
         self._ticks = 0
         self._torque_seen = False
         self._reset_plant()
@@ -223,16 +228,24 @@ class EmulatedBus:
     # -- lifecycle ---------------------------------------------------------------------
 
     def start(self) -> EmulatedBus:
-        """Serve in a background thread until :meth:`stop`."""
-        self._thread = threading.Thread(target=self.serve, name="emulated-bus", daemon=True)
-        self._thread.start()
+        """Serve in background threads until :meth:`stop`."""
+        # Replies must not wait behind a physics step: the SDK gives up after ~34 ms. The
+        # plant has its own thread, and a short switch interval lets the bus thread in
+        # between PyBullet's calls.
+        sys.setswitchinterval(0.0005)
+        self._threads = [
+            threading.Thread(target=self.serve, name="emulated-bus", daemon=True),
+            threading.Thread(target=self.run_plant, name="emulated-plant", daemon=True),
+        ]
+        for thread in self._threads:
+            thread.start()
         return self
 
     def stop(self) -> None:
         """Stop serving and release the pty, the socket and the plant."""
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
+        for thread in self._threads:
+            thread.join(timeout=5.0)
         for fd in (self._master, self._slave):
             try:
                 os.close(fd)
@@ -244,29 +257,39 @@ class EmulatedBus:
             self._journal.close()
 
     def serve(self) -> None:
-        """Answer packets and step the plant every sensor period until stopped."""
+        """Answer packets until stopped."""
+        while not self._stop.is_set():
+            try:
+                ready, _, _ = select.select([self._master], [], [], 0.05)
+            except (OSError, ValueError):
+                return
+            if not ready:
+                continue
+            try:
+                data = os.read(self._master, 4096)
+            except OSError:
+                time.sleep(0.001)  # no client has the pty open yet
+                continue
+            for packet in self._reader.feed(data):
+                if isinstance(packet, Packet):
+                    with self._regs:
+                        self._handle(packet)
+                    self._send_outbox()
+            if self._reset_pending:
+                self._reset_pending = False
+                self._reset_plant()
+
+    def run_plant(self) -> None:
+        """Step the plant every sensor period of the wall clock until stopped."""
         period = self.world.sensor_period
         next_tick = time.perf_counter() + period
         while not self._stop.is_set():
-            wait = max(0.0, next_tick - time.perf_counter())
-            try:
-                ready, _, _ = select.select([self._master], [], [], min(wait, 0.05))
-            except (OSError, ValueError):
-                return
-            if ready:
-                try:
-                    data = os.read(self._master, 4096)
-                except OSError:
-                    data = b""  # no client has the pty open yet
-                    time.sleep(0.001)
-                for packet in self._reader.feed(data):
-                    if isinstance(packet, Packet):
-                        self._handle(packet)
-            now = time.perf_counter()
-            if now >= next_tick:
-                self._tick()
-                # A slow plant step falls behind instead of bursting to catch up.
-                next_tick = max(next_tick + period, now)
+            wait = next_tick - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            self._tick()
+            # A slow plant step falls behind instead of bursting to catch up.
+            next_tick = max(next_tick + period, time.perf_counter())
 
     # -- the plant ---------------------------------------------------------------------
 
@@ -278,8 +301,11 @@ class EmulatedBus:
             self._journal.flush()
 
     def _reset_plant(self) -> None:
-        self._obs = self.world.reset()
-        self._publish(self._obs)
+        with self._plant:
+            obs = self.world.reset()
+        with self._regs:
+            self._obs = obs
+            self._publish(obs)
         self._record(
             "plant_reset", x_m=float(self._obs.true_xy[0]), y_m=float(self._obs.true_xy[1])
         )
@@ -298,9 +324,14 @@ class EmulatedBus:
 
     def _tick(self) -> None:
         self._ticks += 1
-        self._obs = self.world.step(self._action())
-        self._publish(self._obs)
-        self._send_tracker(self._obs)
+        with self._regs:
+            action = self._action()
+        with self._plant:
+            obs = self.world.step(action)
+        with self._regs:
+            self._obs = obs
+            self._publish(obs)
+        self._send_tracker(obs)
 
     def _publish(self, obs) -> None:
         """The plant's state into the devices' registers (new samples: sequence + 1)."""
@@ -341,6 +372,7 @@ class EmulatedBus:
             for device_id in packet.params[4:]:
                 device = self.devices.get(device_id)
                 if device is not None:
+                    self._arrive(device)
                     self._reply(device, *device.read(address, length))
             return
         if ins == Instruction.SYNC_WRITE and packet.device_id == BROADCAST_ID:
@@ -349,9 +381,10 @@ class EmulatedBus:
             body = packet.params[4:]
             for i in range(0, len(body) - length, length + 1):
                 device = self.devices.get(body[i])
-                if device is not None and not self._silenced(device):
-                    device.packets += 1
-                    self._write(device, address, body[i + 1 : i + 1 + length])
+                if device is not None:
+                    self._arrive(device)
+                    if not self._silenced(device):
+                        self._write(device, address, body[i + 1 : i + 1 + length])
             return
         targets = (
             list(self.devices.values())
@@ -361,6 +394,7 @@ class EmulatedBus:
             else []
         )
         for device in targets:
+            self._arrive(device)
             if ins == Instruction.PING:
                 params = device.memory[0:2] + device.memory[6:7]
                 self._reply(device, StatusError.NONE, bytes(params))
@@ -391,7 +425,7 @@ class EmulatedBus:
                 self._torque_seen = True
             elif self._torque_seen and not any(m.get("torque_enable") for m in self.motors):
                 self._torque_seen = False
-                self._reset_plant()
+                self._reset_pending = True  # after the reply: the operator re-places it
         if device is self.brakes:
             self._record("brakes", id=device.id, value=device.get("brakes") & 0xFF)
         return StatusError.NONE
@@ -419,16 +453,19 @@ class EmulatedBus:
     def _silenced(self, device: Device) -> bool:
         return self._faulted(device, FaultKind.silent)
 
-    def _reply(self, device: Device, error: int, params: bytes) -> None:
-        """Answer for ``device``, after its return delay, through whatever fault is active."""
+    def _arrive(self, device: Device) -> None:
+        """Count a packet addressed to ``device``; a motor's hardware error starts here."""
         device.packets += 1
-        if self._silenced(device) or self._faulted(device, FaultKind.drop):
-            return
         if device in self.motors and self._faulted(device, FaultKind.hardware_error):
             if device.get("hardware_error_status") == 0:
                 device.set("hardware_error_status", OVERLOAD)
                 device.set("torque_enable", 0)
                 self._record("hardware_error", id=device.id, value=OVERLOAD)
+
+    def _reply(self, device: Device, error: int, params: bytes) -> None:
+        """Answer for ``device``, after its return delay, through whatever fault is active."""
+        if self._silenced(device) or self._faulted(device, FaultKind.drop):
+            return
         if device.get("hardware_error_status"):
             error |= ALERT_BIT
         raw = bytearray(encode_status(device.id, error, params))
@@ -443,9 +480,15 @@ class EmulatedBus:
         latency = self._active(device, FaultKind.latency)
         if latency is not None:
             delay += latency.ms * 1e-3
-        if delay > 0:
-            time.sleep(delay)
-        try:
-            os.write(self._master, bytes(raw))
-        except OSError:
-            pass
+        self._outbox.append((delay, bytes(raw)))
+
+    def _send_outbox(self) -> None:
+        """Write the replies queued while the registers were locked, each after its delay."""
+        outbox, self._outbox = self._outbox, []
+        for delay, raw in outbox:
+            if delay > 0:
+                time.sleep(delay)
+            try:
+                os.write(self._master, raw)
+            except OSError:
+                pass
