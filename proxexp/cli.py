@@ -128,11 +128,12 @@ def hydra_job(cfg: DictConfig) -> None:
     from proxexp.trial.results import RunFolderError
     from proxexp.trial.runner import run_experiment
     from proxexp.validation import ConfigError
+    from proxexp.world.real import BusError
 
     hydra_cfg = HydraConfig.get()
     try:
         run_experiment(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task))
-    except (ConfigError, RunFolderError) as err:
+    except (ConfigError, RunFolderError, BusError) as err:
         typer.echo(f"proxexp run: error: {err}", err=True)
         sys.exit(2)
 

@@ -71,7 +71,8 @@ class FaultKind(str, Enum):
     latency = "latency"  # it answers late by ``ms``
     hardware_error = "hardware_error"  # a motor reports an overload and drops its torque
     silent = "silent"  # the device stops answering for good
-    tracker_silent = "tracker_silent"  # the tracker stops sending (``after`` in plant ticks)
+    # The tracker stops sending, ``after`` plant ticks with torque on (into a trial).
+    tracker_silent = "tracker_silent"
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,8 @@ class Fault:
     Attributes:
         kind: what happens.
         device_id: the device it happens to (ignored for ``tracker_silent``).
-        after: packets addressed to the device before it starts (ticks for the tracker).
+        after: packets addressed to the device before it starts (for the tracker: plant
+            ticks with a motor's torque on).
         count: packets it lasts; 0 for ever (``silent``, ``hardware_error``: always 0).
         ms: extra delay of a ``latency`` fault [ms].
     """
@@ -221,7 +223,7 @@ class EmulatedBus:
         self._plant = threading.Lock()  # the PyBullet world
         self._outbox: list[tuple[float, bytes]] = []  # replies and their delays [s]
         self._reset_pending = False
-        self._ticks = 0
+        self._torque_ticks = 0  # plant ticks with a motor's torque on (a trial running)
         self._torque_seen = False
         self._reset_plant()
 
@@ -323,9 +325,10 @@ class EmulatedBus:
         return np.array(self._obs.motor_positions, dtype=float)
 
     def _tick(self) -> None:
-        self._ticks += 1
         with self._regs:
             action = self._action()
+            if any(m.get("torque_enable") for m in self.motors):
+                self._torque_ticks += 1
         with self._plant:
             obs = self.world.step(action)
         with self._regs:
@@ -350,7 +353,7 @@ class EmulatedBus:
 
     def _send_tracker(self, obs) -> None:
         for fault in self.faults:
-            if fault.kind == FaultKind.tracker_silent and self._ticks > fault.after:
+            if fault.kind == FaultKind.tracker_silent and self._torque_ticks > fault.after:
                 return
         if obs.fiducial_xy is None:
             return
@@ -411,9 +414,10 @@ class EmulatedBus:
                 self._reply(device, StatusError.INSTRUCTION, b"")
 
     def _write(self, device: Device, address: int, data: bytes) -> int:
-        if device in self.motors and self._faulted(device, FaultKind.hardware_error):
-            data_torque = device.table["torque_enable"]
-            if address <= data_torque.address < address + len(data):
+        if device in self.motors and device.get("hardware_error_status"):
+            torque = device.table["torque_enable"]
+            at = torque.address - address
+            if 0 <= at < len(data) and data[at]:
                 return StatusError.RESULT_FAIL  # torque stays off until the motor reboots
         error = device.write(address, data)
         if error:
@@ -461,6 +465,7 @@ class EmulatedBus:
                 device.set("hardware_error_status", OVERLOAD)
                 device.set("torque_enable", 0)
                 self._record("hardware_error", id=device.id, value=OVERLOAD)
+                self._record("torque", id=device.id, value=0)
 
     def _reply(self, device: Device, error: int, params: bytes) -> None:
         """Answer for ``device``, after its return delay, through whatever fault is active."""

@@ -144,6 +144,9 @@ class RealWorld:
         self._labels[ids.fingertips[1]] = "right fingertip board"
         self._labels[ids.encoders] = "encoder board"
         self._labels[ids.brakes] = "brake driver"
+        every = [*ids.motors, *ids.fingertips, ids.encoders, ids.brakes]
+        if len(set(every)) != len(every):
+            raise BusError(f"backend.ids: every device needs its own ID, got {every}")
         self._tables: dict[int, ControlTable] = {i: XM430 for i in ids.motors}
         self._tables.update({i: FINGERTIP for i in ids.fingertips})
         self._tables[ids.encoders] = ENCODER
@@ -151,6 +154,7 @@ class RealWorld:
         self._sequences: dict[int, int] = {}
         self._stale: dict[int, int] = {}
         self._port = None
+        self._verified: set[int] = set()  # IDs that answered with their model: safe to command
         self._tracker: TrackerStream | None = None
         self._old_sigterm = None
         self.overruns = 0  # ticks whose bus time ran past the next sensor period
@@ -205,9 +209,11 @@ class RealWorld:
                 )
             if model != table.model_number:
                 raise BusError(
-                    f"ID {device_id} on {self.cfg.port} is model {model}, not a "
-                    f"{table.device} (model {table.model_number}) as backend.ids says"
+                    f"ID {device_id} on {self.cfg.port} is model {model}; backend.ids says it "
+                    f"is the {self._labels[device_id]}, a {table.device} (model "
+                    f"{table.model_number})"
                 )
+            self._verified.add(device_id)
 
     def _configure(self) -> None:
         """Torque off, then the EEPROM settings (locked while torque is on), then the rest."""
@@ -460,15 +466,22 @@ class RealWorld:
         """Torque off and brakes safe, every device tried even if one fails; release all."""
         failures = []
         if self._port is not None:
+            # A Ctrl-C or SIGTERM can land inside a transaction and leave the SDK's port
+            # marked busy, which would refuse the very writes that make the hand safe.
+            self._port.is_using = False
+            # Only devices that proved what they are get a command, even a safe one.
             for device_id in self.cfg.ids.motors:
+                if device_id not in self._verified:
+                    continue
                 try:
                     self._write(device_id, "torque_enable", 0)
                 except WorldFault as err:
                     failures.append(str(err))
-            try:
-                self._set_brakes(np.zeros(N_JOINTS, dtype=bool) | self.cfg.safe_brakes_engaged)
-            except WorldFault as err:
-                failures.append(str(err))
+            if self.cfg.ids.brakes in self._verified:
+                try:
+                    self._set_brakes(np.zeros(N_JOINTS, dtype=bool) | self.cfg.safe_brakes_engaged)
+                except WorldFault as err:
+                    failures.append(str(err))
             self._port.closePort()
             self._port = None
         if self._tracker is not None:
