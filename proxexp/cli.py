@@ -188,6 +188,74 @@ def analyze(
         raise typer.Exit(code=2) from None
 
 
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def emulate(
+    ctx: typer.Context,
+    fault: list[str] | None = typer.Option(
+        None,
+        "--fault",
+        help="Inject a fault, KIND[:ID][:after=N][:count=N][:ms=X] (repeatable); kinds: drop, "
+        "crc, garble, latency, hardware_error, silent, tracker_silent.",
+    ),
+    seed: int = typer.Option(0, help="Seed of the plant's placement errors and sensor noise."),
+    journal: Path | None = typer.Option(
+        None, help="Append every torque, brake and plant-reset event here as JSON lines."
+    ),
+) -> None:
+    """Emulate the hand's Dynamixel bus on a pseudo-terminal until stopped (Ctrl-C).
+
+    Takes the same overrides as `proxexp run` (hand=..., task..., backend.ids..., the
+    calibration, backend.fiducial.udp_port=...) so the emulated devices match the run's config.
+    """
+    import signal
+    import threading
+
+    import numpy as np
+    from hydra import compose, initialize_config_dir
+
+    from proxexp.bus.emulator import EmulatedBus, Fault
+    from proxexp.config import HandConfig, RealBackendConfig, SimBackendConfig, TaskConfig
+    from proxexp.hand import HandDescription
+    from proxexp.trial.build import to_dataclass
+
+    overrides = ["backend=real", *ctx.args]
+    try:
+        faults = tuple(Fault.parse(text) for text in fault or [])
+        precheck(overrides, multirun=False)
+    except (ValueError, BadOverride) as err:
+        typer.echo(f"proxexp emulate: error: {err}", err=True)
+        raise typer.Exit(code=2) from None
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="emulate"):
+        cfg = compose(config_name="config", overrides=overrides)
+    bus = to_dataclass(cfg.backend, RealBackendConfig)
+    emu = EmulatedBus(
+        HandDescription.from_config(to_dataclass(cfg.hand, HandConfig)),
+        to_dataclass(cfg.task, TaskConfig),
+        bus,
+        SimBackendConfig(),
+        np.random.default_rng(seed),
+        faults=faults,
+        journal=journal,
+    )
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    emu.start()
+    typer.echo(f"port={emu.port}", err=False)
+    typer.echo(
+        f"emulating the hand's bus on {emu.port} at {bus.baud_rate} baud, tracker -> UDP "
+        f"127.0.0.1:{bus.fiducial.udp_port}; in another shell:\n"
+        f"  proxexp run backend=real backend.port={emu.port}\nCtrl-C stops.",
+        err=True,
+    )
+    sys.stdout.flush()
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        emu.stop()
+
+
 app.command("show")(show_command)
 
 

@@ -163,9 +163,20 @@ def test_an_exception_or_ctrl_c_mid_trial_turns_torque_off(exit_path):
 
 def test_sigterm_mid_run_turns_torque_off(tmp_path):
     with emulated_bus() as emu:
-        cmd = [sys.executable, "-m", "proxexp.cli", "run", "backend=real",
-               f"backend.port={emu.port}", f"backend.fiducial.udp_port={emu.bus.fiducial.udp_port}",
-               "modality=fiducial", "trials=1", *SHORT, f"hydra.run.dir={tmp_path / 'run'}"]  # fmt: skip
+        udp = emu.bus.fiducial.udp_port
+        cmd = [
+            sys.executable,
+            "-m",
+            "proxexp.cli",
+            "run",
+            "backend=real",
+            f"backend.port={emu.port}",
+            f"backend.fiducial.udp_port={udp}",
+            "modality=fiducial",
+            "trials=1",
+            *SHORT,
+        ]
+        cmd.append(f"hydra.run.dir={tmp_path / 'run'}")
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
             deadline = time.perf_counter() + 60
