@@ -11,6 +11,7 @@ import pytest
 from bus_fixtures import emulated_bus
 from hydra import compose, initialize_config_dir
 
+from proxexp.analysis import analyze
 from proxexp.bus.calibration import Calibration
 from proxexp.cli import CONF_DIR
 from proxexp.config import BusCalibrationConfig, HandConfig, RealBackendConfig, TaskConfig
@@ -248,3 +249,15 @@ def test_trial_abort_stop_ends_the_run_after_the_aborted_trial(tmp_path):
         cfg = real_cfg(emu, "trials=2", "modality=fiducial", "trial_abort=stop")
         table = run_experiment(cfg, tmp_path / "run")
     assert table["status"].tolist() == ["aborted"]
+
+
+def test_trial_abort_next_goes_on_and_analyze_leaves_the_aborted_trial_out(tmp_path):
+    # Four lost replies: three end trial 0, the fourth is retried away at trial 1's ping.
+    with emulated_bus("drop:11:after=40:count=4") as emu:
+        cfg = real_cfg(emu, "trials=2", "modality=fiducial", "trial_abort=next")
+        table = run_experiment(cfg, tmp_path / "run")
+    assert table["status"].tolist() == ["aborted", "ok"]
+    result = analyze([tmp_path / "run"], out_dir=tmp_path / "analysis")
+    assert any("trial 0 has status 'aborted'; left out" in str(p) for p in result.problems)
+    row = pd.read_csv(tmp_path / "analysis" / "table1.csv").iloc[0]
+    assert row["n_trials"] == 1

@@ -221,7 +221,7 @@ class EmulatedBus:
         self._threads: list[threading.Thread] = []
         self._regs = threading.Lock()  # the devices' memory
         self._plant = threading.Lock()  # the PyBullet world
-        self._outbox: list[tuple[float, bytes]] = []  # replies and their delays [s]
+        self._outbox: list[tuple[float, bytes]] = []  # (due [perf_counter s], reply)
         self._reset_pending = False
         self._torque_ticks = 0  # plant ticks with a motor's torque on (a trial running)
         self._torque_seen = False
@@ -259,27 +259,45 @@ class EmulatedBus:
             self._journal.close()
 
     def serve(self) -> None:
-        """Answer packets until stopped."""
+        """Answer packets until stopped.
+
+        Replies wait in :attr:`_outbox` until due (return delay, wire time, an injected
+        latency), in bus order. A new instruction packet drops the replies still waiting: the
+        master has given up on them, and a device answering into the next transaction would
+        collide with it on a real bus.
+        """
         while not self._stop.is_set():
+            wait = 0.05
+            if self._outbox:
+                wait = min(wait, max(0.0, self._outbox[0][0] - time.perf_counter()))
             try:
-                ready, _, _ = select.select([self._master], [], [], 0.05)
+                ready, _, _ = select.select([self._master], [], [], wait)
             except (OSError, ValueError):
                 return
-            if not ready:
-                continue
-            try:
-                data = os.read(self._master, 4096)
-            except OSError:
-                time.sleep(0.001)  # no client has the pty open yet
-                continue
-            for packet in self._reader.feed(data):
-                if isinstance(packet, Packet):
-                    with self._regs:
-                        self._handle(packet)
-                    self._send_outbox()
+            if ready:
+                try:
+                    data = os.read(self._master, 4096)
+                except OSError:
+                    data = b""
+                    time.sleep(0.001)  # no client has the pty open yet
+                for packet in self._reader.feed(data):
+                    if isinstance(packet, Packet):
+                        self._outbox.clear()
+                        with self._regs:
+                            self._handle(packet)
+            self._send_due()
             if self._reset_pending:
                 self._reset_pending = False
                 self._reset_plant()
+
+    def _send_due(self) -> None:
+        now = time.perf_counter()
+        while self._outbox and self._outbox[0][0] <= now:
+            _, raw = self._outbox.pop(0)
+            try:
+                os.write(self._master, raw)
+            except OSError:
+                pass
 
     def run_plant(self) -> None:
         """Step the plant every sensor period of the wall clock until stopped."""
@@ -485,15 +503,6 @@ class EmulatedBus:
         latency = self._active(device, FaultKind.latency)
         if latency is not None:
             delay += latency.ms * 1e-3
-        self._outbox.append((delay, bytes(raw)))
-
-    def _send_outbox(self) -> None:
-        """Write the replies queued while the registers were locked, each after its delay."""
-        outbox, self._outbox = self._outbox, []
-        for delay, raw in outbox:
-            if delay > 0:
-                time.sleep(delay)
-            try:
-                os.write(self._master, raw)
-            except OSError:
-                pass
+        # Each reply goes on the bus after the one before it.
+        after = self._outbox[-1][0] if self._outbox else time.perf_counter()
+        self._outbox.append((max(after, time.perf_counter()) + delay, bytes(raw)))

@@ -195,7 +195,8 @@ def _aborted_record(
         "backend": cfg.backend.name,
         "controller": cfg.controller.name,
         "success": 0,
-        "goal_dist_mm": math.nan,
+        # Where it was when the fault struck: data, though not an outcome the analysis uses.
+        "goal_dist_mm": float(np.linalg.norm(final - components.goal_xy)) * M_TO_MM,
         "exec_time_s": math.nan,
         "avg_pose_err_mm": math.nan,
         "avg_pose_err_fid_mm": math.nan,

@@ -200,7 +200,10 @@ class RealWorld:
     def _check_models(self) -> None:
         sdk = _sdk()
         for device_id, table in self._tables.items():
-            model, result, _ = self._ph.ping(self._port, device_id)
+            for _ in range(self.cfg.attempts):
+                model, result, _ = self._ph.ping(self._port, device_id)
+                if result == sdk.COMM_SUCCESS:
+                    break
             if result != sdk.COMM_SUCCESS:
                 raise BusError(
                     f"{self.label(device_id)} on {self.cfg.port} does not answer a ping "
