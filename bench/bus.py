@@ -48,7 +48,7 @@ def start_emulator(cfg: RealBackendConfig) -> tuple[subprocess.Popen, str]:
             f"backend.fiducial.udp_port={cfg.fiducial.udp_port}",
         ],
         stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,  # a few lines: the banner, or why it refused the config
         text=True,
     )
     lines: list[str] = []
@@ -57,7 +57,8 @@ def start_emulator(cfg: RealBackendConfig) -> tuple[subprocess.Popen, str]:
     reader.join(timeout=120)
     if not lines or not lines[0].startswith("port="):
         proc.terminate()
-        raise SystemExit(f"proxexp emulate printed no port: {lines}")
+        _, err = proc.communicate(timeout=30)
+        raise SystemExit(f"proxexp emulate printed no port:\n{err}")
     return proc, lines[0].strip().removeprefix("port=")
 
 
