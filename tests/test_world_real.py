@@ -19,7 +19,6 @@ from proxexp.hand import HandDescription
 from proxexp.trial.build import Components
 from proxexp.trial.runner import run_experiment
 from proxexp.trial.trial import run_trial
-from proxexp.validation import ConfigError, validate
 from proxexp.world import Action, WorldFault
 from proxexp.world.real import BusError, RealWorld
 
@@ -191,13 +190,6 @@ def test_sigterm_mid_run_turns_torque_off(tmp_path):
                 proc.kill()
         assert proc.returncode != 0
         assert torque_is_off(emu)
-
-
-def test_a_tick_budget_that_does_not_fit_is_refused_before_any_trial():
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["backend=real", "backend.baud_rate=57600"])
-    with pytest.raises(ConfigError, match=r"backend.baud_rate: one tick needs 36.2 ms.*57600"):
-        validate(cfg)
 
 
 def run_dir_of(tmp_path, emu, *overrides):

@@ -66,11 +66,11 @@ class ControlTable:
         return max(f.address + f.size for f in self.fields)
 
 
-def _common(model_number: int) -> tuple[Field, ...]:
+def _common(model_number: int, default_id: int) -> tuple[Field, ...]:
     return (
         Field("model_number", 0, 2, Access.R, model_number, "-"),
         Field("firmware_version", 6, 1, Access.R, 1, "-"),
-        Field("id", 7, 1, Access.RW_EEPROM, 1, "-"),
+        Field("id", 7, 1, Access.RW_EEPROM, default_id, "-"),
         Field("baud_rate", 8, 1, Access.RW_EEPROM, 3, "Dynamixel code: 1 = 57600, 3 = 1 Mbps"),
         Field("return_delay_time", 9, 1, Access.RW_EEPROM, 250, "2 us"),
     )
@@ -120,7 +120,7 @@ SEQUENCE_MODULO = 1 << 16
 FINGERTIP = ControlTable(
     "fingertip board",
     FINGERTIP_MODEL_NUMBER,
-    _common(FINGERTIP_MODEL_NUMBER)
+    _common(FINGERTIP_MODEL_NUMBER, 11)
     + (
         Field("hardware_error_status", 70, 1, Access.R, 0, "bit 0: a module failed to start"),
         Field("sequence", 120, 2, Access.R, 0, "samples", "+1 when all 4 ranges are new (30 Hz)"),
@@ -136,7 +136,7 @@ FINGERTIP_STATE = ("sequence", 120, 7)  # sequence, 4 ranges, module status: one
 ENCODER = ControlTable(
     "encoder board",
     ENCODER_MODEL_NUMBER,
-    _common(ENCODER_MODEL_NUMBER)
+    _common(ENCODER_MODEL_NUMBER, 21)
     + (
         Field("hardware_error_status", 70, 1, Access.R, 0, "bit 0: an encoder lost its magnet"),
         Field("sequence", 120, 2, Access.R, 0, "samples", "+1 when all 6 angles are new (30 Hz)"),
@@ -151,7 +151,7 @@ ENCODER_STATE = ("sequence", 120, 14)
 BRAKE = ControlTable(
     "brake driver",
     BRAKE_MODEL_NUMBER,
-    _common(BRAKE_MODEL_NUMBER)
+    _common(BRAKE_MODEL_NUMBER, 31)
     + (
         Field("brakes", 64, 1, Access.RW, 0, "bit j: joint j's brake engaged"),
         Field("hardware_error_status", 70, 1, Access.R, 0, "bit 0: high-voltage supply fault"),
@@ -159,3 +159,17 @@ BRAKE = ControlTable(
 )
 
 TABLES = (XM430, FINGERTIP, ENCODER, BRAKE)
+
+
+def markdown(table: ControlTable) -> str:
+    """The table as the Markdown rows of docs/hardware.md (tests check the page has them)."""
+    lines = [
+        "| address | size | name | access | reset | unit | updated |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for f in table.fields:
+        lines.append(
+            f"| {f.address} | {f.size} | {f.name} | {f.access.value} | {f.reset} | {f.unit} "
+            f"| {f.timing} |"
+        )
+    return "\n".join(lines)
