@@ -7,9 +7,9 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from proxexp.bus.emulator import EmulatedBus, Fault
 from proxexp.config import HandConfig, RealBackendConfig, SimBackendConfig, TaskConfig
 from proxexp.hand import HandDescription
+from proxexp.world.emulated_bus import EmulatedBus, Fault
 
 
 def free_udp_port() -> int:

@@ -6,8 +6,8 @@ import dynamixel_sdk as sdk
 import pytest
 from bus_fixtures import emulated_bus
 
-from proxexp.bus.emulator import Fault, FaultKind
 from proxexp.bus.tables import BRAKE_MODEL_NUMBER, FINGERTIP_MODEL_NUMBER, XM430_MODEL_NUMBER
+from proxexp.world.emulated_bus import Fault, FaultKind
 
 
 def wait_for(condition, timeout_s: float = 3.0) -> bool:
