@@ -49,7 +49,7 @@ def test_run_help_lists_config_groups_and_options():
     for text in [
         "modality: fiducial, proximity, tactile",
         "controller: mppi, scripted",
-        "backend: sim",
+        "backend: real, sim",
         "hydra/launcher",
     ]:
         assert text in result.output
