@@ -99,6 +99,22 @@ def validate(cfg: DictConfig) -> None:
         "must be in (0, 1]",
     )
 
+    # What each modality needs from the backend, by capability, not by the backend's name.
+    if modality.estimator == "particle_filter" and flt.expected_model == "cone":
+        _require(
+            "tof" in cfg.backend,
+            "filter.expected_model",
+            f"cone needs the ToF beam's cone (backend.tof), which backend={cfg.backend.name} "
+            "does not describe; use filter.expected_model=line",
+        )
+    if modality.estimator == "fiducial":
+        _require(
+            "fiducial" in cfg.backend,
+            "modality",
+            f"{modality.name} needs a fiducial tracker (backend.fiducial), which "
+            f"backend={cfg.backend.name} does not have",
+        )
+
     ctrl = cfg.controller
     _require(ctrl.rate_hz > 0, "controller.rate_hz", "must be > 0")
     if ctrl.name == "mppi":
