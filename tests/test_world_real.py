@@ -253,3 +253,27 @@ def test_trial_abort_next_goes_on_and_analyze_leaves_the_aborted_trial_out(tmp_p
     assert any("trial 0 has status 'aborted'; left out" in str(p) for p in result.problems)
     row = pd.read_csv(tmp_path / "analysis" / "table1.csv").iloc[0]
     assert row["n_trials"] == 1
+
+
+def test_placement_by_prompt_asks_the_operator_with_the_start():
+    with emulated_bus() as emu:
+        asked = []
+        world = RealWorld(HAND, TaskConfig(), backend_of(emu, placement="prompt"), asked.append)
+        try:
+            world.reset()
+        finally:
+            world.close()
+    assert asked == ["Place the object at x = -45 mm, y = 45 mm and press Enter "]
+
+
+def test_an_object_never_seen_at_the_start_aborts_the_trial_naming_the_tracker(tmp_path):
+    with emulated_bus() as emu:  # its object stands at the paper's start, (-45, 45) mm
+        table, trial = run_dir_of(
+            tmp_path, emu, "task.start_mm=[-30,45]", "backend.placement_timeout_s=1"
+        )
+    assert table["status"].tolist() == ["aborted"]
+    assert (
+        (trial / "fault.txt")
+        .read_text()
+        .startswith("tracker: the object was not seen within 3.0 mm of the start (-30, 45) mm")
+    )

@@ -331,16 +331,14 @@ class EmulatedBus:
         )
 
     def _action(self) -> Action:
-        targets = self.world_motor_positions()
+        """The plant's command from the registers: a motor without torque holds still."""
+        targets = np.array(self._obs.motor_positions, dtype=float)
+        goals = self.calibration.motor_rad([m.get("goal_position") for m in self.motors])
         for k, motor in enumerate(self.motors):
             if motor.get("torque_enable"):
-                goal = np.array([m.get("goal_position") for m in self.motors])
-                targets[k] = self.calibration.motor_rad(goal)[k]
+                targets[k] = goals[k]
         brakes = self.brakes.get("brakes") & 0xFF
         return Action(targets, np.array([(brakes >> j) & 1 for j in range(6)], dtype=bool))
-
-    def world_motor_positions(self) -> np.ndarray:
-        return np.array(self._obs.motor_positions, dtype=float)
 
     def _tick(self) -> None:
         with self._regs:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import logging
 import math
 import os
 import signal
@@ -46,12 +47,13 @@ from proxexp.bus.tables import (
     XM430,
     ControlTable,
 )
-from proxexp.config import RealBackendConfig, TaskConfig
+from proxexp.config import Placement, RealBackendConfig, TaskConfig
 from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
 from proxexp.world.base import Action, Observation, WorldFault
 
 MM = 1e-3
 RETURN_DELAY_UNIT_US = 2
+log = logging.getLogger(__name__)
 HARDWARE_ERROR = XM430["hardware_error_status"]
 
 
@@ -157,7 +159,7 @@ class RealWorld:
         self._verified: set[int] = set()  # IDs that answered with their model: safe to command
         self._tracker: TrackerStream | None = None
         self._old_sigterm = None
-        self.overruns = 0  # ticks whose bus time ran past the next sensor period
+        self.overruns = 0  # ticks that started after their sensor period had begun
         self._open()
 
     # -- connection --------------------------------------------------------------------
@@ -369,7 +371,7 @@ class RealWorld:
 
     def _place_object(self) -> None:
         start_mm = self._nominal_start / MM
-        if self.cfg.placement.value == "prompt":
+        if Placement(self.cfg.placement) is Placement.prompt:
             self._prompt(
                 f"Place the object at x = {start_mm[0]:.0f} mm, y = {start_mm[1]:.0f} mm "
                 "and press Enter "
@@ -493,9 +495,15 @@ class RealWorld:
         if self._old_sigterm is not None:
             signal.signal(signal.SIGTERM, self._old_sigterm)
             self._old_sigterm = None
+        if self.overruns:
+            log.warning(
+                "%d ticks ran past the %.1f ms sensor period (slow host or bus)",
+                self.overruns,
+                self._period * 1e3,
+            )
         if failures:
             # Say it loudly: a motor may still hold torque. Nothing else can be done here.
-            print("proxexp: could not make the hand safe: " + "; ".join(failures), flush=True)
+            log.error("could not make the hand safe: %s", "; ".join(failures))
 
 
 def _raise_on_sigterm(signum, frame) -> None:
