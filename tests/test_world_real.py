@@ -277,3 +277,10 @@ def test_an_object_never_seen_at_the_start_aborts_the_trial_naming_the_tracker(t
         .read_text()
         .startswith("tracker: the object was not seen within 3.0 mm of the start (-30, 45) mm")
     )
+
+
+def test_a_device_that_fails_while_configuring_stops_the_run_naming_it():
+    # The brake driver answers its ping, then nothing: the first brake write cannot go.
+    with emulated_bus("silent:31:after=1") as emu:
+        with pytest.raises(BusError, match=r"brake driver \(ID 31\): no reply .* configuring"):
+            RealWorld(HAND, TaskConfig(), backend_of(emu))

@@ -193,6 +193,10 @@ class RealWorld:
             self._check_models()
             self._configure()
             self._tracker = TrackerStream(self.cfg.fiducial.udp_port)
+        except WorldFault as err:
+            # Before any trial a device that will not take its settings stops the run.
+            self.close()
+            raise BusError(f"{err}, configuring the bus on {port_name}") from None
         except BaseException:
             self.close()
             raise
