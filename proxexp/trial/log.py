@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from proxexp.control.brakes import config_index
+from proxexp.estimation.cloud import CloudShape
 from proxexp.world import Action, Observation
 
 M_TO_MM = 1e3
@@ -36,8 +37,17 @@ class StepLog:
         estimate: np.ndarray | None = None,
         covariance: np.ndarray | None = None,
         ess: float | None = None,
+        fiducial_estimate: np.ndarray | None = None,
+        cloud: CloudShape | None = None,
     ) -> dict[str, Any]:
-        """Append the row for one tick and return it."""
+        """Append the row for one tick and return it.
+
+        ``estimate`` is a filter's (proximity, tactile); ``fiducial_estimate`` the fiducial
+        modality's Kalman-filtered tracker pose, kept in its own columns because it is the
+        reference, not an estimate Table I scores. ``cloud`` is the particle cloud's shape,
+        measured on control ticks only; its columns are empty (NaN) on every other row and for
+        modalities without a filter.
+        """
         est = _NAN2 if estimate is None else np.asarray(estimate)
         cov = _NAN22 if covariance is None else np.asarray(covariance)
         fid = _NAN2 if obs.fiducial_xy is None else np.asarray(obs.fiducial_xy)
@@ -45,6 +55,12 @@ class StepLog:
         pose_err_fid = (
             float(np.linalg.norm(est - fid))
             if estimate is not None and obs.fiducial_xy is not None
+            else math.nan
+        )
+        fid_est = _NAN2 if fiducial_estimate is None else np.asarray(fiducial_estimate)
+        fid_est_err = (
+            float(np.linalg.norm(fid_est - obs.true_xy))
+            if fiducial_estimate is not None
             else math.nan
         )
         row: dict[str, Any] = {
@@ -63,6 +79,9 @@ class StepLog:
             "ess": math.nan if ess is None else ess,
             "pose_err_mm": pose_err * M_TO_MM,
             "pose_err_fid_mm": pose_err_fid * M_TO_MM,
+            "fid_est_x_mm": fid_est[0] * M_TO_MM,
+            "fid_est_y_mm": fid_est[1] * M_TO_MM,
+            "fid_est_err_mm": fid_est_err * M_TO_MM,
         }
         q = np.degrees(obs.joint_angles)
         q_true = np.degrees(obs.true_joint_angles)
@@ -82,6 +101,9 @@ class StepLog:
             row[f"tof{s}_mm"] = int(ranges_mm[s])
         row["contact_left"] = int(bool(obs.contacts[0]))
         row["contact_right"] = int(bool(obs.contacts[1]))
+        row["cloud_along_mm"] = math.nan if cloud is None else cloud.along * M_TO_MM
+        row["cloud_across_mm"] = math.nan if cloud is None else cloud.across * M_TO_MM
+        row["cloud_split"] = math.nan if cloud is None else float(cloud.split)
         self._rows.append(row)
         return row
 
