@@ -69,7 +69,9 @@ def test_trials_over_the_emulated_bus_write_the_simulations_layout(runs):
         steps = pd.read_csv(results[modality] / "trials" / "trial_0000" / "steps.csv")
         assert set(steps["phase"]) == {"approach", "control"}
         assert steps["true_x_mm"].notna().all() and steps["tof7_mm"].between(0, 255).all()
-        assert steps["t_s"].diff().dropna().between(0.02, 0.2).mean() > 0.9  # 30 Hz wall clock
+        # Paced to 30 Hz of wall clock: a late tick is followed by a short one, not a burst.
+        period = steps["t_s"].diff().dropna()
+        assert 0.030 <= period.median() <= 0.037 and 0.030 <= period.mean() <= 0.045
     proximity = pd.read_csv(results["proximity"] / "trials.csv")
     assert proximity["avg_pose_err_mm"].notna().all()  # the filter ran on the bus's ranges
 
