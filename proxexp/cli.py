@@ -195,7 +195,7 @@ def emulate(
         None,
         "--fault",
         help="Inject a fault, KIND[:ID][:after=N][:count=N][:ms=X] (repeatable); kinds: drop, "
-        "crc, garble, latency, hardware_error, silent, tracker_silent.",
+        "crc, garble, latency, hardware_error, silent, stale, tracker_silent.",
     ),
     seed: int = typer.Option(0, help="Seed of the plant's placement errors and sensor noise."),
     journal: Path | None = typer.Option(

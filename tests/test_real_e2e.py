@@ -69,6 +69,11 @@ def test_trials_over_the_emulated_bus_write_the_simulations_layout(runs):
         steps = pd.read_csv(results[modality] / "trials" / "trial_0000" / "steps.csv")
         assert set(steps["phase"]) == {"approach", "control"}
         assert steps["true_x_mm"].notna().all() and steps["tof7_mm"].between(0, 255).all()
+        # A fingertip touches where one of its ranges is within the PDMS (15 mm) + 2 mm.
+        for side, first in (("left", 0), ("right", 4)):
+            near = steps[[f"tof{k}_mm" for k in range(first, first + 4)]].min(axis=1) <= 17
+            assert (near == steps[f"contact_{side}"].astype(bool)).all()
+        assert steps["contact_left"].any() and steps["contact_right"].any()
         # Paced to 30 Hz of wall clock: a late tick is followed by a short one, not a burst.
         period = steps["t_s"].diff().dropna()
         assert 0.030 <= period.median() <= 0.037 and 0.030 <= period.mean() <= 0.045

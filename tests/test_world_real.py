@@ -207,6 +207,7 @@ FAULTS = [
     ("latency:1:after=30:ms=100", "left motor (ID 1): no reply (timeout)"),
     ("hardware_error:2:after=30", "right motor (ID 2): hardware error status 0x20 (overload)"),
     ("tracker_silent:after=20", "tracker: no pose on UDP port"),
+    ("stale:12:after=40", "right fingertip board (ID 12): readings stale: sequence counter stuck"),
 ]
 
 

@@ -71,6 +71,7 @@ class FaultKind(str, Enum):
     latency = "latency"  # it answers late by ``ms``
     hardware_error = "hardware_error"  # a motor reports an overload and drops its torque
     silent = "silent"  # the device stops answering for good
+    stale = "stale"  # a board answers but its sensors stop: readings and sequence freeze
     # The tracker stops sending, ``after`` plant ticks with torque on (into a trial).
     tracker_silent = "tracker_silent"
 
@@ -357,12 +358,15 @@ class EmulatedBus:
         ticks = self.calibration.motor_ticks(obs.motor_positions)
         for motor, tick in zip(self.motors, ticks, strict=True):
             motor.set("present_position", int(tick))
-        raw = self.calibration.joint_raw(obs.true_joint_angles)
-        for k, value in enumerate(raw):
-            self.encoders.set(f"angle_{k}", int(value))
-        self.encoders.set("sequence", (self.encoders.get("sequence") + 1) % SEQUENCE_MODULO)
+        if not self._faulted(self.encoders, FaultKind.stale):
+            raw = self.calibration.joint_raw(obs.true_joint_angles)
+            for k, value in enumerate(raw):
+                self.encoders.set(f"angle_{k}", int(value))
+            self.encoders.set("sequence", (self.encoders.get("sequence") + 1) % SEQUENCE_MODULO)
         ranges_mm = np.clip(np.rint(np.asarray(obs.ranges) * M_TO_MM), 0, 255).astype(int)
         for b, board in enumerate(self.fingertips):
+            if self._faulted(board, FaultKind.stale):
+                continue
             for k in range(TOF_PER_BOARD):
                 board.set(f"range_{k}", int(ranges_mm[b * TOF_PER_BOARD + k]))
             board.set("sequence", (board.get("sequence") + 1) % SEQUENCE_MODULO)
