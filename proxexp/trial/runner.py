@@ -24,6 +24,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from proxexp.config import TrialAbort
 from proxexp.logs import live_console
 from proxexp.trial.build import Components
 from proxexp.trial.results import RunFolder
@@ -91,6 +92,11 @@ def run_experiment(
             ok = record.summary["status"] == "ok"
             log.log(logging.INFO if ok else logging.WARNING, _trial_line(record.summary))
             advance()
+            if record.fault is not None:
+                log.error("trial %d aborted: %s", trial, record.fault)
+                if cfg.trial_abort == TrialAbort.stop:
+                    log.error("trial_abort=stop: the run ends here")
+                    break
     table = folder.write_index()
     table = table[table["trial"].isin(wanted)]
     for line in summary_text(table).splitlines():
