@@ -474,7 +474,7 @@ def emulate(
     overrides = ["backend=real", *ctx.args]
     try:
         faults = tuple(Fault.parse(text) for text in fault or [])
-        precheck(overrides, multirun=False)
+        precheck(overrides, RunMode.RUN)
     except (ValueError, BadOverride) as err:
         typer.echo(f"proxexp emulate: error: {err}", err=True)
         raise typer.Exit(code=2) from None
