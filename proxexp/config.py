@@ -34,6 +34,34 @@ class Estimator(str, Enum):
     fiducial = "fiducial"
 
 
+class Reading(str, Enum):
+    """A kind of measurement a backend can deliver to the estimators."""
+
+    tof = "tof"  # the fingertips' ToF ranges (Observation.ranges)
+    tracker = "tracker"  # the external tracker's object pose (Observation.fiducial_xy)
+
+
+# What each estimator reads: a modality can run only on a backend that delivers all of it.
+ESTIMATOR_NEEDS: dict[Estimator, frozenset[Reading]] = {
+    Estimator.particle_filter: frozenset({Reading.tof}),
+    Estimator.fiducial: frozenset({Reading.tracker}),
+}
+
+
+@dataclass
+class ToFBeamConfig:
+    """The shape of a ToF module's detection zone: a property of the sensor, not of a backend.
+
+    The sim world casts these rays and the filter's expected readings cast the same fan,
+    whichever backend produced the readings (SPEC §1).
+    """
+
+    model: ToFModel = ToFModel.cone
+    # VL6180X: a narrow emitter cone; 5 rays resolve a grazing object's edge within it.
+    cone_half_angle_deg: float = 3.0
+    cone_rays: int = 5
+
+
 @dataclass
 class HandConfig:
     """Geometry and actuation of the two-fingered hand (SPEC §1).
@@ -89,15 +117,15 @@ class HandConfig:
     fingertip_contact_stiffness_n_per_m: float = 3000.0
     fingertip_contact_damping_ns_per_m: float = 30.0
     fingertip_friction: float = 0.8
+    # --- The ToF modules' beam shape (hand.tof.*), read by the sim's ray casts and the
+    # filter's expected readings alike.
+    tof: ToFBeamConfig = field(default_factory=ToFBeamConfig)
 
 
 @dataclass
 class ToFNoiseConfig:
-    """Noise of the simulated VL6180X modules."""
+    """Noise of the simulated VL6180X modules (the beam's shape is the hand's: hand.tof)."""
 
-    model: ToFModel = ToFModel.cone
-    cone_half_angle_deg: float = 3.0
-    cone_rays: int = 5
     sigma_mm: float = 1.5
     # Each module's ranging offset, drawn once per trial (part-to-part and cover-glass
     # variation of the VL6180X behind its PDMS; ours). Readings repeat it every sample.
@@ -107,19 +135,34 @@ class ToFNoiseConfig:
 
 
 @dataclass
-class FiducialConfig:
-    """The external fiducial tracker: true pose plus noise, late by a fixed latency."""
+class TrackerConfig:
+    """What the fiducial modality needs of a tracker, the same on every backend."""
 
+    # Its measurement noise: the sim's tracker draws it, the fiducial Kalman filter assumes it.
     sigma_mm: float = 0.5
+
+
+@dataclass
+class FiducialConfig(TrackerConfig):
+    """The simulated fiducial tracker: true pose plus noise, late by a fixed latency."""
+
     latency_s: float = 0.05
     rate_hz: float = 30.0
 
 
 @dataclass
 class BackendConfig:
-    """Where measurements come from. ``name`` picks the implementation."""
+    """Where measurements come from. ``name`` picks the implementation.
+
+    Each backend says which readings it delivers (:meth:`readings`), so validation can check
+    what a modality needs without knowing which backend it is.
+    """
 
     name: str = MISSING
+
+    def readings(self) -> frozenset[Reading]:
+        """The kinds of measurement this backend delivers, as configured."""
+        raise NotImplementedError(f"backend {self.name!r} does not say what it delivers")
 
 
 @dataclass
@@ -145,6 +188,9 @@ class SimBackendConfig(BackendConfig):
     # its friction jams every push across the hand (docs in proxexp/dynamics/model.py).
     link_friction: float = 0.05
     contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
+
+    def readings(self) -> frozenset[Reading]:
+        return frozenset({Reading.tof, Reading.tracker})
 
 
 class Placement(str, Enum):
@@ -186,13 +232,12 @@ class BusCalibrationConfig:
 
 
 @dataclass
-class TrackerConfig:
+class TrackerStreamConfig(TrackerConfig):
     """The external tracker's pose stream (JSON lines over UDP on loopback)."""
 
     udp_port: int = 9870
     # The stream is 30 Hz; this long without a datagram ends the trial as a fault.
     timeout_s: float = 0.5
-    sigma_mm: float = 0.5  # its measurement noise, for the fiducial modality's Kalman filter
 
 
 @dataclass
@@ -213,10 +258,7 @@ class RealBackendConfig(BackendConfig):
     bus_budget_fraction: float = 0.5
     ids: BusIdsConfig = field(default_factory=BusIdsConfig)
     calibration: BusCalibrationConfig = field(default_factory=BusCalibrationConfig)
-    # The ToF modules' beam, for the filter's expected readings (only the cone keys are
-    # used on the real hand; the noise is the hardware's own).
-    tof: ToFNoiseConfig = field(default_factory=ToFNoiseConfig)
-    fiducial: TrackerConfig = field(default_factory=TrackerConfig)
+    fiducial: TrackerStreamConfig = field(default_factory=TrackerStreamConfig)
     placement: Placement = Placement.tracker
     placement_tol_mm: float = 3.0  # the object counts as placed within this of the start...
     placement_hold_s: float = 0.5  # ...for this long
@@ -232,6 +274,11 @@ class RealBackendConfig(BackendConfig):
     # Brakes on every exit: released is the de-energised state of an electrostatic brake,
     # and lets the springs open the hand.
     safe_brakes_engaged: bool = False
+
+    def readings(self) -> frozenset[Reading]:
+        # The fingertip boards' ranges, and the tracker stream (every trial reads it: placement
+        # and the logged true pose need it whichever modality runs).
+        return frozenset({Reading.tof, Reading.tracker})
 
 
 @dataclass
@@ -280,7 +327,7 @@ class FilterConfig:
     sigma_mm: float = 5.0
     w_hit: float = 0.95
     w_rand: float = 0.05
-    # The beam shape of the expected readings: the world's (a thin cone, backend.tof), or the
+    # The beam shape of the expected readings: the sensor's (a thin cone, hand.tof), or the
     # paper's infinitely thin line. The paper blamed its early errors on the line; here its
     # mismatch with the cone is proximity's main error where beams graze the object. Object
     # held still (bench/filter.py): 0.4 / 2.0 mm at the start / half-way across with the cone,

@@ -7,10 +7,20 @@ not fit the hand), before any trial starts and with the key named.
 
 from __future__ import annotations
 
-import numpy as np
-from omegaconf import DictConfig
+from collections.abc import Callable
 
-from proxexp.config import HandConfig, RealBackendConfig, TaskConfig
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from proxexp.config import (
+    ESTIMATOR_NEEDS,
+    BackendConfig,
+    Estimator,
+    HandConfig,
+    RealBackendConfig,
+    SimBackendConfig,
+    TaskConfig,
+)
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
 
@@ -49,6 +59,8 @@ def validate(cfg: DictConfig) -> None:
         "hand.link_lengths_mm",
         "must be three positive lengths (one per link)",
     )
+    _require(hand_cfg.tof.cone_rays >= 1, "hand.tof.cone_rays", "must be >= 1")
+    _require(hand_cfg.tof.cone_half_angle_deg >= 0, "hand.tof.cone_half_angle_deg", "must be >= 0")
     hand = HandDescription.from_config(hand_cfg)
     task = to_dataclass(cfg.task, TaskConfig)
     _require(
@@ -99,22 +111,6 @@ def validate(cfg: DictConfig) -> None:
         "must be in (0, 1]",
     )
 
-    # What each modality needs from the backend, by capability, not by the backend's name.
-    if modality.estimator == "particle_filter" and flt.expected_model == "cone":
-        _require(
-            "tof" in cfg.backend,
-            "filter.expected_model",
-            f"cone needs the ToF beam's cone (backend.tof), which backend={cfg.backend.name} "
-            "does not describe; use filter.expected_model=line",
-        )
-    if modality.estimator == "fiducial":
-        _require(
-            "fiducial" in cfg.backend,
-            "modality",
-            f"{modality.name} needs a fiducial tracker (backend.fiducial), which "
-            f"backend={cfg.backend.name} does not have",
-        )
-
     ctrl = cfg.controller
     _require(ctrl.rate_hz > 0, "controller.rate_hz", "must be > 0")
     if ctrl.name == "mppi":
@@ -132,16 +128,50 @@ def validate(cfg: DictConfig) -> None:
             "must be in [0, 1)",
         )
 
-    backend = cfg.backend
-    if backend.name == "sim":
-        _require(backend.timestep_s > 0, "backend.timestep_s", "must be > 0")
-        _require(backend.tof.cone_rays >= 1, "backend.tof.cone_rays", "must be >= 1")
-        for key in ("sigma_mm",):
-            _require(backend.tof[key] >= 0, f"backend.tof.{key}", "must be >= 0")
-        for key in ("outlier_prob", "dropout_prob"):
-            _require(0 <= backend.tof[key] <= 1, f"backend.tof.{key}", "must be in [0, 1]")
-    elif backend.name == "real":
-        _validate_real_backend(to_dataclass(backend, RealBackendConfig), hand)
+    backend = _backend_schema(cfg.backend)
+    # What the modality reads must come from the chosen backend: asked of the backend, so a
+    # new backend says what it delivers and every modality is checked against it.
+    estimator = Estimator(modality.estimator)
+    missing = ESTIMATOR_NEEDS[estimator] - backend.readings()
+    _require(
+        not missing,
+        "modality",
+        f"modality={modality.name} needs {_names(ESTIMATOR_NEEDS[estimator])} readings; "
+        f"backend={backend.name} delivers {_names(backend.readings()) or 'none'} "
+        f"(missing: {_names(missing)})",
+    )
+    check = BACKEND_CHECKS.get(type(backend))
+    _require(
+        check is not None,
+        "backend",
+        f"backend={backend.name} ({type(backend).__name__}) has no feasibility checks",
+    )
+    check(backend, hand)
+
+
+def _names(readings) -> str:
+    return ", ".join(sorted(r.value for r in readings))
+
+
+def _backend_schema(node: DictConfig) -> BackendConfig:
+    """The backend group as its schema's dataclass, which says what the backend delivers."""
+    schema = OmegaConf.get_type(node)
+    _require(
+        isinstance(schema, type) and issubclass(schema, BackendConfig),
+        "backend",
+        f"must be a backend config built on a backend schema (BackendConfig), got {schema}",
+    )
+    return OmegaConf.to_object(node)
+
+
+def _validate_sim_backend(sim: SimBackendConfig, hand: HandDescription) -> None:
+    """The PyBullet world's step and the simulated sensors' noise."""
+    _require(sim.timestep_s > 0, "backend.timestep_s", "must be > 0")
+    for key in ("sigma_mm", "offset_sigma_mm"):
+        _require(getattr(sim.tof, key) >= 0, f"backend.tof.{key}", "must be >= 0")
+    for key in ("outlier_prob", "dropout_prob"):
+        _require(0 <= getattr(sim.tof, key) <= 1, f"backend.tof.{key}", "must be in [0, 1]")
+    _require(sim.fiducial.sigma_mm >= 0, "backend.fiducial.sigma_mm", "must be >= 0")
 
 
 # The rates pyserial and the SDK's PortHandler accept.
@@ -220,6 +250,7 @@ def _validate_real_backend(real: RealBackendConfig, hand: HandDescription) -> No
         )
     _require(real.attempts >= 1, "backend.attempts", f"must be >= 1, got {real.attempts}")
     _require(real.stale_ticks >= 1, "backend.stale_ticks", "must be >= 1")
+    _require(real.fiducial.sigma_mm > 0, "backend.fiducial.sigma_mm", "must be > 0")
     _require(real.fiducial.timeout_s > 0, "backend.fiducial.timeout_s", "must be > 0")
     _require(
         1 <= real.fiducial.udp_port <= 65535, "backend.fiducial.udp_port", "must be in 1..65535"
@@ -240,3 +271,10 @@ def _validate_real_backend(real: RealBackendConfig, hand: HandDescription) -> No
         f"{real.bus_budget_fraction:.0%} of the {period * 1e3:.1f} ms sensor period: "
         "raise the baud rate (docs/hardware.md, bus budget)",
     )
+
+
+# Each backend schema's own checks (bus settings, noise levels), by the schema's type.
+BACKEND_CHECKS: dict[type[BackendConfig], Callable[[BackendConfig, HandDescription], None]] = {
+    SimBackendConfig: _validate_sim_backend,
+    RealBackendConfig: _validate_real_backend,
+}

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from proxexp.config import FilterConfig, ModalityConfig, TaskConfig, ToFModel, ToFNoiseConfig
+from proxexp.config import FilterConfig, ModalityConfig, TaskConfig, ToFModel
 from proxexp.estimation.expected_ranges import ExpectedRanges
 from proxexp.estimation.resampling import systematic_resample
 from proxexp.hand import Capsules, HandDescription, offsets_from_segments
@@ -59,15 +59,14 @@ class ParticleFilter:
     """Particle filter over the object's ``(x, y)`` in the hand's plane. SI units.
 
     Args:
-        hand: the hand description (geometry, sensor poses, ``tof_max_range`` = z_max).
+        hand: the hand description (geometry, sensor poses, ``tof_max_range`` = z_max, and
+            the beams' shape: with ``expected_model=cone`` the filter casts the sensors' own
+            fan, ``hand.tof``, as the sim world does, or one ray where the hand's beams are
+            lines).
         cfg: filter parameters (N, sigma, w1, w2, resampling, noise levels; mm in the config).
         object_radius: radius of the cylinder [m].
         rng: the trial's generator; every random draw of the filter comes from it.
         truncate: tactile truncation range d_tact_max [m], or None for full range.
-        cone_half_angle: half opening of the beam cone [rad]; required when
-            ``cfg.expected_model`` is ``cone`` (pass the world's value so both cast alike),
-            ignored for ``line``.
-        cone_rays: rays per beam of the cone model; required with ``cone_half_angle``.
 
     Attributes:
         n: number of particles N.
@@ -86,8 +85,6 @@ class ParticleFilter:
         object_radius: float,
         rng: np.random.Generator,
         truncate: float | None = None,
-        cone_half_angle: float | None = None,
-        cone_rays: int | None = None,
     ) -> None:
         if cfg.particles < 1:
             raise ValueError(f"filter.particles must be at least 1, got {cfg.particles}")
@@ -106,16 +103,10 @@ class ParticleFilter:
         self.rng = rng
         self.truncate = None if truncate is None else float(truncate)
         self.model = ToFModel(cfg.expected_model)
-        if self.model is ToFModel.line:
-            cone_half_angle, cone_rays = 0.0, 1
-        elif cone_half_angle is None or cone_rays is None:
-            # Not silently a line: a cone of unknown width would be one.
-            raise ValueError(
-                "filter.expected_model=cone needs the beam cone's cone_half_angle and cone_rays "
-                "(the world's backend.tof)"
-            )
-        self.cone_half_angle = float(cone_half_angle)
-        self.cone_rays = int(cone_rays)
+        if self.model is ToFModel.line or hand.tof_model is ToFModel.line:
+            self.cone_half_angle, self.cone_rays = 0.0, 1
+        else:
+            self.cone_half_angle, self.cone_rays = hand.cone_half_angle, hand.cone_rays
         self.n = int(cfg.particles)
         self.sigma = cfg.sigma_mm * MM
         self.w_hit = float(cfg.w_hit)
@@ -152,7 +143,6 @@ class ParticleFilter:
         modality: ModalityConfig,
         task: TaskConfig,
         rng: np.random.Generator,
-        tof: ToFNoiseConfig | None = None,
     ) -> ParticleFilter:
         """Build the filter a run's configs describe, converting mm and degrees once.
 
@@ -162,20 +152,9 @@ class ParticleFilter:
             modality: the ``modality`` group (``truncate_mm``: tactile truncation or null).
             task: the ``task`` group (object radius).
             rng: the trial's generator for the filter.
-            tof: the world's ToF model (``backend.tof``); required when the filter's
-                ``expected_model`` is ``cone`` so that its beams are the world's: its fan,
-                or one ray where the world casts lines.
         """
-        half = rays = None
-        if ToFModel(cfg.expected_model) is ToFModel.cone:
-            if tof is None:
-                raise ValueError("filter.expected_model=cone needs the world's tof cone settings")
-            if ToFModel(tof.model) is ToFModel.line:
-                half, rays = 0.0, 1
-            else:
-                half, rays = np.radians(tof.cone_half_angle_deg), int(tof.cone_rays)
         truncate = None if modality.truncate_mm is None else modality.truncate_mm * MM
-        return cls(hand, cfg, task.object_radius_mm * MM, rng, truncate, half, rays)
+        return cls(hand, cfg, task.object_radius_mm * MM, rng, truncate)
 
     # -- state --------------------------------------------------------------------------
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from proxexp.config import HandConfig
+from proxexp.config import HandConfig, ToFModel
 
 N_FINGERS = 2
 JOINTS_PER_FINGER = 3
@@ -111,6 +111,23 @@ class HandDescription:
     @property
     def n_sensors(self) -> int:
         return N_FINGERS * len(self.sensor_angles)
+
+    # --- The ToF beam's shape (hand.tof), whichever backend produces the readings: the sim's
+    # ray casts and the filter's expected readings both take it from here.
+    @property
+    def tof_model(self) -> ToFModel:
+        """How the modules' detection zone is modelled: one line, or a cone of rays."""
+        return ToFModel(self.config.tof.model)
+
+    @property
+    def cone_half_angle(self) -> float:
+        """Half the opening of a module's detection cone [rad]."""
+        return float(np.radians(self.config.tof.cone_half_angle_deg))
+
+    @property
+    def cone_rays(self) -> int:
+        """Rays that stand for one module's cone."""
+        return int(self.config.tof.cone_rays)
 
     def link_angles(self, q: np.ndarray) -> np.ndarray:
         """Absolute heading of every link.

@@ -11,26 +11,26 @@ from __future__ import annotations
 import numpy as np
 
 from proxexp.config import ToFModel, ToFNoiseConfig
+from proxexp.hand import HandDescription
 
 MM = 1e-3
 
 
-def cone_angles(cfg: ToFNoiseConfig, model: ToFModel | None = None) -> np.ndarray:
+def cone_angles(hand: HandDescription, model: ToFModel | None = None) -> np.ndarray:
     """Angular offsets of the rays that stand for one module's detection zone.
 
     Args:
-        cfg: the noise config (cone half angle and ray count).
-        model: which zone model; defaults to ``cfg.model``.
+        hand: the hand description, whose sensors' beam (``hand.tof``) this casts.
+        model: which zone model; defaults to the hand's (``hand.tof.model``).
 
     Returns:
         ``(R,)`` offsets from the module's normal [rad], in the hand's plane: ``[0]`` for the
         line model, ``cone_rays`` evenly spaced offsets spanning ±half angle for the cone.
     """
-    model = cfg.model if model is None else ToFModel(model)
-    if model == ToFModel.line or cfg.cone_rays <= 1:
+    model = hand.tof_model if model is None else ToFModel(model)
+    if model == ToFModel.line or hand.cone_rays <= 1:
         return np.zeros(1)
-    half = np.radians(cfg.cone_half_angle_deg)
-    return np.linspace(-half, half, cfg.cone_rays)
+    return np.linspace(-hand.cone_half_angle, hand.cone_half_angle, hand.cone_rays)
 
 
 def beam_fan(directions: np.ndarray, offsets: np.ndarray) -> np.ndarray:

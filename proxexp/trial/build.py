@@ -25,7 +25,7 @@ from proxexp.config import (
     ScriptedConfig,
     SimBackendConfig,
     TaskConfig,
-    ToFNoiseConfig,
+    TrackerConfig,
     goal_of,
 )
 from proxexp.hand import HandDescription
@@ -140,10 +140,14 @@ class FiducialTracking:
     def __init__(self, parts: Components, rng: np.random.Generator):
         from proxexp.estimation.fiducial import FiducialEstimator
 
-        backend = parts.cfg.backend
+        # Every backend with a tracker describes it by a TrackerConfig under backend.fiducial
+        # (sim: its simulated noise; real: the stream's), so the filter reads no sim-only key.
+        tracker = OmegaConf.to_object(parts.cfg.backend.fiducial)
+        if not isinstance(tracker, TrackerConfig):
+            raise TypeError(f"backend.fiducial must be a TrackerConfig, got {type(tracker)}")
         self._kf = FiducialEstimator(
             dt=1.0 / parts.hand.config.tof_rate_hz,
-            measurement_sigma=float(backend.fiducial.sigma_mm) * MM,
+            measurement_sigma=tracker.sigma_mm * MM,
         )
         self._nominal = parts.nominal_start
 
@@ -180,14 +184,12 @@ class FilterTracking:
         from proxexp.estimation.particle_filter import ParticleFilter
 
         cfg = parts.cfg
-        tof = to_dataclass(cfg.backend.tof, ToFNoiseConfig) if "tof" in cfg.backend else None
         self._pf = ParticleFilter.from_config(
             parts.hand,
             to_dataclass(cfg.filter, FilterConfig),
             to_dataclass(cfg.modality, ModalityConfig),
             parts.task,
             rng,
-            tof=tof,
         )
         self._model = parts.motion_model()
         self._dt = 1.0 / parts.hand.config.tof_rate_hz

@@ -150,7 +150,7 @@ def ray_cast_ranges(
     Args:
         hand: the hand description.
         task: the task (object size) the world is built for.
-        backend: the simulation settings (cone shape for ``model=cone``).
+        backend: the simulation settings (the cone's shape is the hand's, ``hand.tof``).
         q: ``(6,)`` joint angles [rad].
         object_xy: ``(2,)`` object centre [m].
         model: ``line`` (one ray along each normal, drawn exactly) or ``cone``.
@@ -182,8 +182,8 @@ def ray_cast_ranges(
         np.asarray(object_xy, dtype=float)[None, :],
         task.object_radius_mm * MM,
         model=model,
-        cone_half_angle=np.radians(backend.tof.cone_half_angle_deg),
-        cone_rays=backend.tof.cone_rays,
+        cone_half_angle=hand.cone_half_angle,
+        cone_rays=hand.cone_rays,
     )[0]
     return ranges, "numpy ray cast (expected_ranges)"
 

@@ -196,10 +196,10 @@ class SimWorld:
             self._rng_encoders,
         )
         self.fiducial = FiducialTracker(backend.fiducial, self._rng_fiducial)
-        rays_per_call = (hand.n_sensors // N_FINGERS) * max(1, backend.tof.cone_rays)
+        rays_per_call = (hand.n_sensors // N_FINGERS) * max(1, hand.cone_rays)
         if rays_per_call > MAX_RAYS_PER_BATCH:
             raise ValueError(
-                f"backend.tof.cone_rays={backend.tof.cone_rays} casts {rays_per_call} rays per "
+                f"hand.tof.cone_rays={hand.cone_rays} casts {rays_per_call} rays per "
                 f"rayTestBatch call; PyBullet returns nothing above {MAX_RAYS_PER_BATCH}"
             )
 
@@ -498,7 +498,7 @@ class SimWorld:
         hand = self.hand
         q = self.joint_positions()
         origins, directions = hand.sensor_poses(q)  # (8, 2) each
-        rays = beam_fan(directions, cone_angles(self.backend.tof, model))  # (8, R, 2)
+        rays = beam_fan(directions, cone_angles(hand, model))  # (8, R, 2)
         n_rays = rays.shape[1]
         start = np.broadcast_to(origins[:, None, :], rays.shape)
         end = start + hand.tof_max_range * rays
@@ -533,7 +533,7 @@ class SimWorld:
 
     def _observe(self) -> Observation:
         q, _ = self._joint_state()
-        true_ranges = self._raycast(self.backend.tof.model)
+        true_ranges = self._raycast(self.hand.tof_model)
         return Observation(
             t=self.t,
             joint_angles=self.encoders.value.copy(),
