@@ -68,7 +68,6 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
     from proxexp.world.sim import SimWorld
 
     radius = task.object_radius_mm * MM
-    half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
     world = SimWorld(hand, task, backend, np.random.default_rng(0))
     variants = [
         (name, truncate, model)
@@ -82,11 +81,11 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
                 rng = np.random.default_rng(seed)
                 truth = nominal + task.placement_sigma_mm * MM * rng.standard_normal(2)
                 world.set_state(q, truth)
-                clean = world.noise_free_ranges(backend.tof.model)
+                clean = world.noise_free_ranges(hand.tof_model)
                 noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
                 truncate = None if truncate_mm is None else truncate_mm * MM
                 cfg = FilterConfig(expected_model=ToFModel(model))
-                pf = ParticleFilter(hand, cfg, radius, rng, truncate, half, rays)
+                pf = ParticleFilter(hand, cfg, radius, rng, truncate)
                 pf.initialize(nominal)
                 for _ in range(int(hand.config.tof_rate_hz)):
                     pf.predict(pf.particles)
@@ -94,7 +93,7 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
                 errors.append(np.linalg.norm(pf.estimate() - truth) / MM)
             print(
                 f"static_err_mm pose={pose} modality={name} filter_model={model} "
-                f"world_model={backend.tof.model.value} mean={np.mean(errors):.2f} "
+                f"world_model={hand.tof_model.value} mean={np.mean(errors):.2f} "
                 f"max={np.max(errors):.2f} trials={seeds}"
             )
     finally:
@@ -118,10 +117,10 @@ def main() -> None:
     nominal = np.asarray(task.start_mm) * MM
     truth = nominal + np.array([1.5, -1.0]) * MM
     q = contact_pose(hand, nominal, radius)
-    half, rays = np.radians(tof.cone_half_angle_deg), tof.cone_rays
+    half, rays = hand.cone_half_angle, hand.cone_rays
     cfg = FilterConfig(expected_model=ToFModel(args.model))
     rng = np.random.default_rng(0)
-    pf = ParticleFilter(hand, cfg, radius, rng, cone_half_angle=half, cone_rays=rays)
+    pf = ParticleFilter(hand, cfg, radius, rng)
     pf.initialize(nominal)
     clean = expected_ranges(hand, q, truth[None], radius, args.model, half, rays)[0]
     readings = np.clip(

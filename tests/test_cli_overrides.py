@@ -22,7 +22,10 @@ runner = CliRunner()
         ("task.object_radius_mm=120", ["task.object_radius_mm", "does not fit"]),
         ("task.object_radius_mm=abc", ["task.object_radius_mm", "Float"]),
         ("controller.rollouts=100", ["controller.rollouts", "multiple of 9"]),
-        ("backend.tof.model=laser", ["model", "line", "cone"]),
+        ("hand.tof.model=laser", ["model", "line", "cone"]),
+        ("hand.tof.cone_rays=0", ["hand.tof.cone_rays", ">= 1"]),
+        # The beam's shape moved to the hand (hand.tof); the old key is refused, not ignored.
+        ("backend.tof.cone_rays=7", ["cone_rays"]),
     ],
 )
 def test_bad_override_exits_nonzero_naming_the_key(override, expected, tmp_path):

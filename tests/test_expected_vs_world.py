@@ -71,14 +71,13 @@ def _poses(hand, radius):
 
 
 def test_cone_fan_matches_world(setup):
-    _, _, backend, _ = setup
-    tof = backend.tof
+    hand = setup[0]
     np.testing.assert_allclose(
-        fan_offsets("cone", np.radians(tof.cone_half_angle_deg), tof.cone_rays),
-        cone_angles(tof, ToFModel.cone),
+        fan_offsets("cone", hand.cone_half_angle, hand.cone_rays),
+        cone_angles(hand, ToFModel.cone),
         atol=1e-15,
     )
-    np.testing.assert_array_equal(fan_offsets("line", 0.0, 1), cone_angles(tof, ToFModel.line))
+    np.testing.assert_array_equal(fan_offsets("line", 0.0, 1), cone_angles(hand, ToFModel.line))
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +90,7 @@ def poses(setup):
 def test_expected_readings_equal_world_noise_free(setup, poses, model):
     hand, task, backend, world = setup
     radius = task.object_radius_mm * MM
-    half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
+    half, rays = hand.cone_half_angle, hand.cone_rays
     diffs = []
     for q, xy in poses:
         world.set_state(q, xy)
@@ -121,11 +120,10 @@ def test_filter_locates_static_object_from_noisy_world_readings(setup, poses, tr
     rng = np.random.default_rng(21)
     truth = nominal + np.array([1.5, -1.5]) * MM
     world.set_state(q, truth)
-    clean = world.noise_free_ranges(backend.tof.model)
+    clean = world.noise_free_ranges(hand.tof_model)
     noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
-    half, rays = np.radians(backend.tof.cone_half_angle_deg), backend.tof.cone_rays
     cfg = FilterConfig(expected_model=ToFModel(model))
-    pf = ParticleFilter(hand, cfg, radius, rng, truncate, half, rays)
+    pf = ParticleFilter(hand, cfg, radius, rng, truncate)
     pf.initialize(nominal)
     for _ in range(30):
         pf.predict(pf.particles)

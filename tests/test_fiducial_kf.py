@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from proxexp.config import FiducialConfig, HandConfig
+from proxexp.config import HandConfig, TrackerConfig
 from proxexp.estimation.fiducial import FiducialEstimator
 
 DT = 1.0 / HandConfig().tof_rate_hz  # the tracker is fused once per 30 Hz tick, as in a trial
-SIGMA_Z = FiducialConfig().sigma_mm * 1e-3  # the tracker's default noise, 0.5 mm
+SIGMA_Z = TrackerConfig().sigma_mm * 1e-3  # the tracker's default noise, 0.5 mm
 PUSH_SPEED = 10e-3  # [m/s], about the speed MPPI moves the object across the hand
 REST_S = 2.0  # the hand holds still after first contact before the push starts
 PUSH_S = 4.0

@@ -12,8 +12,8 @@ from proxexp.config import (
     HandConfig,
     ModalityConfig,
     TaskConfig,
+    ToFBeamConfig,
     ToFModel,
-    ToFNoiseConfig,
 )
 from proxexp.estimation import ParticleFilter, expected_ranges
 from proxexp.hand import HandDescription, segment_point_distance
@@ -265,7 +265,11 @@ def test_predictions_deep_inside_the_hand_are_sent_back(hand):
     assert keep.weights[:100].sum() < 1e-100  # the penalty alone leaves them weightless
 
 
-def test_from_config_reads_modality_and_world_cone(hand):
+def _hand_with_beam(**beam) -> HandDescription:
+    return HandDescription.from_config(HandConfig(tof=ToFBeamConfig(**beam)))
+
+
+def test_from_config_reads_modality_and_the_hands_cone(hand):
     tactile = ModalityConfig(name="tactile", truncate_mm=18.0)
     line_cfg = FilterConfig(expected_model=ToFModel.line)
     pf = ParticleFilter.from_config(hand, line_cfg, tactile, TaskConfig(), np.random.default_rng(0))
@@ -273,28 +277,40 @@ def test_from_config_reads_modality_and_world_cone(hand):
     assert pf.object_radius == pytest.approx(0.04)
     assert pf.z_max == pytest.approx(hand.tof_max_range)
     assert pf.model is ToFModel.line and pf.cone_rays == 1
-    cone_cfg = FilterConfig()  # the default beam model is the world's cone
+    cone_cfg = FilterConfig()  # the default beam model is the sensor's cone
     assert cone_cfg.expected_model is ToFModel.cone
     proximity = ModalityConfig(name="proximity")
-    with pytest.raises(ValueError, match="cone"):
-        ParticleFilter.from_config(
-            hand, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0)
-        )
-    tof = ToFNoiseConfig(cone_half_angle_deg=4.0, cone_rays=7)
+    # The cone is the sensor's, from the hand description: no backend config is asked.
+    wide = _hand_with_beam(cone_half_angle_deg=4.0, cone_rays=7)
     pf = ParticleFilter.from_config(
-        hand, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0), tof
+        wide, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0)
     )
     assert pf.truncate is None
     assert pf.cone_half_angle == pytest.approx(np.radians(4.0)) and pf.cone_rays == 7
-    # The cone is the world's beam: where the world casts lines, one ray.
-    line_world = ToFNoiseConfig(model=ToFModel.line, cone_half_angle_deg=4.0, cone_rays=7)
+    # Where the hand models its beams as lines, the cone model casts one ray too.
+    lines = _hand_with_beam(model=ToFModel.line, cone_half_angle_deg=4.0, cone_rays=7)
     pf = ParticleFilter.from_config(
-        hand, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0), line_world
+        lines, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0)
     )
     assert pf.cone_half_angle == 0.0 and pf.cone_rays == 1
-    # Built directly, a cone of unknown width is refused rather than quietly a line.
-    with pytest.raises(ValueError, match="cone_half_angle"):
-        ParticleFilter(hand, cone_cfg, 0.04, np.random.default_rng(0))
+
+
+def test_the_cone_filter_expects_the_readings_of_the_hands_own_beam(hand):
+    """A filter expects what its hand's beam reads: a wider cone, other expected readings."""
+    start = np.array([-0.045, 0.045])
+    q = contact_pose(hand, start, R)
+    wide_hand = _hand_with_beam(cone_half_angle_deg=15.0, cone_rays=9)
+    z = expected_ranges(wide_hand, q, start[None], R, "cone", np.radians(15.0), 9)[0]
+    narrow_z = expected_ranges(hand, q, start[None], R, "cone", hand.cone_half_angle, 5)[0]
+    assert np.any(np.abs(z - narrow_z) > 1e-3), "the two cones must read differently here"
+    cfg = dataclasses.replace(FilterConfig(), particles=1)
+    wide = ParticleFilter(wide_hand, cfg, R, np.random.default_rng(0))
+    narrow = ParticleFilter(hand, cfg, R, np.random.default_rng(0))
+    for pf in (wide, narrow):
+        pf.initialize(start, 0.0)
+    # A particle at the truth: each filter prefers the readings of its own hand's beam.
+    assert wide.log_likelihood(z, q)[0] > wide.log_likelihood(narrow_z, q)[0]
+    assert narrow.log_likelihood(narrow_z, q)[0] > narrow.log_likelihood(z, q)[0]
 
 
 def test_bad_input_is_rejected(hand, grasp):

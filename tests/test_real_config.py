@@ -9,12 +9,12 @@ import pytest
 import yaml
 from bus_fixtures import free_udp_port
 from hydra import compose, initialize_config_dir
-from omegaconf import open_dict
+from hydra.errors import ConfigCompositionException
 from typer.testing import CliRunner
 
 from proxexp.cli import CONF_DIR, app
 from proxexp.config import HandConfig
-from proxexp.validation import ConfigError, validate
+from proxexp.validation import validate
 from proxexp.world.real import TrackerStream
 
 
@@ -30,22 +30,32 @@ def test_the_lab_hand_sets_every_key_itself_and_validates_on_the_real_backend():
     validate(compose_cfg("hand=lab", "backend=real"))
 
 
-def test_a_filter_with_a_cone_on_a_backend_without_one_is_refused():
-    cfg = compose_cfg("backend=real", "modality=proximity")
-    with open_dict(cfg):
-        del cfg.backend.tof
-    with pytest.raises(ConfigError, match="filter.expected_model: cone needs the ToF beam"):
-        validate(cfg)
-    cfg.filter.expected_model = "line"
+def test_the_real_backends_filter_casts_the_hands_beam_and_has_no_cone_of_its_own():
+    import numpy as np
+
+    from proxexp.trial.build import Components
+
+    cfg = compose_cfg("hand=lab", "backend=real", "modality=proximity", "hand.tof.cone_rays=7")
     validate(cfg)
+    pf = Components.from_config(cfg).make_estimator(np.random.default_rng(0))._pf
+    assert pf.cone_rays == 7
+    assert pf.cone_half_angle == pytest.approx(np.radians(cfg.hand.tof.cone_half_angle_deg))
+    # The beam is the sensor's: the real backend keeps no second copy of it.
+    with pytest.raises(ConfigCompositionException, match="backend.tof"):
+        compose_cfg("backend=real", "backend.tof.cone_rays=7")
 
 
-def test_the_fiducial_modality_on_a_backend_without_a_tracker_is_refused():
-    cfg = compose_cfg("backend=real", "modality=fiducial")
-    with open_dict(cfg):
-        del cfg.backend.fiducial
-    with pytest.raises(ConfigError, match="modality: fiducial needs a fiducial tracker"):
-        validate(cfg)
+@pytest.mark.parametrize(("backend", "sigma_mm"), [("sim", 2.0), ("real", 3.0)])
+def test_the_fiducial_filter_takes_its_noise_from_either_backends_tracker(backend, sigma_mm):
+    import numpy as np
+
+    from proxexp.trial.build import Components
+
+    cfg = compose_cfg(
+        f"backend={backend}", "modality=fiducial", f"backend.fiducial.sigma_mm={sigma_mm}"
+    )
+    kf = Components.from_config(cfg).make_estimator(np.random.default_rng(0))._kf._kf
+    np.testing.assert_allclose(kf.R, np.eye(2) * (sigma_mm * 1e-3) ** 2)
 
 
 def _is_at(stream: TrackerStream, x: float) -> bool:

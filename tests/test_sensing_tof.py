@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from proxexp.config import ToFModel, ToFNoiseConfig
+from proxexp.config import HandConfig, ToFBeamConfig, ToFModel, ToFNoiseConfig
+from proxexp.hand import HandDescription
 from proxexp.sensing import ToFNoise, beam_fan, cone_angles, quantise_mm
 
 MIN, MAX = 0.010, 0.255
@@ -58,13 +59,18 @@ def test_quantise_rounds_to_millimetres():
     np.testing.assert_allclose(quantise_mm([0.0014, 0.0016]), [0.001, 0.002])
 
 
-def test_line_is_one_ray_cone_is_a_fan_spanning_the_half_angle():
-    cfg = ToFNoiseConfig(cone_half_angle_deg=4.0, cone_rays=5)
-    np.testing.assert_array_equal(cone_angles(cfg, ToFModel.line), [0.0])
-    fan = cone_angles(cfg, ToFModel.cone)
+def test_line_is_one_ray_cone_is_a_fan_spanning_the_hands_half_angle():
+    hand = HandDescription.from_config(
+        HandConfig(tof=ToFBeamConfig(cone_half_angle_deg=4.0, cone_rays=5))
+    )
+    np.testing.assert_array_equal(cone_angles(hand, ToFModel.line), [0.0])
+    fan = cone_angles(hand, ToFModel.cone)
     assert fan.shape == (5,)
     np.testing.assert_allclose([fan.min(), fan.max()], np.radians([-4.0, 4.0]))
     assert 0.0 in fan  # odd count keeps the normal itself
+    np.testing.assert_array_equal(cone_angles(hand), fan)  # the hand's own model by default
+    lines = HandDescription.from_config(HandConfig(tof=ToFBeamConfig(model=ToFModel.line)))
+    np.testing.assert_array_equal(cone_angles(lines), [0.0])
 
 
 @pytest.mark.parametrize("heading", [0.0, 1.0, -2.5])

@@ -4,10 +4,15 @@ Each case composes the shipped config with one bad override, as ``proxexp run`` 
 checks the key named and the whole message; the default config itself passes.
 """
 
+from dataclasses import dataclass
+
 import pytest
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
+from proxexp import validation
 from proxexp.cli import CONF_DIR
+from proxexp.config import BackendConfig, Reading
 from proxexp.validation import ConfigError, validate
 
 THREE_LENGTHS = "must be three positive lengths (one per link)"
@@ -63,8 +68,16 @@ REFUSALS = [
     (["controller.switch_threshold=1"], "controller.switch_threshold", "must be in [0, 1)"),
     (["controller.switch_threshold=-0.1"], "controller.switch_threshold", "must be in [0, 1)"),
     (["backend.timestep_s=0"], "backend.timestep_s", "must be > 0"),
-    (["backend.tof.cone_rays=0"], "backend.tof.cone_rays", "must be >= 1"),
+    (["hand.tof.cone_rays=0"], "hand.tof.cone_rays", "must be >= 1"),
+    (["hand.tof.cone_half_angle_deg=-1"], "hand.tof.cone_half_angle_deg", "must be >= 0"),
     (["backend.tof.sigma_mm=-1"], "backend.tof.sigma_mm", "must be >= 0"),
+    (["backend.tof.offset_sigma_mm=-1"], "backend.tof.offset_sigma_mm", "must be >= 0"),
+    (["backend.fiducial.sigma_mm=-1"], "backend.fiducial.sigma_mm", "must be >= 0"),
+    (
+        ["backend=real", "backend.fiducial.sigma_mm=0"],
+        "backend.fiducial.sigma_mm",
+        "must be > 0",
+    ),
     (["backend.tof.outlier_prob=1.5"], "backend.tof.outlier_prob", "must be in [0, 1]"),
     (["backend.tof.outlier_prob=-0.1"], "backend.tof.outlier_prob", "must be in [0, 1]"),
     (["backend.tof.dropout_prob=2"], "backend.tof.dropout_prob", "must be in [0, 1]"),
@@ -108,3 +121,87 @@ def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrid
 def test_the_shipped_defaults_pass():
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         validate(compose(config_name="config"))
+
+
+# ---------------------------------------------------------------- what a modality needs
+@dataclass
+class ToFOnlyBackendConfig(BackendConfig):
+    """A backend with fingertip ranges and no tracker (say, a hand on a bench, no camera)."""
+
+    name: str = "tof_only"
+
+    def readings(self) -> frozenset[Reading]:
+        return frozenset({Reading.tof})
+
+
+@dataclass
+class TrackerOnlyBackendConfig(BackendConfig):
+    """A backend with a tracker and no ToF (say, a hand whose fingertip boards are off)."""
+
+    name: str = "tracker_only"
+
+    def readings(self) -> frozenset[Reading]:
+        return frozenset({Reading.tracker})
+
+
+@pytest.fixture()
+def no_checks(monkeypatch):
+    """The two backends above pass their own (empty) feasibility checks."""
+    for schema in (ToFOnlyBackendConfig, TrackerOnlyBackendConfig):
+        monkeypatch.setitem(validation.BACKEND_CHECKS, schema, lambda backend, hand: None)
+
+
+def composed(*overrides: str, backend: type[BackendConfig] | None = None):
+    """The shipped config with ``overrides``; ``backend`` swaps in another backend schema."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=list(overrides))
+    if backend is not None:
+        cfg.backend = OmegaConf.structured(backend)
+    return cfg
+
+
+def refused(cfg) -> ConfigError:
+    with pytest.raises(ConfigError) as caught:
+        validate(cfg)
+    return caught.value
+
+
+@pytest.mark.parametrize("backend", ["sim", "real"])
+@pytest.mark.parametrize("modality", ["proximity", "tactile", "fiducial"])
+def test_every_modality_runs_on_both_shipped_backends(backend, modality):
+    validate(composed(f"backend={backend}", f"modality={modality}"))
+
+
+def test_a_backend_without_a_tracker_refuses_the_fiducial_modality(no_checks):
+    err = refused(composed("modality=fiducial", backend=ToFOnlyBackendConfig))
+    assert err.key == "modality"
+    assert str(err) == (
+        "modality: modality=fiducial needs tracker readings; backend=tof_only delivers tof "
+        "(missing: tracker)"
+    )
+    for modality in ("proximity", "tactile"):
+        validate(composed(f"modality={modality}", backend=ToFOnlyBackendConfig))
+
+
+@pytest.mark.parametrize("modality", ["proximity", "tactile"])
+def test_a_backend_without_tof_refuses_the_filters_modalities(no_checks, modality):
+    err = refused(composed(f"modality={modality}", backend=TrackerOnlyBackendConfig))
+    assert err.key == "modality"
+    assert str(err) == (
+        f"modality: modality={modality} needs tof readings; backend=tracker_only delivers "
+        "tracker (missing: tof)"
+    )
+    validate(composed("modality=fiducial", backend=TrackerOnlyBackendConfig))
+
+
+def test_a_backend_without_its_own_checks_is_refused_not_waved_through():
+    err = refused(composed(backend=ToFOnlyBackendConfig))
+    assert str(err) == "backend: backend=tof_only (ToFOnlyBackendConfig) has no feasibility checks"
+
+
+def test_a_backend_not_built_on_a_backend_schema_is_refused():
+    # An untyped copy, as a run folder's config.yaml reloads: its backend says nothing of
+    # what it delivers.
+    cfg = OmegaConf.create(OmegaConf.to_container(composed()))
+    with pytest.raises(ConfigError, match="backend: must be a backend config built on"):
+        validate(cfg)

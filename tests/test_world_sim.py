@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFNoiseConfig
+from proxexp.config import (
+    HandConfig,
+    SimBackendConfig,
+    TaskConfig,
+    ToFBeamConfig,
+    ToFModel,
+    ToFNoiseConfig,
+)
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
@@ -226,7 +233,7 @@ def test_nothing_in_range_reads_255_and_sensor_3_sees_across_the_hand(world, han
     assert hand.capsules(np.zeros(6)).finger[shape[[3, 7]]].tolist() == [1, 0]
     obs = hold(world, 1)
     assert obs.ranges[0] == hand.tof_max_range
-    z_model = world.noise_free_ranges(world.backend.tof.model)
+    z_model = world.noise_free_ranges(world.hand.tof_model)
     assert obs.ranges[3] == pytest.approx(round(z_model[3] * 1e3) * 1e-3, abs=1e-9)
 
 
@@ -252,23 +259,43 @@ def test_world_palm_surface_follows_the_hand_description(palm_surface_mm):
         assert abs(z[s] - origins[s, 1] / -dirs[s, 1]) > 0.005
 
 
-def test_cone_reads_nearer_than_line_when_the_object_grazes_the_cone_edge(hand):
-    backend = quiet_backend(cone_half_angle_deg=3.0, cone_rays=7)
-    w = SimWorld(hand, TaskConfig(), backend, np.random.default_rng(0))
-    w.reset()
-    q = np.zeros(6)
-    origins, dirs = hand.sensor_poses(q)
-    s = 1  # a left sensor that sees nothing else at zero angles
-    radius = w.task.object_radius_mm * 1e-3
-    along = 0.100
-    side = np.array([-dirs[s, 1], dirs[s, 0]])
-    # 2 mm clear of the line, but inside the 3 deg cone (5.2 mm wide at 100 mm)
-    w.set_state(q, origins[s] + along * dirs[s] + (radius + 0.002) * side)
-    line = w.noise_free_ranges("line")[s]
-    cone = w.noise_free_ranges("cone")[s]
-    w.close()
+def _grazing_ranges(hand) -> tuple[float, float, float]:
+    """Line, cone and observed reading of a module whose line misses the object by 2 mm."""
+    w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    try:
+        w.reset()
+        q = np.zeros(6)
+        origins, dirs = hand.sensor_poses(q)
+        s = 1  # a left sensor that sees nothing else at zero angles
+        radius = w.task.object_radius_mm * 1e-3
+        along = 0.100
+        side = np.array([-dirs[s, 1], dirs[s, 0]])
+        # 2 mm clear of the line, but inside the 3 deg cone (5.2 mm wide at 100 mm)
+        w.set_state(q, origins[s] + along * dirs[s] + (radius + 0.002) * side)
+        line = w.noise_free_ranges("line")[s]
+        cone = w.noise_free_ranges("cone")[s]
+        observed = hold(w, 1).ranges[s]
+    finally:
+        w.close()
+    return line, cone, observed
+
+
+def test_cone_reads_nearer_than_line_when_the_object_grazes_the_cone_edge():
+    hand = HandDescription.from_config(
+        HandConfig(tof=ToFBeamConfig(cone_half_angle_deg=3.0, cone_rays=7))
+    )
+    line, cone, observed = _grazing_ranges(hand)
     assert line == hand.tof_max_range
     assert cone < 0.11
+    # The world's readings are cast with the hand's beam (hand.tof), a cone here.
+    assert observed < 0.11
+
+
+def test_the_worlds_readings_follow_the_hands_beam_model():
+    hand = HandDescription.from_config(HandConfig(tof=ToFBeamConfig(model=ToFModel.line)))
+    line, cone, observed = _grazing_ranges(hand)
+    assert cone < 0.11
+    assert observed == line == hand.tof_max_range
 
 
 # ---------------------------------------------------------------- actuation, brakes, limits
@@ -512,6 +539,7 @@ def test_two_worlds_in_one_process_are_independent(hand):
     b.close()
 
 
-def test_too_many_cone_rays_for_one_ray_batch_is_refused(hand):
-    with pytest.raises(ValueError, match="cone_rays"):
-        SimWorld(hand, TaskConfig(), quiet_backend(cone_rays=5000), np.random.default_rng(0))
+def test_too_many_cone_rays_for_one_ray_batch_is_refused():
+    hand = HandDescription.from_config(HandConfig(tof=ToFBeamConfig(cone_rays=5000)))
+    with pytest.raises(ValueError, match="hand.tof.cone_rays=5000"):
+        SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))

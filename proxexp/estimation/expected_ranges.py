@@ -16,7 +16,7 @@ of the fan) and shared by all ``P`` hypotheses. For the object only one ray per 
 hypothesis matters, the one closest in angle to the object's centre (see
 :class:`ExpectedRanges`), so the per-hypothesis work is ``P x 8`` whatever the fan's size.
 
-Two beam models, matching the simulated world's ray casts (``backend.tof``):
+Two beam models, matching the simulated world's ray casts (the hand's ``hand.tof``):
 
 * ``line``: one ray along the module's normal (the paper's model).
 * ``cone``: a fan of ``cone_rays`` rays in the hand's plane at evenly spaced angles from

@@ -51,3 +51,11 @@ brake_holding_torque_nm: 0.5
 fingertip_contact_stiffness_n_per_m: 3000.0
 fingertip_contact_damping_ns_per_m: 30.0
 fingertip_friction: 0.8
+# ToF beam shape (hand.tof): the VL6180X's detection cone, which the filter's expected
+# readings cast. Half angle: a thin rod moved across one beam at a known range, from the
+# first to the last position that reads it, halved, as an angle. Rays: how finely the
+# filter samples that cone (model: line for the paper's single ray).
+tof:
+  model: cone
+  cone_half_angle_deg: 3.0
+  cone_rays: 5

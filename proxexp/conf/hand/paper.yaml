@@ -1,5 +1,6 @@
 # The hand of SPEC §1. Sensor numbers are the paper's; geometry and actuation are ours
-# (see proxexp/config.py: HandConfig for every key and its unit).
+# (see proxexp/config.py: HandConfig for every key and its unit, and ToFBeamConfig for the
+# ToF modules' beam shape, hand.tof).
 defaults:
   - hand_schema
   - _self_
