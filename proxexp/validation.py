@@ -21,8 +21,9 @@ from proxexp.config import (
     SimBackendConfig,
     TaskConfig,
 )
-from proxexp.hand import HandDescription
+from proxexp.hand import N_FINGERS, HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.world.sim import MAX_RAYS_PER_BATCH
 
 MM = 1e-3
 
@@ -165,8 +166,17 @@ def _backend_schema(node: DictConfig) -> BackendConfig:
 
 
 def _validate_sim_backend(sim: SimBackendConfig, hand: HandDescription) -> None:
-    """The PyBullet world's step and the simulated sensors' noise."""
+    """The PyBullet world's step, its ray casts of the hand's beams and the sensors' noise."""
     _require(sim.timestep_s > 0, "backend.timestep_s", "must be > 0")
+    # The world casts one finger's fans per rayTestBatch call (the filter's numpy caster and
+    # the real hand have no such limit, so this is the sim backend's own check).
+    rays = (hand.n_sensors // N_FINGERS) * hand.cone_rays
+    _require(
+        rays <= MAX_RAYS_PER_BATCH,
+        "hand.tof.cone_rays",
+        f"{hand.cone_rays} rays per beam make {rays} rays per PyBullet rayTestBatch call on "
+        f"backend={sim.name}, which returns nothing above {MAX_RAYS_PER_BATCH}",
+    )
     for key in ("sigma_mm", "offset_sigma_mm"):
         _require(getattr(sim.tof, key) >= 0, f"backend.tof.{key}", "must be >= 0")
     for key in ("outlier_prob", "dropout_prob"):

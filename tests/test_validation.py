@@ -194,6 +194,16 @@ def test_a_backend_without_tof_refuses_the_filters_modalities(no_checks, modalit
     validate(composed("modality=fiducial", backend=TrackerOnlyBackendConfig))
 
 
+def test_a_cone_too_fine_for_pybullets_ray_batch_is_refused_on_sim_only():
+    err = refused(composed("hand.tof.cone_rays=5000"))
+    assert str(err) == (
+        "hand.tof.cone_rays: 5000 rays per beam make 20000 rays per PyBullet rayTestBatch call "
+        "on backend=sim, which returns nothing above 16383"
+    )
+    # The real hand casts no rays in PyBullet: the filter's numpy caster takes any fan.
+    validate(composed("backend=real", "hand.tof.cone_rays=5000"))
+
+
 def test_a_backend_without_its_own_checks_is_refused_not_waved_through():
     err = refused(composed(backend=ToFOnlyBackendConfig))
     assert str(err) == "backend: backend=tof_only (ToFOnlyBackendConfig) has no feasibility checks"
