@@ -57,7 +57,8 @@ class ToFBeamConfig:
     """
 
     model: ToFModel = ToFModel.cone
-    # VL6180X: a narrow emitter cone; 5 rays resolve a grazing object's edge within it.
+    # Ours (the paper gives no angle, only that the zone is a thin cone); README reports what
+    # the cone against the paper's line does to the filter's error.
     cone_half_angle_deg: float = 3.0
     cone_rays: int = 5
 
