@@ -20,7 +20,8 @@ from proxexp import cli
 from proxexp.cli import CONF_DIR, app, jobs_of
 from proxexp.validation import validate
 
-EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+REPO = Path(__file__).resolve().parents[1]
+EXPERIMENTS = REPO / "experiments"
 EXPERIMENT_NAMES = sorted(f.stem for f in EXPERIMENTS.glob("*.yaml"))
 
 
@@ -31,7 +32,11 @@ def hydra_on_conf():
 
 
 def test_experiments_folder_holds_the_shipped_sweeps():
-    assert EXPERIMENTS.resolve() == (CONF_DIR / "experiment").resolve()
+    # experiments/ is the package's conf/experiment, and the copy the CLI reads (installed from
+    # a wheel in CI, or this very folder when editable) holds the same files.
+    assert EXPERIMENTS.resolve() == (REPO / "proxexp" / "conf" / "experiment").resolve()
+    installed = {f.name: f.read_text() for f in (CONF_DIR / "experiment").glob("*.yaml")}
+    assert installed == {f.name: f.read_text() for f in EXPERIMENTS.glob("*.yaml")}
     assert {"table1", "sensor_noise", "object_radius"} <= set(EXPERIMENT_NAMES)
 
 
