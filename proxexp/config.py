@@ -48,10 +48,19 @@ class HandConfig:
     base_half_spacing_mm: float = 100.0
     link_lengths_mm: list[float] = field(default_factory=lambda: [60.0, 30.0, 30.0])
     link_radius_mm: float = 8.0
+    # Each finger's mounting angle on the palm [left, right]: the first link's heading at zero
+    # joint angles, turned this far from +y toward the midline (negative: splayed outward).
+    # The joints keep the paper's 0-90 deg; the mount decides where that range points.
+    finger_mount_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # Joint-zero offsets [j0, j1, j2], the same on both fingers: the bend of each joint at
+    # its zero (encoder) angle, toward flexion, so a joint's 0-90 deg range spans offset to
+    # offset + 90 deg of bend (a finger built pre-curled).
+    joint_zero_offsets_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     palm_thickness_mm: float = 20.0
-    # The palm's surface, this far along y from the line of the finger bases (negative: below
-    # it). At 5 mm the paper's object (radius 40 mm, start and goal 45 mm above the bases)
-    # rests on the palm exactly at the start's and the goal's height. At 0 every grasp
+    # The palm's surface (its depth), this far along y from the line of the finger bases
+    # (negative: below it). For hand=paper: at 5 mm the paper's object (radius 40 mm, start
+    # and goal 45 mm above the bases) rests on the palm exactly at the start's and the goal's
+    # height. At 0 every grasp
     # pressed it 5 mm below the goal, the goal distance could not fall under 5 mm and MPPI's
     # goal cost hardly changed over the last mm: fiducial 9/10 -> 10/10 (seeds 0-9).
     palm_surface_mm: float = 5.0

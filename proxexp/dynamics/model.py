@@ -184,6 +184,7 @@ class HandDynamics:
         self.palm_tolerance = float(contact_tolerance)
         # Constants shaped to broadcast against joint-major arrays (3, 2, B).
         self.flex_jm = hand.flex_sign[None, :, None]
+        self.zero_headings_jm = np.ascontiguousarray(hand.zero_headings.T[:, :, None])
         self.lengths_jm = hand.link_lengths[:, None, None]
         self.base_x = hand.base_xy[:, 0, None]  # (2, 1)
         self.base_y = hand.base_xy[:, 1, None]
@@ -227,7 +228,7 @@ class HandDynamics:
         np.add(phi[0], q[1], out=phi[1])
         np.add(phi[1], q[2], out=phi[2])
         phi *= self.flex_jm
-        phi += np.pi / 2
+        phi += self.zero_headings_jm  # +y turned by the mounts and zero offsets
         dx = self.lengths_jm * np.cos(phi)
         dy = self.lengths_jm * np.sin(phi)
         px = np.empty((4, *q.shape[1:]))

@@ -50,6 +50,11 @@ class HandDescription:
     Attributes:
         base_xy: ``(2, 2)`` finger base positions [m].
         flex_sign: ``(2,)`` sign of flexion rotation per finger (left -1: clockwise).
+        mount: ``(2,)`` each finger's heading at zero joint angles, turned from +y toward
+            the midline (toward flexion) [rad].
+        joint_offsets: ``(3,)`` each joint's bend at its zero angle, toward flexion [rad].
+        zero_headings: ``(2, 3)`` heading of every link at zero joint angles [rad]: +y turned
+            toward flexion by the finger's mount and the zero offsets up to that link.
         link_lengths: ``(3,)`` [m]; the third link ends at the fingertip's sensor-arc centre.
         link_radius: capsule radius of the links [m].
         fingertip_radius: radius of the PDMS contact surface about the arc centre [m].
@@ -64,6 +69,9 @@ class HandDescription:
     config: HandConfig
     base_xy: np.ndarray
     flex_sign: np.ndarray
+    mount: np.ndarray
+    joint_offsets: np.ndarray
+    zero_headings: np.ndarray
     link_lengths: np.ndarray
     link_radius: float
     fingertip_radius: float
@@ -87,10 +95,17 @@ class HandDescription:
         n = cfg.sensors_per_finger
         spacing = np.radians(cfg.sensor_spacing_deg)
         offsets = (np.arange(n) - (n - 1) / 2.0) * spacing
+        flex_sign = np.array([-1.0, 1.0])
+        mount = np.radians(np.asarray(cfg.finger_mount_deg, dtype=float))
+        joint_offsets = np.radians(np.asarray(cfg.joint_zero_offsets_deg, dtype=float))
+        bend = mount[:, None] + np.cumsum(joint_offsets)[None, :]
         return cls(
             config=cfg,
             base_xy=np.array([[-b, 0.0], [b, 0.0]]),
-            flex_sign=np.array([-1.0, 1.0]),
+            flex_sign=flex_sign,
+            mount=mount,
+            joint_offsets=joint_offsets,
+            zero_headings=np.pi / 2 + flex_sign[:, None] * bend,
             link_lengths=np.asarray(cfg.link_lengths_mm, dtype=float) * MM,
             link_radius=cfg.link_radius_mm * MM,
             fingertip_radius=(cfg.sensor_arc_radius_mm + cfg.pdms_thickness_mm) * MM,
@@ -122,7 +137,7 @@ class HandDescription:
             ``(..., 2, 3)`` heading of each link in the plane [rad].
         """
         q = np.asarray(q, dtype=float).reshape(*np.shape(q)[:-1], N_FINGERS, JOINTS_PER_FINGER)
-        return np.pi / 2 + self.flex_sign[:, None] * np.cumsum(q, axis=-1)
+        return self.zero_headings + self.flex_sign[:, None] * np.cumsum(q, axis=-1)
 
     def joint_points(self, q: np.ndarray) -> np.ndarray:
         """Base, the three joints' successors and the fingertip arc centre of each finger.
