@@ -60,9 +60,9 @@ class HandConfig:
     # The palm's surface (its depth), this far along y from the line of the finger bases
     # (negative: below it). For hand=paper: at 5 mm the paper's object (radius 40 mm, start
     # and goal 45 mm above the bases) rests on the palm exactly at the start's and the goal's
-    # height. At 0 every grasp
-    # pressed it 5 mm below the goal, the goal distance could not fall under 5 mm and MPPI's
-    # goal cost hardly changed over the last mm: fiducial 9/10 -> 10/10 (seeds 0-9).
+    # height. At 0 every grasp pressed it 5 mm below the goal, the goal distance could not
+    # fall under 5 mm and MPPI's goal cost hardly changed over the last mm: fiducial 9/10 ->
+    # 10/10 (seeds 0-9). hand=opposed holds the object off its deeper palm instead.
     palm_surface_mm: float = 5.0
     hand_height_mm: float = 40.0  # height of the hand's plane above the support
     # Fingertip sensors (paper): 4 modules on a 15 mm arc at 25 deg, PDMS 15 mm beyond them.

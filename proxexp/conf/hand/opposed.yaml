@@ -1,0 +1,22 @@
+# A hand whose fingertips meet the object from nearly opposite sides and hold it off the palm,
+# so the paper's tactile ambiguity ("above or below the diameter") can arise (issue #12).
+# The paper's numbers are unchanged (three joints of 0-90 deg per finger, the sensors); the
+# geometry is ours, chosen with bench/grasp_scan.py (README, "The opposed hand"): both fingers
+# splayed 65 deg outward so their 0-90 deg joints curl the fingertips round to face each other
+# across the object, the sensor array turned 20 deg from the distal link's axis so it looks
+# along the grasp, and a palm deep enough that no object of the workspace touches it.
+defaults:
+  - hand_schema
+  - _self_
+name: opposed
+base_half_spacing_mm: 85.0
+finger_mount_deg: [-65.0, -65.0]
+link_lengths_mm: [40.0, 20.0, 45.0]
+sensor_center_angle_deg: 20.0
+# 40 mm below the bases: a 50 mm object 35 mm above them still clears it by 25 mm, and no
+# grasp of the scan's places needs a finger below it.
+palm_surface_mm: -40.0
+# Slower than hand=paper's 1 rad/s: the opposed fingertips fling the object across the hand
+# when a released tendon lets one finger go. Tuned on seeds 100-119 (fiducial, 20 trials):
+# 11/20 successes at 1.0 rad/s, 14/20 at 0.5.
+motor_max_speed_rad_s: 0.5

@@ -1,0 +1,68 @@
+"""hand=opposed: fingertips that meet the object from nearly opposite sides, off the palm.
+
+Issue #12's criteria, on the preset grasp the trial's approach drives to: at the paper's start
+and goal, for radii 30-50 mm, the contact normals are at least 150 deg apart and neither the
+grasp nor the object touches the palm.
+"""
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from proxexp.cli import CONF_DIR
+from proxexp.config import HandConfig, TaskConfig, goal_of
+from proxexp.hand import HandDescription
+from proxexp.hand.poses import contact_pose, finger_clearance
+from proxexp.trial.build import to_dataclass
+
+MM = 1e-3
+
+
+def _hand(name: str) -> HandDescription:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"hand={name}"])
+    return HandDescription.from_config(to_dataclass(cfg.hand, HandConfig))
+
+
+OPPOSED = _hand("opposed")
+TASK = TaskConfig()
+PLACES = {"start": np.asarray(TASK.start_mm) * MM, "goal": goal_of(TASK)}
+
+
+def normals_apart_deg(hand, q, xy):
+    left, right = hand.fingertip_centers(q) - xy
+    cos = left @ right / np.linalg.norm(left) / np.linalg.norm(right)
+    return np.degrees(np.arccos(cos))
+
+
+@pytest.mark.parametrize("radius_mm", [30.0, 40.0, 50.0])
+@pytest.mark.parametrize("place", list(PLACES))
+def test_opposed_hand_grasps_from_opposite_sides_off_the_palm(place, radius_mm):
+    xy, radius = PLACES[place], radius_mm * MM
+    q = contact_pose(OPPOSED, xy, radius)
+    assert normals_apart_deg(OPPOSED, q, xy) >= 150.0
+    # Off the palm: the object's edge and every shape of the grasp clear the palm's surface.
+    assert xy[1] - radius > OPPOSED.palm_surface_y + 10 * MM
+    caps = OPPOSED.capsules(q)
+    fingers = caps.finger >= 0
+    lowest = np.minimum(caps.start[fingers, 1], caps.end[fingers, 1]) - caps.radius[fingers]
+    assert lowest.min() > OPPOSED.palm_surface_y
+    assert finger_clearance(OPPOSED, q[None])[0] >= 0.0
+
+
+def test_paper_hand_cannot_oppose_its_contacts():
+    """The reason for hand=opposed: the default hand's grasp meets the object ~90 deg apart
+    and presses it onto the palm."""
+    paper = _hand("paper")
+    xy = PLACES["start"]
+    q = contact_pose(paper, xy, TASK.object_radius_mm * MM)
+    assert normals_apart_deg(paper, q, xy) < 120.0
+    assert xy[1] - TASK.object_radius_mm * MM == pytest.approx(paper.palm_surface_y)
+
+
+def test_opposed_hand_keeps_the_papers_joints_and_sensors():
+    paper = _hand("paper")
+    for key in ("joint_min", "joint_max", "sensor_arc_radius", "fingertip_radius"):
+        assert getattr(OPPOSED, key) == getattr(paper, key)
+    np.testing.assert_allclose(np.diff(OPPOSED.sensor_angles), np.diff(paper.sensor_angles))
+    assert len(OPPOSED.link_lengths) == 3
