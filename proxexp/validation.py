@@ -49,6 +49,16 @@ def validate(cfg: DictConfig) -> None:
         "hand.link_lengths_mm",
         "must be three positive lengths (one per link)",
     )
+    _require(
+        len(hand_cfg.finger_mount_deg) == 2,
+        "hand.finger_mount_deg",
+        "must be two angles in degrees, [left, right]",
+    )
+    _require(
+        len(hand_cfg.joint_zero_offsets_deg) == 3,
+        "hand.joint_zero_offsets_deg",
+        "must be three angles in degrees, one per joint [j0, j1, j2]",
+    )
     hand = HandDescription.from_config(hand_cfg)
     task = to_dataclass(cfg.task, TaskConfig)
     _require(
@@ -71,13 +81,40 @@ def validate(cfg: DictConfig) -> None:
     radius = task.object_radius_mm * MM
     poses = {"task.start_mm": np.asarray(task.start_mm) * MM, "task.goal_mm": goal_of(task)}
     for key, xy in poses.items():
+        # Nobody can place the object inside the palm (a hand holding it off the palm has
+        # its surface well below the fingers' bases; the world would move it out).
+        depth = hand.palm_surface_y + radius - xy[1]
+        _require(
+            depth <= 0.0,
+            key,
+            f"an object of radius {task.object_radius_mm:g} mm at ({xy[0] / MM:.1f}, "
+            f"{xy[1] / MM:.1f}) mm reaches {depth / MM:.1f} mm into the palm (its surface is "
+            f"at y = {hand.palm_surface_y / MM:.1f} mm)",
+        )
+    failures = {}
+    for key, xy in poses.items():
         try:
             contact_pose(hand, xy, radius)
         except ValueError as err:
-            raise ConfigError(
-                "task.object_radius_mm" if key == "task.start_mm" else key,
-                f"the object does not fit the hand at {key}: {err}",
-            ) from None
+            failures[key] = err
+    if failures:
+        # No grasp at either end: the object's size is what does not fit; at one end only,
+        # that end's position is.
+        key = "task.object_radius_mm" if len(failures) == len(poses) else next(iter(failures))
+        where, err = next(iter(failures.items()))
+        raise ConfigError(key, f"the object does not fit the hand at {where}: {err}")
+    # MPPI needs both fingertips on the object all the way across: a path through a place
+    # the hand cannot grasp would fail at run time, so refuse it now (its middle is where
+    # the paper's hand and the opposed hand reach least).
+    middle = (poses["task.start_mm"] + poses["task.goal_mm"]) / 2
+    try:
+        contact_pose(hand, middle, radius)
+    except ValueError as err:
+        raise ConfigError(
+            "task.goal_mm",
+            f"the hand cannot hold the object half-way from task.start_mm to task.goal_mm, "
+            f"at ({middle[0] / MM:.1f}, {middle[1] / MM:.1f}) mm: {err}",
+        ) from None
 
     modality = cfg.modality
     _require(
