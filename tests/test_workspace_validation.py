@@ -31,7 +31,8 @@ def _cfg(*overrides):
         (["task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
         (["hand=opposed", "task.goal_mm=[100,45]"], "task.goal_mm", "does not fit"),
         # Too big at both ends: the radius is what does not fit.
-        (["task.object_radius_mm=90", "task.start_mm=[-45,95]"], "task.object_radius_mm", "does not fit"),
+        (["task.object_radius_mm=90", "task.start_mm=[-45,95]"], "task.object_radius_mm",
+         "does not fit"),
         (["hand=opposed", "task.object_radius_mm=70"], "task.object_radius_mm", "does not fit"),
         (["hand.finger_mount_deg=[10]"], "hand.finger_mount_deg", "[left, right]"),
         (["hand.joint_zero_offsets_deg=[0,0]"], "hand.joint_zero_offsets_deg", "[j0, j1, j2]"),
