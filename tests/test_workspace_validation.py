@@ -4,6 +4,8 @@ Before any trial: an object placed into the palm, a start or a goal the hand can
 object too big for either end, and a path whose middle the hand cannot hold.
 """
 
+import json
+
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
@@ -73,3 +75,34 @@ def test_cli_refuses_an_infeasible_start_before_any_trial(tmp_path):
     assert result.exit_code == 2, result.output
     assert "task.start_mm" in result.output
     assert not (tmp_path / "run").exists()
+
+
+def _sweep_jobs(experiment: str) -> list[list[str]]:
+    """Every job's overrides of an experiment file's sweep (as the CLI's precheck sees it)."""
+    from omegaconf import OmegaConf
+
+    from proxexp.cli import _expand_sweeps
+
+    params = OmegaConf.load(CONF_DIR / "experiment" / f"{experiment}.yaml").hydra.sweeper.params
+    return _expand_sweeps([f"{key}={value}" for key, value in params.items()])
+
+
+@pytest.mark.parametrize("hand", ["paper", "opposed"])
+def test_workspace_sweep_spans_nine_pairs_not_only_mirrors_and_radii_30_to_50(hand):
+    jobs = _sweep_jobs(f"workspace_{hand}")
+    values = [dict(o.split("=", 1) for o in job) for job in jobs]
+    pairs = {(v["task.start_mm"], v["task.goal_mm"]) for v in values}
+    assert len(pairs) >= 9
+    xy = [(json.loads(s), json.loads(g)) for s, g in pairs]
+    not_mirrored = [(s, g) for s, g in xy if s != [-g[0], g[1]]]
+    assert len(not_mirrored) >= 6
+    assert {float(v["task.object_radius_mm"]) for v in values} == {30.0, 40.0, 50.0}
+
+
+@pytest.mark.parametrize("hand", ["paper", "opposed"])
+def test_every_condition_of_the_workspace_sweep_is_feasible_for_its_hand(hand):
+    # The largest object is the hardest: if it fits at every pair, so do the smaller ones
+    # (checked once when the sweeps were chosen; the sweep's precheck checks them all).
+    for job in _sweep_jobs(f"workspace_{hand}"):
+        if "task.object_radius_mm=50" in job and "modality=fiducial" in job:
+            validate(_cfg(f"hand={hand}", *(o for o in job if not o.startswith("modality"))))

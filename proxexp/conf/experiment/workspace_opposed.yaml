@@ -1,0 +1,21 @@
+# @package _global_
+# The task beyond one pose (issue #12) on hand=opposed: 3 starts x 3 goals (9 pairs, three
+# of them mirror images) x radii 30, 40, 50 mm = 27 conditions, 2 trials each per
+# modality. Every condition is inside the hand's workspace: validation (proxexp/validation.py)
+# would refuse one that is not (a start, goal or half-way point it cannot grasp, or an
+# object in the palm) before any trial. Run it with:   proxexp run +experiment=workspace_opposed
+# (README, "The task beyond one pose", gives the results and the wall time.)
+defaults:
+  - override /hand: opposed
+trials: 2
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: results/sweeps/workspace_opposed_${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${modality.name}_r${task.object_radius_mm}
+  sweeper:
+    params:
+      modality: fiducial,proximity,tactile
+      task.start_mm: "[-45,45],[-30,55],[-15,40]"
+      task.goal_mm: "[45,45],[30,55],[15,40]"
+      task.object_radius_mm: 30,40,50
