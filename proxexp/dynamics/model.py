@@ -20,8 +20,9 @@ to what matters at 5 Hz:
   fingertip) stops;
 - links and palm are rigid: the object is projected out of them; an object resting on the
   palm and pushed into it slides along it only with the part of the push that beats the
-  palm's Coulomb friction on the pressing force (the fingertips reach only the object's
-  upper half, so every push across the hand presses it onto the palm).
+  palm's Coulomb friction on the pressing force (hand=paper's fingertips reach only the
+  object's upper half, so every push across the hand presses it onto the palm; an object
+  held off the palm, as hand=opposed holds it, meets only the support's friction).
 
 Not modelled: fingertip friction dragging the object along with a fingertip's tangential
 motion, finger-finger contact, object rotation.
