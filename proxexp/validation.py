@@ -80,17 +80,6 @@ def validate(cfg: DictConfig) -> None:
     _require(task.placement_sigma_mm >= 0, "task.placement_sigma_mm", "must be >= 0")
     radius = task.object_radius_mm * MM
     poses = {"task.start_mm": np.asarray(task.start_mm) * MM, "task.goal_mm": goal_of(task)}
-    for key, xy in poses.items():
-        # Nobody can place the object inside the palm (a hand holding it off the palm has
-        # its surface well below the fingers' bases; the world would move it out).
-        depth = hand.palm_surface_y + radius - xy[1]
-        _require(
-            depth <= 0.0,
-            key,
-            f"an object of radius {task.object_radius_mm:g} mm at ({xy[0] / MM:.1f}, "
-            f"{xy[1] / MM:.1f}) mm reaches {depth / MM:.1f} mm into the palm (its surface is "
-            f"at y = {hand.palm_surface_y / MM:.1f} mm)",
-        )
     failures = {}
     for key, xy in poses.items():
         try:
@@ -104,8 +93,9 @@ def validate(cfg: DictConfig) -> None:
         where, err = next(iter(failures.items()))
         raise ConfigError(key, f"the object does not fit the hand at {where}: {err}")
     # MPPI needs both fingertips on the object all the way across: a path through a place
-    # the hand cannot grasp would fail at run time, so refuse it now (its middle is where
-    # the paper's hand and the opposed hand reach least).
+    # the hand cannot grasp would fail at run time, so refuse it now. One more grasp search
+    # (~0.7 s), at the path's middle: between two ends it can grasp, that is where a hand's
+    # workspace is most likely to be left.
     middle = (poses["task.start_mm"] + poses["task.goal_mm"]) / 2
     try:
         contact_pose(hand, middle, radius)

@@ -1,7 +1,7 @@
 """Validation refuses a start, goal or radius the hand cannot perform, naming the key.
 
-Before any trial: an object placed into the palm, a start or a goal the hand cannot grasp, an
-object too big for either end, and a path whose middle the hand cannot hold.
+Before any trial: a start or a goal the hand cannot grasp, an object too big for either end,
+and a path whose middle the hand cannot hold.
 """
 
 import json
@@ -24,10 +24,6 @@ def _cfg(*overrides):
 @pytest.mark.parametrize(
     ("overrides", "key", "words"),
     [
-        # hand=paper's palm is 5 mm above the bases: a 40 mm object 35 mm up is in it.
-        (["task.start_mm=[-45,35]"], "task.start_mm", "into the palm"),
-        (["task.goal_mm=[45,30]"], "task.goal_mm", "into the palm"),
-        (["hand=opposed", "task.start_mm=[0,-10]"], "task.start_mm", "into the palm"),
         # Too far out for the fingers at one end only: that end is named.
         (["task.start_mm=[-110,45]", "task.goal_mm=[45,45]"], "task.start_mm", "does not fit"),
         (["task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
