@@ -62,6 +62,16 @@ def validate(cfg: DictConfig) -> None:
     )
     _require(hand_cfg.tof.cone_rays >= 1, "hand.tof.cone_rays", "must be >= 1")
     _require(hand_cfg.tof.cone_half_angle_deg >= 0, "hand.tof.cone_half_angle_deg", "must be >= 0")
+    _require(
+        len(hand_cfg.finger_mount_deg) == 2,
+        "hand.finger_mount_deg",
+        "must be two angles in degrees, [left, right]",
+    )
+    _require(
+        len(hand_cfg.joint_zero_offsets_deg) == 3,
+        "hand.joint_zero_offsets_deg",
+        "must be three angles in degrees, one per joint [j0, j1, j2]",
+    )
     hand = HandDescription.from_config(hand_cfg)
     task = to_dataclass(cfg.task, TaskConfig)
     _require(
@@ -83,14 +93,31 @@ def validate(cfg: DictConfig) -> None:
     _require(task.placement_sigma_mm >= 0, "task.placement_sigma_mm", "must be >= 0")
     radius = task.object_radius_mm * MM
     poses = {"task.start_mm": np.asarray(task.start_mm) * MM, "task.goal_mm": goal_of(task)}
+    failures = {}
     for key, xy in poses.items():
         try:
             contact_pose(hand, xy, radius)
         except ValueError as err:
-            raise ConfigError(
-                "task.object_radius_mm" if key == "task.start_mm" else key,
-                f"the object does not fit the hand at {key}: {err}",
-            ) from None
+            failures[key] = err
+    if failures:
+        # No grasp at either end: the object's size is what does not fit; at one end only,
+        # that end's position is.
+        key = "task.object_radius_mm" if len(failures) == len(poses) else next(iter(failures))
+        where, err = next(iter(failures.items()))
+        raise ConfigError(key, f"the object does not fit the hand at {where}: {err}")
+    # MPPI needs both fingertips on the object all the way across: a path through a place
+    # the hand cannot grasp would fail at run time, so refuse it now. One more grasp search
+    # (~0.7 s), at the path's middle: between two ends it can grasp, that is where a hand's
+    # workspace is most likely to be left.
+    middle = (poses["task.start_mm"] + poses["task.goal_mm"]) / 2
+    try:
+        contact_pose(hand, middle, radius)
+    except ValueError as err:
+        raise ConfigError(
+            "task.goal_mm",
+            f"the hand cannot hold the object half-way from task.start_mm to task.goal_mm, "
+            f"at ({middle[0] / MM:.1f}, {middle[1] / MM:.1f}) mm: {err}",
+        ) from None
 
     modality = cfg.modality
     _require(

@@ -43,7 +43,9 @@ def test_experiments_folder_holds_the_shipped_sweeps():
 @pytest.mark.parametrize("name", EXPERIMENT_NAMES)
 def test_every_job_of_the_experiment_composes_and_validates(name, hydra_on_conf):
     params = OmegaConf.load(EXPERIMENTS / f"{name}.yaml").hydra.sweeper.params
-    expected_jobs = math.prod(len(str(values).split(",")) for values in params.values())
+    # Counted by Hydra's own parser: a value list such as "[-25,55],[-20,60]" has commas inside.
+    parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
+    expected_jobs = math.prod(len(list(o.sweep_string_iterator())) for o in parsed)
     jobs = list(jobs_of([f"+experiment={name}"], mode=None))
     assert len(jobs) == expected_jobs > 1
     for job in jobs:

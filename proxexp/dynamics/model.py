@@ -20,8 +20,9 @@ to what matters at 5 Hz:
   fingertip) stops;
 - links and palm are rigid: the object is projected out of them; an object resting on the
   palm and pushed into it slides along it only with the part of the push that beats the
-  palm's Coulomb friction on the pressing force (the fingertips reach only the object's
-  upper half, so every push across the hand presses it onto the palm).
+  palm's Coulomb friction on the pressing force (hand=paper's fingertips reach only the
+  object's upper half, so every push across the hand presses it onto the palm; an object
+  held off the palm, as hand=opposed holds it, meets only the support's friction).
 
 Not modelled: fingertip friction dragging the object along with a fingertip's tangential
 motion, finger-finger contact, object rotation.
@@ -172,6 +173,7 @@ class HandDynamics:
         self.palm_tolerance = self.contact_tolerance
         # Constants shaped to broadcast against joint-major arrays (3, 2, B).
         self.flex_jm = hand.flex_sign[None, :, None]
+        self.zero_headings_jm = np.ascontiguousarray(hand.zero_headings.T[:, :, None])
         self.lengths_jm = hand.link_lengths[:, None, None]
         self.base_x = hand.base_xy[:, 0, None]  # (2, 1)
         self.base_y = hand.base_xy[:, 1, None]
@@ -196,7 +198,7 @@ class HandDynamics:
         np.add(phi[0], q[1], out=phi[1])
         np.add(phi[1], q[2], out=phi[2])
         phi *= self.flex_jm
-        phi += np.pi / 2
+        phi += self.zero_headings_jm  # +y turned by the mounts and zero offsets
         dx = self.lengths_jm * np.cos(phi)
         dy = self.lengths_jm * np.sin(phi)
         px = np.empty((4, *q.shape[1:]))
