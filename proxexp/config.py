@@ -326,6 +326,10 @@ class ModalityConfig:
     estimator: Estimator = Estimator.particle_filter
     # Tactile mode truncates real and expected readings above this range; null = no truncation.
     truncate_mm: float | None = None
+    # The fiducial modality's constant-velocity Kalman filter: the object's acceleration noise
+    # [m/s^2]. Small values smooth the tracker's noise but lag and overshoot when the object
+    # snaps across the hand; unused by the filter modalities. README: how it was chosen.
+    kf_accel_sigma_mps2: float = 0.05
 
 
 @dataclass

@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, TrackerConfig
+from proxexp.config import HandConfig, ModalityConfig, TrackerConfig
 from proxexp.estimation.fiducial import FiducialEstimator
 
 DT = 1.0 / HandConfig().tof_rate_hz  # the tracker is fused once per 30 Hz tick, as in a trial
 SIGMA_Z = TrackerConfig().sigma_mm * 1e-3  # the tracker's default noise, 0.5 mm
+ACCEL_SIGMA = ModalityConfig().kf_accel_sigma_mps2  # what the fiducial modality runs with
 PUSH_SPEED = 10e-3  # [m/s], about the speed MPPI moves the object across the hand
 REST_S = 2.0  # the hand holds still after first contact before the push starts
 PUSH_S = 4.0
@@ -42,7 +43,7 @@ def push_errors(axis: int, rng: np.random.Generator) -> np.ndarray:
     errors = []
     for _ in range(N_PUSHES):
         readings = truth + rng.normal(0.0, SIGMA_Z, truth.shape)
-        kf = FiducialEstimator(DT, SIGMA_Z)
+        kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA)
         kf.update(readings[0])  # the first reading initialises it, as at first contact
         est = np.empty_like(truth)
         est[0] = kf.estimate()
@@ -69,7 +70,7 @@ def test_filter_tracks_a_constant_velocity_push_within_its_steady_state_sigma(ax
     almost noiseless, stays at the rest's zero (~5 mm lag along x) and y's position gets the
     velocity noise (RMS ~0.46 mm along y): either direction fails.
     """
-    kf = FiducialEstimator(DT, SIGMA_Z)
+    kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA)
     bound = steady_state_position_sigma(DT, kf.accel_sigma, SIGMA_Z)
     errors = push_errors(axis, np.random.default_rng(11))
     rms = np.sqrt(np.mean(errors**2, axis=0))

@@ -20,7 +20,7 @@ class FiducialEstimator:
         accel_sigma: the object's assumed acceleration noise [m/s^2].
     """
 
-    def __init__(self, dt: float, measurement_sigma: float, accel_sigma: float = 0.05):
+    def __init__(self, dt: float, measurement_sigma: float, accel_sigma: float):
         self.dt = dt
         self.accel_sigma = accel_sigma
         kf = KalmanFilter(dim_x=4, dim_z=2)

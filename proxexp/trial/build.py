@@ -148,6 +148,7 @@ class FiducialTracking:
         self._kf = FiducialEstimator(
             dt=1.0 / parts.hand.config.tof_rate_hz,
             measurement_sigma=tracker.sigma_mm * MM,
+            accel_sigma=float(parts.cfg.modality.kf_accel_sigma_mps2),
         )
         self._nominal = parts.nominal_start
 

@@ -8,6 +8,10 @@ name: lab
 # Geometry: calipers on the hand, with every joint at 0 (fingers straight, encoders at zero).
 base_half_spacing_mm: 100.0  # half the distance between the two base joints' axes
 link_lengths_mm: [60.0, 30.0, 30.0]  # joint axis to joint axis; the last to the fingertip arc's centre
+finger_mount_deg: [0.0, 0.0]  # each first link's heading at zero joint angles from +y toward
+  # the midline [left, right]: protractor against the palm's edge with the finger straight
+joint_zero_offsets_deg: [0.0, 0.0, 0.0]  # each joint's bend at its encoder zero [j0, j1, j2]:
+  # protractor across the joint at the calibrated zero (docs/hardware.md, calibration)
 link_radius_mm: 8.0  # half the links' width in the hand's plane
 palm_thickness_mm: 20.0  # the palm's depth along y
 palm_surface_mm: 5.0  # palm surface to the line of the base axes along y (negative: below)
