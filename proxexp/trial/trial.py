@@ -155,11 +155,7 @@ def run_trial(
     control = steps[steps["phase"] == "control"]
     goal_dist = float(np.linalg.norm(obs.true_xy - components.goal_xy)) * M_TO_MM
     summary = {
-        "trial": trial,
-        "seed": seed,
-        "modality": cfg.modality.name,
-        "backend": cfg.backend.name,
-        "controller": cfg.controller.name,
+        **_summary_head(cfg, trial, seed),
         "success": int(success_t is not None),
         "goal_dist_mm": goal_dist,
         "exec_time_s": (success_t - t_contact) if success_t is not None else math.nan,
@@ -194,11 +190,7 @@ def _aborted_record(
     cfg = components.cfg
     final = obs.true_xy if obs is not None else np.full(2, np.nan)
     summary = {
-        "trial": trial,
-        "seed": seed,
-        "modality": cfg.modality.name,
-        "backend": cfg.backend.name,
-        "controller": cfg.controller.name,
+        **_summary_head(cfg, trial, seed),
         "success": 0,
         # Where it was when the fault struck: data, though not an outcome the analysis uses.
         "goal_dist_mm": float(np.linalg.norm(final - components.goal_xy)) * M_TO_MM,
@@ -213,6 +205,17 @@ def _aborted_record(
         "status": "aborted",
     }
     return TrialRecord(summary=summary, steps=steps, fault=str(fault))
+
+
+def _summary_head(cfg, trial: int, seed: int) -> dict:
+    """The columns that say which trial a row of ``trials.csv`` is, finished or aborted."""
+    return {
+        "trial": trial,
+        "seed": seed,
+        "modality": cfg.modality.name,
+        "backend": cfg.backend.name,
+        "controller": cfg.controller.name,
+    }
 
 
 def _cloud_on_control_tick(components, estimator, obs, phase: int) -> CloudShape | None:

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import typer
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
@@ -188,14 +189,8 @@ def ray_cast_ranges(
     return ranges, "numpy ray cast (expected_ranges)"
 
 
-def render(scene: Scene, hand: HandDescription, out: Path) -> Path:
-    """Draw ``scene`` into a new figure and save it to ``out`` (.png or .pdf).
-
-    Uses a bare :class:`~matplotlib.figure.Figure` (no pyplot): headless, and no global
-    figure state left behind by a CLI call or a test.
-    """
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    ax = fig.add_subplot()
+def draw_scene_of(ax: Axes, hand: HandDescription, scene: Scene, title: str) -> None:
+    """Draw one :class:`Scene` on ``ax`` (a still or one frame of a replay)."""
     draw_scene(
         ax,
         hand,
@@ -206,8 +201,18 @@ def render(scene: Scene, hand: HandDescription, out: Path) -> Path:
         goal_xy=scene.goal_xy,
         particles=scene.particles,
         estimate_xy=scene.estimate_xy,
-        title=scene.title,
+        title=title,
     )
+
+
+def render(scene: Scene, hand: HandDescription, out: Path) -> Path:
+    """Draw ``scene`` into a new figure and save it to ``out`` (.png or .pdf).
+
+    Uses a bare :class:`~matplotlib.figure.Figure` (no pyplot): headless, and no global
+    figure state left behind by a CLI call or a test.
+    """
+    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
+    draw_scene_of(fig.add_subplot(), hand, scene, scene.title)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_figure_file(fig, out, dpi=150)  # PDFs with TrueType fonts, as venues require
     return out
@@ -480,18 +485,7 @@ def animate_trial(run: Path, trial: int, out: Path, speedup: float = PLAYBACK_SP
             f"{run.name}: trial {trial}, {modality}, t = {t:.1f} s ({steps.at[row, 'phase']})"
             f"{_cloud_note(steps, row)}"
         )
-        draw_scene(
-            ax,
-            hand,
-            scene.q,
-            scene.object_xy,
-            scene.object_radius,
-            ranges=scene.ranges,
-            goal_xy=scene.goal_xy,
-            particles=scene.particles,
-            estimate_xy=scene.estimate_xy,
-            title=title,
-        )
+        draw_scene_of(ax, hand, scene, title)
         # The same view in every frame, or the hand would jump as the fit follows it.
         ax.set_xlim(*limits[0])
         ax.set_ylim(*limits[1])
