@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import combinations
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -30,7 +29,7 @@ from proxexp.analysis.confidence import (
     bootstrap_mean_interval,
     generator_for,
 )
-from proxexp.analysis.figures import group_color, resample_tracks
+from proxexp.analysis.figures import group_color, resample_series
 from proxexp.analysis.loading import MM, Problem, Results, read_steps
 from proxexp.analysis.stats import format_interval, mann_whitney
 
@@ -207,11 +206,7 @@ def figure_cloud(tracks: dict[str, list[CloudTrack]], results: Results, dt: floa
     for key, ylabel, scale in panels:
         ax = art.axes[key]
         for group, group_tracks in tracks.items():
-            # resample_tracks aggregates any (pose_err_t, pose_err) series across trials.
-            series = [
-                SimpleNamespace(pose_err_t=t.t, pose_err=getattr(t, key)) for t in group_tracks
-            ]
-            track = resample_tracks(series, dt)
+            track = resample_series([(t.t, getattr(t, key)) for t in group_tracks], dt)
             if track is None:
                 continue
             color = group_color(group, results)

@@ -219,9 +219,6 @@ class PoseErrorTrack:
 def resample_tracks(trials: list[Trial], dt: float) -> PoseErrorTrack | None:
     """Resample each trial's pose error onto one grid and aggregate across trials.
 
-    A trial contributes from its first to its last logged error (linear interpolation in
-    between); trials that ended (succeeded) earlier drop out rather than being padded.
-
     Args:
         trials: trials with ``pose_err_t``/``pose_err`` (others are ignored).
         dt: grid step [s].
@@ -229,8 +226,23 @@ def resample_tracks(trials: list[Trial], dt: float) -> PoseErrorTrack | None:
     Returns:
         The aggregate, or None when no trial has a logged error.
     """
-    tracks = [(t.pose_err_t, t.pose_err) for t in trials if t.pose_err_t is not None]
-    tracks = [(t, e) for t, e in tracks if len(t)]
+    return resample_series(
+        [(t.pose_err_t, t.pose_err) for t in trials if t.pose_err_t is not None], dt
+    )
+
+
+def resample_series(
+    series: list[tuple[np.ndarray, np.ndarray]], dt: float
+) -> PoseErrorTrack | None:
+    """Resample ``(times, values)`` series, one per trial, onto one grid and aggregate them.
+
+    A trial contributes from its first to its last logged value (linear interpolation in
+    between); trials that ended (succeeded) earlier drop out rather than being padded.
+
+    Returns:
+        The aggregate, or None when no series has a value.
+    """
+    tracks = [(t, e) for t, e in series if len(t)]
     if not tracks:
         return None
     # From the earliest logged error, not from 0: the first estimate after contact comes a
