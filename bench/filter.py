@@ -34,7 +34,7 @@ from proxexp.config import (
 )
 from proxexp.dynamics import HandDynamics
 from proxexp.estimation import ParticleFilter, expected_ranges, systematic_resample
-from proxexp.hand import HandDescription
+from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
 from proxexp.world import Action
 
@@ -132,7 +132,7 @@ def main() -> None:
     # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
     period = 1.0 / hand.config.tof_rate_hz
     model = HandDynamics(hand, task, DynamicsConfig(), dt=period)
-    motors = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
+    motors = hand.actuation.slack_motor(joint_first(q))
     action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
 
     def full_update() -> None:

@@ -30,7 +30,7 @@ from omegaconf import OmegaConf
 from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import OBJ_XY, HandDynamics, make_action, make_state
-from proxexp.hand import HandDescription
+from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
@@ -40,7 +40,7 @@ MM = 1e-3
 
 def slack_motor(hand: HandDescription, q: np.ndarray) -> np.ndarray:
     """Motor positions at which each finger's tendon is just taut in pose ``q``."""
-    return (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
+    return hand.actuation.slack_motor(joint_first(q))
 
 
 def collect(world, hand, task, rng, steps, sigma, period):

@@ -18,7 +18,7 @@ from proxexp.config import HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import HandMPPI, paper_cost
 from proxexp.dynamics import make_state
-from proxexp.hand import HandDescription
+from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
 
 MM = 1e-3
@@ -28,7 +28,7 @@ PAPER_HZ = 5.0
 def start_state(hand: HandDescription, task: TaskConfig) -> np.ndarray:
     start = np.asarray(task.start_mm) * MM
     q = contact_pose(hand, start, task.object_radius_mm * MM)
-    slack = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
+    slack = hand.actuation.slack_motor(joint_first(q))
     return make_state(q, slack + 0.05, start, contacts=[1, 1])
 
 

@@ -48,14 +48,14 @@ def test_one_brake_off_per_finger_proximal_first_then_the_next(hand):
 
 
 def test_feedforward_balances_the_spring_at_the_target(hand):
-    cfg = hand.config
+    act = hand.actuation
     target = np.radians([30, 0, 0, 0, 0, 0])
     ap = JointPositionApproach(hand, target)
     theta = ap.feedforward(0, np.zeros(6))
-    stretch = hand.motor_pulley_radius * theta - hand.tendon_moment_arms[0] * target[0]
-    tension = cfg.tendon_stiffness_n_per_m * stretch
-    spring = hand.spring_stiffness[0] * target[0] + cfg.spring_preload_nm
-    assert hand.tendon_moment_arms[0] * tension == pytest.approx(spring)
+    stretch = act.pulley_radius * theta - act.moment_arms[0] * target[0]
+    tension = act.tendon_stiffness * stretch
+    spring = act.spring_stiffness[0] * target[0] + act.spring_preload
+    assert act.moment_arms[0] * tension == pytest.approx(spring)
 
 
 def test_targets_are_clipped_to_the_joint_limits(hand):

@@ -14,7 +14,7 @@ from proxexp.cli import CONF_DIR
 from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
-from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.hand import HandDescription, joint_first, segment_point_distance
 from proxexp.trial.build import Components
 
 HAND = HandDescription.from_config(HandConfig())
@@ -251,7 +251,7 @@ def pressed_onto_palm():
     dy = tip[1] - R_OBJ
     dx = np.sqrt((HAND.fingertip_radius + R_OBJ - 1.5e-3) ** 2 - dy**2)
     obj = np.array([tip[0] + dx, R_OBJ])
-    slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
+    slack = HAND.actuation.slack_motor(joint_first(q))
     return make_state(q, slack, obj), make_action(slack + [1.5, 0.0], ONLY_L0_FREE), obj
 
 

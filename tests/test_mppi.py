@@ -14,7 +14,7 @@ from proxexp.control.mppi import (
     select_mode,
 )
 from proxexp.dynamics import CONTACT, NX, OBJ_XY, HandDynamics, Q, make_action, make_state
-from proxexp.hand import HandDescription
+from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
 
 HAND = HandDescription.from_config(HandConfig())
@@ -177,7 +177,7 @@ def test_hand_commands_never_leave_joint_limits():
     ctrl = HandMPPI(HAND, TASK, cfg, np.random.default_rng(0))
     obj = np.array([-0.045, 0.045])
     q = contact_pose(HAND, obj, TASK.object_radius_mm * 1e-3)
-    slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
+    slack = HAND.actuation.slack_motor(joint_first(q))
     state = make_state(q, slack, obj, contacts=[1, 1])
     plant = HandDynamics(HAND, TASK, DynamicsConfig(), dt=1.0 / cfg.rate_hz)
     ctrl.reset()
@@ -210,7 +210,7 @@ def test_hand_mppi_pushes_the_object_toward_the_goal_in_its_own_model():
     # beliefs, whose effect shows only against the world: see the commit that set them.)
     start = np.asarray(TASK.start_mm) * 1e-3
     q = contact_pose(HAND, start, TASK.object_radius_mm * 1e-3)
-    slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
+    slack = HAND.actuation.slack_motor(joint_first(q))
     ctrl = HandMPPI(HAND, TASK, MPPIConfig(), np.random.default_rng(0))
     x = make_state(q, slack + 0.05, [start[0], 0.040])
     x[CONTACT] = ctrl.model.contacts(x)[0]

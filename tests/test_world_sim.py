@@ -301,7 +301,7 @@ def test_the_worlds_readings_follow_the_hands_beam_model():
 # ---------------------------------------------------------------- actuation, brakes, limits
 def test_tendon_flexes_only_the_free_joint_to_the_shared_model_equilibrium(world, hand):
     world.set_state(np.zeros(6), FAR)
-    cfg = hand.config
+    act = hand.actuation
     theta = 1.0
     for free in range(3):
         world.set_state(np.zeros(6), FAR)
@@ -309,12 +309,10 @@ def test_tendon_flexes_only_the_free_joint_to_the_shared_model_equilibrium(world
         brakes = np.ones(6, dtype=bool)
         brakes[free] = False
         obs = hold(world, 75, motors=(theta, 0.0), brakes=brakes)
-        r = hand.tendon_moment_arms[free]
-        k = hand.spring_stiffness[free]
-        kt = cfg.tendon_stiffness_n_per_m
-        q_eq = (r * kt * hand.motor_pulley_radius * theta - cfg.spring_preload_nm) / (
-            k + r * r * kt
-        )
+        r = act.moment_arms[free]
+        k = act.spring_stiffness[free]
+        kt = act.tendon_stiffness
+        q_eq = (r * kt * act.pulley_radius * theta - act.spring_preload) / (k + r * r * kt)
         q = obs.true_joint_angles
         assert q[free] == pytest.approx(q_eq, abs=np.radians(1.0))
         others = np.delete(q, free)
@@ -335,11 +333,11 @@ def test_motor_is_rate_limited_and_clipped(world, hand):
 
 @pytest.mark.parametrize("joint", [0, 4])
 def test_braked_joint_holds_below_its_holding_torque_and_slips_above(world, hand, joint):
-    holding = hand.config.brake_holding_torque_nm
+    holding = hand.actuation.brake_holding_torque
     q0 = np.zeros(6)
     q0[joint] = np.radians(20.0)
-    k = hand.spring_stiffness[joint % 3]
-    spring = k * q0[joint] + hand.config.spring_preload_nm
+    k = hand.actuation.spring_stiffness[joint % 3]
+    spring = k * q0[joint] + hand.actuation.spring_preload
     for net, moves in [(0.8 * holding, False), (1.3 * holding, True)]:
         world.set_state(q0, FAR)
         tau = np.zeros(6)

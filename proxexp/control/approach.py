@@ -6,10 +6,10 @@ first: it releases that joint's brake (the other two stay engaged), drives the m
 the joint sits at its target on the encoder, engages the brake and moves to the next joint.
 Both fingers run at once, each with its own motor.
 
-The motor command is a feedforward from the shared tendon/spring model (the tendon tension
-that balances the joint's spring at the target, with the braked joints at their encoder
-readings) plus an integral term on the encoder error, which absorbs what the model misses
-(friction, contact, the brakes' creep).
+The motor command is a feedforward from the hand's actuation (the tendon stretch that balances
+the joint's spring at the target, with the braked joints at their encoder readings) plus an
+integral term on the encoder error, which absorbs what the model misses (friction, contact,
+the brakes' creep).
 
 The preset pose touches the object at its *nominal* start; the actual start differs by the
 placement error, so a finger can arrive short of the object. A guarded close follows: a
@@ -69,10 +69,7 @@ class JointPositionApproach:
         self.still = float(still_rad_s)
         self.close_speed = float(close_speed_rad_s)
         self.close_max = float(close_max_rad)
-        cfg = hand.config
-        self._k_tendon = cfg.tendon_stiffness_n_per_m
-        self._preload = cfg.spring_preload_nm
-        self._motor_lo, self._motor_hi = cfg.motor_min_rad, cfg.motor_max_rad
+        self._actuation = hand.actuation
         self.stage = np.zeros(N_FINGERS, dtype=int)
         self._close_joint = np.array(
             [
@@ -131,28 +128,21 @@ class JointPositionApproach:
             finger: 0 (left) or 1 (right).
             q: ``(6,)`` encoder readings [rad]; the braked joints are taken as they read.
         """
-        hand = self.hand
         k = self.active_joint(finger)
         sl = slice(finger * JOINTS_PER_FINGER, (finger + 1) * JOINTS_PER_FINGER)
-        q_f = np.array(q[sl], dtype=float)
+        q_f = np.array(q[sl], dtype=float)  # one finger, joint-first: (3,)
         q_t = self.active_target(finger)
         q_f[k] = q_t
-        arm = hand.tendon_moment_arms[k]
-        if q_t <= hand.joint_min:
+        if q_t <= self.hand.joint_min:
             # Any tension below the preload's leaves the joint on its lower stop: aim for none.
-            tension = 0.0
+            stretch = 0.0
         else:
-            tension = (hand.spring_stiffness[k] * q_t + self._preload) / arm
-        stretch = tension / self._k_tendon
-        return float((hand.tendon_moment_arms @ q_f + stretch) / hand.motor_pulley_radius)
+            stretch = self._actuation.balancing_stretch(q_f)[k]
+        return float(self._actuation.motor_for_stretch(q_f, stretch))
 
     def _gain(self, finger: int) -> float:
         """Motor radians per joint radian of the active joint at equilibrium."""
-        hand = self.hand
-        k = self.active_joint(finger)
-        arm = hand.tendon_moment_arms[k]
-        stiff = hand.spring_stiffness[k] + arm**2 * self._k_tendon
-        return float(stiff / (arm * self._k_tendon * hand.motor_pulley_radius))
+        return float(self._actuation.equilibrium_gain()[self.active_joint(finger)])
 
     def _advance(self, finger: int) -> None:
         self.stage[finger] += 1
@@ -190,7 +180,7 @@ class JointPositionApproach:
             if abs(qdot[j]) < self.still:
                 self._integral[f] += self._gain(f) * error * dt / self.integral_time
             self._command[f] = self.feedforward(f, q) + self._integral[f]
-        command = np.clip(self._command, self._motor_lo, self._motor_hi)
+        command = self._actuation.clip_motor(self._command)
         return Action(motor_targets=command.copy(), brakes=self.brakes())
 
     def done(self, obs: Observation | None = None) -> bool:

@@ -2,8 +2,9 @@
 
 It serves the MPPI rollouts (batch 297) and the particle filter's motion model (batch 1000),
 so everything is vectorised over a leading batch axis and reads its numbers from the one hand
-description and the task config. The physics is the shared one of the PyBullet world, reduced
-to what matters at 5 Hz:
+description and the task config. The physics is the shared one of the PyBullet world (the
+tendon, springs, brakes and motors computed by the hand's :class:`~proxexp.hand.Actuation`),
+reduced to what matters at 5 Hz:
 
 - each motor moves toward its target at most ``motor_max_speed_rad_s``;
 - tendon tension ``T = k_t * max(r_p * theta - sum_j r_j q_j, 0)``, joint torque
@@ -38,6 +39,7 @@ from proxexp.hand import (
     N_FINGERS,
     N_JOINTS,
     HandDescription,
+    joint_first,
     offsets_from_segments,
 )
 
@@ -145,20 +147,11 @@ class HandDynamics:
         # [N], what a push must beat
         self.support_force = task.support_friction * task.object_mass_kg * GRAVITY
         self.contact_tolerance = cfg.contact_tolerance_mm * MM
-        self.pulley = hand.motor_pulley_radius
-        self.arms = hand.tendon_moment_arms  # (3,)
-        self.springs = hand.spring_stiffness  # (3,)
-        self.k_tendon = hand_cfg.tendon_stiffness_n_per_m
-        self.preload = hand_cfg.spring_preload_nm
-        self.damping = hand_cfg.joint_damping_nms_per_rad
-        self.holding = hand_cfg.brake_holding_torque_nm
+        self.actuation = hand.actuation
         self.k_contact = hand_cfg.fingertip_contact_stiffness_n_per_m
         self.tip_friction = (
             hand_cfg.fingertip_friction if cfg.tip_friction is None else cfg.tip_friction
         )
-        self.motor_speed = hand_cfg.motor_max_speed_rad_s
-        self.motor_lo = hand_cfg.motor_min_rad
-        self.motor_hi = hand_cfg.motor_max_rad
         self.q_lo = hand.joint_min
         self.q_hi = hand.joint_max
         self.tip_radius = hand.fingertip_radius
@@ -177,9 +170,6 @@ class HandDynamics:
         self.lengths_jm = hand.link_lengths[:, None, None]
         self.base_x = hand.base_xy[:, 0, None]  # (2, 1)
         self.base_y = hand.base_xy[:, 1, None]
-        self.arms_jm = self.arms[:, None, None]
-        self.springs_jm = self.springs[:, None, None]
-        self.k_tendon_arms2_jm = self.k_tendon * self.arms_jm**2
 
     # ------------------------------------------------------------------ geometry
     # Internally arrays are joint-major, ``(3, 2, B)`` (joint, finger, batch) and ``(2, B)``,
@@ -264,8 +254,8 @@ class HandDynamics:
     # ------------------------------------------------------------------ dynamics
     def _substep(self, q, motor, ox, oy, target, braked, h):
         """Advance joints ``(3, 2, B)``, motors ``(2, B)`` and object ``(B,)`` by ``h`` seconds."""
-        step = self.motor_speed * h
-        motor = motor + np.clip(target - motor, -step, step)
+        actuation = self.actuation
+        motor = actuation.motor_step(motor, target, h)
 
         px, py = self._points(q)
         pen, nx, ny = self._tip_contact(px, py, ox, oy)
@@ -277,17 +267,13 @@ class HandDynamics:
         # Flexion torque per unit push at each joint: lever (contact - joint) x n.
         moment = self.flex_jm * ((cx - px[:3]) * ny - (cy - py[:3]) * nx)  # (3, 2, B)
 
-        stretch = self.pulley * motor - np.sum(self.arms_jm * q, axis=0)
-        tension = self.k_tendon * np.maximum(stretch, 0.0)
-        tau = self.arms_jm * tension - self.springs_jm * q - self.preload - force * moment
-        stiffness = (
-            self.springs_jm
-            + self.k_tendon_arms2_jm * (stretch > 0.0)
-            + self.k_contact * moment * moment * touching
+        stretch = actuation.stretch(motor, q)
+        tau = actuation.joint_torque(actuation.tension(stretch), q) - force * moment
+        stiffness = actuation.joint_stiffness(stretch, q.ndim) + (
+            self.k_contact * moment * moment * touching
         )
-        slip = np.sign(tau) * np.maximum(np.abs(tau) - self.holding, 0.0)
-        tau = np.where(braked, slip, tau)
-        q = q + h * tau / (self.damping + h * stiffness)
+        tau = actuation.braked_torque(tau, braked)
+        q = q + h * tau / (actuation.joint_damping + h * stiffness)
         np.clip(q, self.q_lo, self.q_hi, out=q)
 
         # The fingers have moved: push the object by the force in excess of support friction.
@@ -365,7 +351,7 @@ class HandDynamics:
         """
         n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
         h = dt / n_sub
-        target = np.clip(action[:, A_MOTOR].T, self.motor_lo, self.motor_hi)
+        target = self.actuation.clip_motor(action[:, A_MOTOR].T)
         braked = self._joint_major(action[:, A_BRAKES] > 0.5)
         px = py = None
         for _ in range(n_sub):
@@ -441,15 +427,19 @@ class HandDynamics:
         Returns:
             ``(..., 2, 2)``: per finger ``[lo, hi]`` motor target bounds [rad].
         """
-        q = np.asarray(joint_angles, dtype=float).reshape(*np.shape(joint_angles)[:-1], 2, 3)
-        free = ~np.asarray(brakes, dtype=bool).reshape(*np.shape(brakes)[:-1], 2, 3)
-        q_at_limit = np.where(free, self.q_hi, q)
+        actuation = self.actuation
+        # Broadcast in hand order first: joint-first arrays broadcast from the batch's end.
+        joint_angles, brakes = np.broadcast_arrays(
+            np.asarray(joint_angles, dtype=float), np.asarray(brakes, dtype=bool)
+        )
+        q = joint_first(joint_angles)  # (3, 2, ...)
+        free = ~joint_first(brakes)
+        # Joint-first in memory too, as the sub-step's arrays are (the module's note on layout).
+        q_at_limit = np.ascontiguousarray(np.where(free, self.q_hi, q))
         # theta at which each free joint's equilibrium sits at the limit, others where they are.
-        tendon = np.sum(self.arms * q_at_limit, axis=-1, keepdims=True)
-        theta = (
-            tendon + (self.springs * self.q_hi + self.preload) / (self.arms * self.k_tendon)
-        ) / self.pulley
-        hi = np.min(np.where(free, theta, np.inf), axis=-1)
-        hi = np.clip(np.where(np.isfinite(hi), hi, self.motor_hi), self.motor_lo, self.motor_hi)
-        lo = np.full_like(hi, self.motor_lo)
+        stretch = actuation.balancing_stretch(np.full_like(q_at_limit, self.q_hi))
+        theta = actuation.motor_for_stretch(q_at_limit, stretch)
+        hi = np.moveaxis(np.min(np.where(free, theta, np.inf), axis=0), 0, -1)
+        hi = actuation.clip_motor(np.where(np.isfinite(hi), hi, actuation.motor_max))
+        lo = np.full_like(hi, actuation.motor_min)
         return np.stack([lo, hi], axis=-1)

@@ -1,22 +1,28 @@
-"""The hand description: geometry, sensor poses and actuation constants in SI units."""
+"""The hand description: geometry, sensor poses and actuation in SI units."""
 
+from proxexp.hand.actuation import Actuation
 from proxexp.hand.description import (
     JOINTS_PER_FINGER,
     N_FINGERS,
     N_JOINTS,
     Capsules,
     HandDescription,
+    joint_first,
+    joint_order,
     offsets_from_segments,
     segment_point_distance,
     segment_segment_distance,
 )
 
 __all__ = [
+    "Actuation",
     "JOINTS_PER_FINGER",
     "N_FINGERS",
     "N_JOINTS",
     "Capsules",
     "HandDescription",
+    "joint_first",
+    "joint_order",
     "offsets_from_segments",
     "segment_point_distance",
     "segment_segment_distance",

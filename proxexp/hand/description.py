@@ -16,12 +16,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from proxexp.config import HandConfig, ToFModel
+from proxexp.hand.actuation import Actuation
 
 N_FINGERS = 2
 JOINTS_PER_FINGER = 3
 N_JOINTS = N_FINGERS * JOINTS_PER_FINGER
 
 MM = 1e-3
+
+
+def joint_first(q: np.ndarray) -> np.ndarray:
+    """A view of ``(..., 6)`` joint values in hand order as ``(3, 2, ...)``: joint, finger,
+    then the batch, the layout of :class:`~proxexp.hand.actuation.Actuation`."""
+    q = np.asarray(q)
+    return np.moveaxis(q.reshape(*q.shape[:-1], N_FINGERS, JOINTS_PER_FINGER), (-1, -2), (0, 1))
+
+
+def joint_order(values: np.ndarray) -> np.ndarray:
+    """``(3, 2, ...)`` joint values back in hand order, ``(..., 6)``."""
+    return np.moveaxis(values, (0, 1), (-1, -2)).reshape(*np.shape(values)[2:], N_JOINTS)
 
 
 @dataclass(frozen=True)
@@ -64,6 +77,8 @@ class HandDescription:
         joint_min, joint_max: joint limits [rad].
         palm_thickness: thickness of the palm [m].
         palm_surface_y: the palm's upper surface, ``palm_surface_mm`` from the bases' line [m].
+        actuation: motors, tendons, springs and brakes (:class:`Actuation`): the one place
+            their forces are computed.
     """
 
     config: HandConfig
@@ -84,9 +99,7 @@ class HandDescription:
     hand_height: float
     tof_max_range: float
     tof_min_range: float
-    tendon_moment_arms: np.ndarray
-    spring_stiffness: np.ndarray
-    motor_pulley_radius: float
+    actuation: Actuation
 
     @classmethod
     def from_config(cls, cfg: HandConfig) -> HandDescription:
@@ -118,9 +131,7 @@ class HandDescription:
             hand_height=cfg.hand_height_mm * MM,
             tof_max_range=cfg.tof_max_range_mm * MM,
             tof_min_range=cfg.tof_min_range_mm * MM,
-            tendon_moment_arms=np.asarray(cfg.tendon_moment_arms_mm, dtype=float) * MM,
-            spring_stiffness=np.asarray(cfg.spring_stiffness_nm_per_rad, dtype=float),
-            motor_pulley_radius=cfg.motor_pulley_radius_mm * MM,
+            actuation=Actuation.from_config(cfg),
         )
 
     @property

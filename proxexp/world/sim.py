@@ -5,8 +5,8 @@ temporary file: a fixed palm, two chains of three revolute joints about z in the
 plane at ``hand.hand_height``, and a fingertip disc fixed to each distal link. The object is an
 upright cylinder standing on a support plane.
 
-Actuation follows the shared physics of the brief (the batched dynamics model implements the
-same equations):
+Actuation is the hand's own (:class:`~proxexp.hand.Actuation`, which the batched dynamics
+model and the approach controller compute with too):
 
 * each finger's motor moves toward its target at most ``motor_max_speed_rad_s``;
 * tendon tension ``T = k_t * max(r_p*theta - sum_j r_j*q_j, 0)``;
@@ -30,7 +30,14 @@ import numpy as np
 import pybullet as p
 
 from proxexp.config import SimBackendConfig, TaskConfig, ToFModel
-from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
+from proxexp.hand import (
+    JOINTS_PER_FINGER,
+    N_FINGERS,
+    N_JOINTS,
+    HandDescription,
+    joint_first,
+    joint_order,
+)
 from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, beam_fan, cone_angles
 from proxexp.world.base import Action, Observation
 
@@ -203,18 +210,9 @@ class SimWorld:
                 f"rayTestBatch call; PyBullet returns nothing above {MAX_RAYS_PER_BATCH}"
             )
 
-        cfg = hand.config
+        self._actuation = hand.actuation
         self._dt = float(backend.timestep_s)
         self._substeps = max(1, int(round(self.sensor_period / self._dt)))
-        self._r_pulley = hand.motor_pulley_radius
-        self._arms = hand.tendon_moment_arms
-        self._k_tendon = cfg.tendon_stiffness_n_per_m
-        self._k_spring = np.tile(hand.spring_stiffness, N_FINGERS)
-        self._preload = cfg.spring_preload_nm
-        self._damping = cfg.joint_damping_nms_per_rad
-        self._holding = cfg.brake_holding_torque_nm
-        self._motor_lo, self._motor_hi = cfg.motor_min_rad, cfg.motor_max_rad
-        self._motor_step = cfg.motor_max_speed_rad_s * self._dt
         # PyBullet reports manifold points a little before the shapes meet.
         self._contact_distance = backend.contact_distance_mm * MM
 
@@ -361,7 +359,7 @@ class SimWorld:
     def step(self, action: Action) -> Observation:
         """Apply ``action`` and advance one sensor period (several physics steps)."""
         targets = np.asarray(action.motor_targets, dtype=float).reshape(N_FINGERS)
-        self._motor_target = np.clip(targets, self._motor_lo, self._motor_hi)
+        self._motor_target = self._actuation.clip_motor(targets)
         self._set_brakes(np.asarray(action.brakes, dtype=bool).reshape(N_JOINTS))
         for _ in range(self._substeps):
             self._physics_step()
@@ -395,9 +393,7 @@ class SimWorld:
 
     def set_motor_positions(self, theta: np.ndarray) -> None:
         """Teleport the motors ``(2,)`` [rad] (and their targets) without moving the joints."""
-        theta = np.clip(
-            np.asarray(theta, dtype=float).reshape(N_FINGERS), self._motor_lo, self._motor_hi
-        )
+        theta = self._actuation.clip_motor(np.asarray(theta, dtype=float).reshape(N_FINGERS))
         self._motor = theta.copy()
         self._motor_target = theta.copy()
 
@@ -431,10 +427,8 @@ class SimWorld:
 
     def tendon_tensions(self, q: np.ndarray | None = None) -> np.ndarray:
         """``(2,)`` tendon tension of each finger [N] at the present motor positions."""
-        q = self.joint_positions() if q is None else np.asarray(q, dtype=float)
-        q = q.reshape(N_FINGERS, JOINTS_PER_FINGER)
-        stretch = self._r_pulley * self._motor - q @ self._arms
-        return self._k_tendon * np.maximum(stretch, 0.0)
+        q = self.joint_positions() if q is None else q
+        return self._actuation.tension(self._actuation.stretch(self._motor, joint_first(q)))
 
     def noise_free_ranges(self, model: ToFModel | str = ToFModel.line) -> np.ndarray:
         """``(8,)`` true ranges [m] of the eight modules, no noise or quantisation.
@@ -453,7 +447,7 @@ class SimWorld:
 
     def _set_brakes(self, brakes: np.ndarray) -> None:
         self._brakes = brakes.copy()
-        forces = np.where(brakes, self._holding, 0.0)
+        forces = self._actuation.brake_limits(brakes)
         p.setJointMotorControlArray(
             self._hand_id,
             self._joint_ids,
@@ -465,15 +459,13 @@ class SimWorld:
 
     def joint_torques(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """``(6,)`` tendon, spring, preload and damping torque on each joint [Nm]."""
-        tension = self.tendon_tensions(q)
-        tau = np.repeat(tension, JOINTS_PER_FINGER) * np.tile(self._arms, N_FINGERS)
-        return tau - self._k_spring * q - self._preload - self._damping * qd
+        actuation = self._actuation
+        tau = joint_order(actuation.joint_torque(self.tendon_tensions(q), joint_first(q)))
+        return tau - actuation.joint_damping * qd
 
     def _physics_step(self) -> None:
         c = self._client
-        self._motor += np.clip(
-            self._motor_target - self._motor, -self._motor_step, self._motor_step
-        )
+        self._motor = self._actuation.motor_step(self._motor, self._motor_target, self._dt)
         q, qd = self._joint_state()
         tau = self.joint_torques(q, qd) + self._extra_torque
         p.setJointMotorControlArray(

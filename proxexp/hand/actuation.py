@@ -1,0 +1,172 @@
+"""The hand's actuation, in one place: motors, tendons, joint springs and brakes (SPEC §1).
+
+Each finger's motor winds its tendon on a pulley of radius ``r_p``; the tendon runs over the
+finger's three joints with moment arms ``r_j``, so flexing them takes up ``sum_j r_j q_j`` of
+it. What the pulley winds beyond that stretches the tendon, which pulls but cannot push::
+
+    stretch   s     = r_p theta - sum_j r_j q_j
+    tension   T     = k_t max(s, 0)
+    torque    tau_j = r_j T - k_j q_j - preload        (flexion positive)
+
+A spring in every joint extends it against the tendon; an engaged brake locks its joint until
+the torque on it exceeds the holding torque, and then lets it slip with the excess. The
+PyBullet world, the batched dynamics model and the approach controller all compute these
+quantities here, from constants read from the hand config once.
+
+Layout: joint-first. A per-joint array is ``(3, ...)`` (joint, then anything: finger, batch);
+a per-finger array (motor position, stretch, tension) is the same without the joint axis,
+``(...)``. The world passes ``(3, 2)`` views of its hand-order joint angles
+(:func:`~proxexp.hand.joint_first`), the approach one finger's ``(3,)``, the dynamics model
+contiguous ``(3, 2, B)`` blocks (each elementwise operation then runs over one contiguous
+block, which keeps its sub-step fast).
+
+Rounding: the operations keep the order the world, model and approach each used, so logged runs
+stay bit-identical (``r_j T - k_j q_j - preload`` is not regrouped as ``r_j T - (k_j q_j +
+preload)``). The tendon excursion is a matrix product over the joint axis, which numpy hands
+to BLAS (fused multiply-adds) where the joint axis is contiguous in memory, as in the world's
+hand-order angles, and sums in order where it is not, as in the model's joint-first blocks:
+world and model may differ in the last bit of a tension, as they always did.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from proxexp.config import HandConfig
+
+MM = 1e-3
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """The hand's motors, tendons, springs and brakes in SI units, from a :class:`HandConfig`.
+
+    Attributes:
+        pulley_radius: motor pulley radius ``r_p`` [m].
+        moment_arms: ``(3,)`` the tendon's moment arm ``r_j`` at each joint [m].
+        tendon_stiffness: ``k_t`` [N/m].
+        spring_stiffness: ``(3,)`` each joint's spring ``k_j`` [Nm/rad].
+        spring_preload: the springs' torque at zero angle [Nm].
+        joint_damping: viscous damping of every joint [Nm s/rad].
+        brake_holding_torque: the torque an engaged brake holds before it slips [Nm].
+        motor_min, motor_max: the motors' range [rad] (motor zero: the tendon just taut
+            with the finger extended).
+        motor_max_speed: the motors' profile velocity [rad/s].
+    """
+
+    pulley_radius: float
+    moment_arms: np.ndarray
+    tendon_stiffness: float
+    spring_stiffness: np.ndarray
+    spring_preload: float
+    joint_damping: float
+    brake_holding_torque: float
+    motor_min: float
+    motor_max: float
+    motor_max_speed: float
+    # The constants above shaped (3, 1, ...) to broadcast against joint-first arrays of each
+    # number of dimensions, made once per shape: the model asks every sub-step.
+    _columns: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @classmethod
+    def from_config(cls, cfg: HandConfig) -> Actuation:
+        """Read the actuation keys of the hand config, converting mm to m once."""
+        return cls(
+            pulley_radius=cfg.motor_pulley_radius_mm * MM,
+            moment_arms=np.asarray(cfg.tendon_moment_arms_mm, dtype=float) * MM,
+            tendon_stiffness=float(cfg.tendon_stiffness_n_per_m),
+            spring_stiffness=np.asarray(cfg.spring_stiffness_nm_per_rad, dtype=float),
+            spring_preload=float(cfg.spring_preload_nm),
+            joint_damping=float(cfg.joint_damping_nms_per_rad),
+            brake_holding_torque=float(cfg.brake_holding_torque_nm),
+            motor_min=float(cfg.motor_min_rad),
+            motor_max=float(cfg.motor_max_rad),
+            motor_max_speed=float(cfg.motor_max_speed_rad_s),
+        )
+
+    def _column(self, ndim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``r_j``, ``k_j`` and ``k_t r_j^2`` shaped ``(3, 1, ...)`` for ``ndim``-D arrays."""
+        columns = self._columns.get(ndim)
+        if columns is None:
+            shape = (len(self.moment_arms),) + (1,) * (ndim - 1)
+            arms = self.moment_arms.reshape(shape)
+            columns = (arms, self.spring_stiffness.reshape(shape), self.tendon_stiffness * arms**2)
+            self._columns[ndim] = columns
+        return columns
+
+    # ------------------------------------------------------------------ tendon
+    def tendon_excursion(self, q: np.ndarray) -> np.ndarray:
+        """``sum_j r_j q_j`` [m]: the tendon the joints ``q`` ``(3, ...)`` [rad] take up."""
+        return np.moveaxis(q, 0, -1) @ self.moment_arms
+
+    def stretch(self, motor: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The tendon's stretch ``(...)`` [m] (negative: slack) at motor positions ``motor``
+        ``(...)`` [rad] and joint angles ``q`` ``(3, ...)`` [rad]."""
+        return self.pulley_radius * motor - self.tendon_excursion(q)
+
+    def tension(self, stretch: np.ndarray) -> np.ndarray:
+        """The tendon's tension [N] at ``stretch`` [m]: zero when slack."""
+        return self.tendon_stiffness * np.maximum(stretch, 0.0)
+
+    def motor_for_stretch(self, q: np.ndarray, stretch: np.ndarray) -> np.ndarray:
+        """The motor position ``(...)`` [rad] that stretches the tendon by ``stretch`` [m] with
+        the joints at ``q`` ``(3, ...)`` [rad]."""
+        return (self.tendon_excursion(q) + stretch) / self.pulley_radius
+
+    def slack_motor(self, q: np.ndarray) -> np.ndarray:
+        """The motor position ``(...)`` [rad] at which the tendon just goes taut (zero stretch)
+        with the joints at ``q`` ``(3, ...)`` [rad]."""
+        return self.tendon_excursion(q) / self.pulley_radius
+
+    # ------------------------------------------------------------------ joints
+    def joint_torque(self, tension: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``(3, ...)`` torque [Nm] of tendon and springs on each joint: ``r_j T - k_j q_j -
+        preload``, for tension ``(...)`` [N] and joint angles ``q`` ``(3, ...)`` [rad]."""
+        arms, springs, _ = self._column(np.ndim(q))
+        return arms * tension - springs * q - self.spring_preload
+
+    def spring_torque(self, q: np.ndarray) -> np.ndarray:
+        """``(3, ...)`` the springs' extending torque ``k_j q_j + preload`` [Nm] at ``q``."""
+        return self._column(np.ndim(q))[1] * q + self.spring_preload
+
+    def balancing_stretch(self, q: np.ndarray) -> np.ndarray:
+        """``(3, ...)`` the stretch [m] whose tension holds each joint's spring at ``q_j``:
+        ``(k_j q_j + preload) / (r_j k_t)``."""
+        arms = self._column(np.ndim(q))[0]
+        return self.spring_torque(q) / (arms * self.tendon_stiffness)
+
+    def joint_stiffness(self, stretch: np.ndarray, ndim: int) -> np.ndarray:
+        """``(3, ...)`` each joint's stiffness [Nm/rad] from its spring and, where the tendon
+        is taut, the tendon (``k_j + k_t r_j^2``), for ``stretch`` ``(...)`` and joint arrays
+        of ``ndim`` dimensions."""
+        _, springs, tendon = self._column(ndim)
+        return springs + tendon * (stretch > 0.0)
+
+    def equilibrium_gain(self) -> np.ndarray:
+        """``(3,)`` motor radians per joint radian of a lone free joint at equilibrium:
+        ``(k_j + k_t r_j^2) / (r_j k_t r_p)``."""
+        stiffness = self.spring_stiffness + self.tendon_stiffness * self.moment_arms**2
+        return stiffness / (self.moment_arms * self.tendon_stiffness * self.pulley_radius)
+
+    # ------------------------------------------------------------------ brakes
+    def brake_limits(self, brakes: np.ndarray) -> np.ndarray:
+        """The torque [Nm] each brake holds: its holding torque where engaged, else 0."""
+        return np.where(brakes, self.brake_holding_torque, 0.0)
+
+    def braked_torque(self, tau: np.ndarray, braked: np.ndarray) -> np.ndarray:
+        """The torque that moves each joint: ``tau`` where free; where braked, only its excess
+        over the holding torque (zero below it: the brake holds)."""
+        slip = np.sign(tau) * np.maximum(np.abs(tau) - self.brake_holding_torque, 0.0)
+        return np.where(braked, slip, tau)
+
+    # ------------------------------------------------------------------ motors
+    def clip_motor(self, theta: np.ndarray) -> np.ndarray:
+        """Motor positions or targets [rad] clamped to the motors' range."""
+        return np.clip(theta, self.motor_min, self.motor_max)
+
+    def motor_step(self, motor: np.ndarray, target: np.ndarray, h: float) -> np.ndarray:
+        """Motor positions after ``h`` seconds moving toward ``target`` at most at full speed."""
+        step = self.motor_max_speed * h
+        return motor + np.clip(target - motor, -step, step)
