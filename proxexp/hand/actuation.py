@@ -39,7 +39,7 @@ from proxexp.config import HandConfig
 MM = 1e-3
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: == would be ambiguous, not a comparison
 class Actuation:
     """The hand's motors, tendons, springs and brakes in SI units, from a :class:`HandConfig`.
 
