@@ -227,7 +227,7 @@ class RealWorld:
     def _configure(self) -> None:
         """Torque off, then the EEPROM settings (locked while torque is on), then the rest."""
         delay = self.cfg.return_delay_us // RETURN_DELAY_UNIT_US
-        speed = round(self.hand.config.motor_max_speed_rad_s / PROFILE_VELOCITY_UNIT_RAD_S)
+        speed = round(self.hand.actuation.motor_max_speed / PROFILE_VELOCITY_UNIT_RAD_S)
         for device_id in self.cfg.ids.motors:
             self._write(device_id, "torque_enable", 0)
             self._write(device_id, "operating_mode", OPERATING_MODE_POSITION)
@@ -329,15 +329,14 @@ class RealWorld:
     def check_command(self, action: Action, joint_angles: np.ndarray, motors: np.ndarray) -> None:
         """Refuse ``action`` before it is sent if it leaves a motor's range or would flex a
         joint already past its limit further (raises :class:`WorldFault`)."""
-        cfg = self.hand.config
+        lo, hi = self.hand.actuation.motor_min, self.hand.actuation.motor_max
         targets = np.asarray(action.motor_targets, dtype=float)
         for f, target in enumerate(targets):
             device = self.label(self.cfg.ids.motors[f])
-            if not (cfg.motor_min_rad <= target <= cfg.motor_max_rad):
+            if not (lo <= target <= hi):
                 raise WorldFault(
                     device,
-                    f"command {target:.3f} rad outside [{cfg.motor_min_rad}, "
-                    f"{cfg.motor_max_rad}] rad refused, not sent",
+                    f"command {target:.3f} rad outside [{lo}, {hi}] rad refused, not sent",
                 )
             q = joint_angles[f * JOINTS_PER_FINGER : (f + 1) * JOINTS_PER_FINGER]
             past = q > self.hand.joint_max + self._joint_margin
