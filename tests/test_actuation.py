@@ -108,7 +108,7 @@ def test_batched_arrays_give_the_scalar_path_per_finger():
     stretch = ACT.stretch(motor, q)
     tension = ACT.tension(stretch)
     tau = ACT.joint_torque(tension, q)
-    stiffness = ACT.joint_stiffness(stretch, q.ndim)
+    stiffness = ACT.joint_stiffness(stretch)
     braked = rng.uniform(size=q.shape) > 0.5
     slipped = ACT.braked_torque(tau, braked)
     assert stretch.shape == tension.shape == (2, 7)
@@ -119,7 +119,7 @@ def test_batched_arrays_give_the_scalar_path_per_finger():
             s = ACT.stretch(motor[f, b], q_f)
             assert stretch[f, b] == pytest.approx(s, rel=1e-12, abs=1e-15)
             np.testing.assert_allclose(tau[:, f, b], ACT.joint_torque(ACT.tension(s), q_f))
-            np.testing.assert_allclose(stiffness[:, f, b], ACT.joint_stiffness(s, 1))
+            np.testing.assert_allclose(stiffness[:, f, b], ACT.joint_stiffness(s))
             np.testing.assert_allclose(
                 slipped[:, f, b], ACT.braked_torque(tau[:, f, b], braked[:, f, b])
             )

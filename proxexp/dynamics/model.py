@@ -269,7 +269,7 @@ class HandDynamics:
 
         stretch = actuation.stretch(motor, q)
         tau = actuation.joint_torque(actuation.tension(stretch), q) - force * moment
-        stiffness = actuation.joint_stiffness(stretch, q.ndim) + (
+        stiffness = actuation.joint_stiffness(stretch) + (
             self.k_contact * moment * moment * touching
         )
         tau = actuation.braked_torque(tau, braked)

@@ -137,11 +137,10 @@ class Actuation:
         arms = self._column(np.ndim(q))[0]
         return self.spring_torque(q) / (arms * self.tendon_stiffness)
 
-    def joint_stiffness(self, stretch: np.ndarray, ndim: int) -> np.ndarray:
+    def joint_stiffness(self, stretch: np.ndarray) -> np.ndarray:
         """``(3, ...)`` each joint's stiffness [Nm/rad] from its spring and, where the tendon
-        is taut, the tendon (``k_j + k_t r_j^2``), for ``stretch`` ``(...)`` and joint arrays
-        of ``ndim`` dimensions."""
-        _, springs, tendon = self._column(ndim)
+        is taut, the tendon (``k_j + k_t r_j^2``), for the tendon's ``stretch`` ``(...)``."""
+        _, springs, tendon = self._column(np.ndim(stretch) + 1)
         return springs + tendon * (stretch > 0.0)
 
     def equilibrium_gain(self) -> np.ndarray:
