@@ -86,20 +86,24 @@ class Actuation:
             motor_max_speed=float(cfg.motor_max_speed_rad_s),
         )
 
-    def _column(self, ndim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``r_j``, ``k_j`` and ``k_t r_j^2`` shaped ``(3, 1, ...)`` for ``ndim``-D arrays."""
+    def _column(self, ndim: int) -> tuple:
+        """``r_j``, ``k_j`` and ``k_t r_j^2`` shaped ``(3, 1, ...)`` for ``ndim``-D arrays, and
+        the axes that move the joint axis of such an array last."""
         columns = self._columns.get(ndim)
         if columns is None:
             shape = (len(self.moment_arms),) + (1,) * (ndim - 1)
             arms = self.moment_arms.reshape(shape)
-            columns = (arms, self.spring_stiffness.reshape(shape), self.tendon_stiffness * arms**2)
+            tendon = self.tendon_stiffness * arms**2
+            joint_last = (*range(1, ndim), 0)
+            columns = (arms, self.spring_stiffness.reshape(shape), tendon, joint_last)
             self._columns[ndim] = columns
         return columns
 
     # ------------------------------------------------------------------ tendon
     def tendon_excursion(self, q: np.ndarray) -> np.ndarray:
         """``sum_j r_j q_j`` [m]: the tendon the joints ``q`` ``(3, ...)`` [rad] take up."""
-        return np.moveaxis(q, 0, -1) @ self.moment_arms
+        # transpose with cached axes: np.moveaxis's argument checks cost more than the product.
+        return q.transpose(self._column(np.ndim(q))[3]) @ self.moment_arms
 
     def stretch(self, motor: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The tendon's stretch ``(...)`` [m] (negative: slack) at motor positions ``motor``
@@ -124,7 +128,7 @@ class Actuation:
     def joint_torque(self, tension: np.ndarray, q: np.ndarray) -> np.ndarray:
         """``(3, ...)`` torque [Nm] of tendon and springs on each joint: ``r_j T - k_j q_j -
         preload``, for tension ``(...)`` [N] and joint angles ``q`` ``(3, ...)`` [rad]."""
-        arms, springs, _ = self._column(np.ndim(q))
+        arms, springs, _, _ = self._column(np.ndim(q))
         return arms * tension - springs * q - self.spring_preload
 
     def spring_torque(self, q: np.ndarray) -> np.ndarray:
@@ -140,7 +144,7 @@ class Actuation:
     def joint_stiffness(self, stretch: np.ndarray) -> np.ndarray:
         """``(3, ...)`` each joint's stiffness [Nm/rad] from its spring and, where the tendon
         is taut, the tendon (``k_j + k_t r_j^2``), for the tendon's ``stretch`` ``(...)``."""
-        _, springs, tendon = self._column(np.ndim(stretch) + 1)
+        _, springs, tendon, _ = self._column(np.ndim(stretch) + 1)
         return springs + tendon * (stretch > 0.0)
 
     def equilibrium_gain(self) -> np.ndarray:
