@@ -66,8 +66,9 @@ class Actuation:
     motor_min: float
     motor_max: float
     motor_max_speed: float
-    # The constants above shaped (3, 1, ...) to broadcast against joint-first arrays of each
-    # number of dimensions, made once per shape: the model asks every sub-step.
+    # Per number of dimensions of a joint-first array: the constants shaped (3, 1, ...) to
+    # broadcast against it and the axes that put its joint axis last, made once (the model
+    # asks every sub-step).
     _columns: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
