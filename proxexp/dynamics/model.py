@@ -154,6 +154,8 @@ class HandDynamics:
         )
         self.q_lo = hand.joint_min
         self.q_hi = hand.joint_max
+        # (3,) the stretch that holds each joint's spring at its upper limit (motor_limits).
+        self.limit_stretch = self.actuation.balancing_stretch(np.full(JOINTS_PER_FINGER, self.q_hi))
         self.tip_radius = hand.fingertip_radius
         caps = hand.capsules(np.zeros(N_JOINTS))
         palm = np.flatnonzero(caps.finger == -1)[0]
@@ -437,9 +439,10 @@ class HandDynamics:
         # Joint-first in memory too, as the sub-step's arrays are (the module's note on layout).
         q_at_limit = np.ascontiguousarray(np.where(free, self.q_hi, q))
         # theta at which each free joint's equilibrium sits at the limit, others where they are.
-        stretch = actuation.balancing_stretch(np.full_like(q_at_limit, self.q_hi))
+        stretch = self.limit_stretch.reshape(-1, *(1,) * (q_at_limit.ndim - 1))
         theta = actuation.motor_for_stretch(q_at_limit, stretch)
-        hi = np.moveaxis(np.min(np.where(free, theta, np.inf), axis=0), 0, -1)
+        hi = np.min(np.where(free, theta, np.inf), axis=0)  # (2, ...)
+        hi = hi.transpose(*range(1, hi.ndim), 0)
         hi = actuation.clip_motor(np.where(np.isfinite(hi), hi, actuation.motor_max))
         lo = np.full_like(hi, actuation.motor_min)
         return np.stack([lo, hi], axis=-1)

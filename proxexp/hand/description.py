@@ -29,12 +29,17 @@ def joint_first(q: np.ndarray) -> np.ndarray:
     """A view of ``(..., 6)`` joint values in hand order as ``(3, 2, ...)``: joint, finger,
     then the batch, the layout of :class:`~proxexp.hand.actuation.Actuation`."""
     q = np.asarray(q)
-    return np.moveaxis(q.reshape(*q.shape[:-1], N_FINGERS, JOINTS_PER_FINGER), (-1, -2), (0, 1))
+    n = q.ndim + 1  # with the finger axis split off
+    # transpose, not np.moveaxis: its argument checks cost more than the work here.
+    return q.reshape(*q.shape[:-1], N_FINGERS, JOINTS_PER_FINGER).transpose(
+        n - 1, n - 2, *range(n - 2)
+    )
 
 
 def joint_order(values: np.ndarray) -> np.ndarray:
     """``(3, 2, ...)`` joint values back in hand order, ``(..., 6)``."""
-    return np.moveaxis(values, (0, 1), (-1, -2)).reshape(*np.shape(values)[2:], N_JOINTS)
+    n = np.ndim(values)
+    return np.transpose(values, (*range(2, n), 1, 0)).reshape(*np.shape(values)[2:], N_JOINTS)
 
 
 @dataclass(frozen=True)
