@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from analysis_fixtures import write_sweep
 
+from proxexp.analysis.dataset import Problem, Trial
 from proxexp.analysis.figures import (
     figure4_strip,
     figure5,
@@ -20,7 +21,7 @@ from proxexp.analysis.figures import (
     representative_trial,
     resample_tracks,
 )
-from proxexp.analysis.loading import Problem, Trial, load_results
+from proxexp.analysis.loading import load_results
 from proxexp.analysis.stats import pairwise_tests
 
 N = 5

@@ -11,8 +11,8 @@ import pytest
 from scipy.stats import norm
 
 from proxexp.analysis.confidence import ConfidenceSettings
+from proxexp.analysis.dataset import Results, Run, Trial
 from proxexp.analysis.findings import findings_markdown, verdict
-from proxexp.analysis.loading import Results, Run, Trial
 from proxexp.analysis.stats import STATS_COLUMNS, pairwise_tests
 from proxexp.analysis.table import table1
 

@@ -14,8 +14,9 @@ from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
+from proxexp.analysis.dataset import Results, Run, Trial
 from proxexp.analysis.grouping import IGNORED_KEYS
-from proxexp.analysis.loading import Results, Run, Trial, load_results
+from proxexp.analysis.loading import load_results
 from proxexp.analysis.table import (
     HEADERS,
     comparison_markdown,

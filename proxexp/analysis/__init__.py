@@ -15,13 +15,10 @@ from pathlib import Path
 import pandas as pd
 
 from proxexp.analysis.confidence import ConfidenceSettings
+from proxexp.analysis.dataset import Problem, Results, Run, Trial
 from proxexp.analysis.loading import (
     AnalysisError,
     NoResultsError,
-    Problem,
-    Results,
-    Run,
-    Trial,
     find_run_folders,
     load_results,
 )

@@ -29,8 +29,9 @@ from proxexp.analysis.confidence import (
     bootstrap_mean_interval,
     generator_for,
 )
+from proxexp.analysis.dataset import Problem, Results
 from proxexp.analysis.figures import group_color, resample_series
-from proxexp.analysis.loading import MM, Problem, Results, read_steps
+from proxexp.analysis.loading import MM, read_steps
 from proxexp.analysis.stats import format_interval, mann_whitney
 
 CLOUD_COLUMNS = ("t_contact_s", "cloud_along_mm", "cloud_across_mm", "cloud_split")

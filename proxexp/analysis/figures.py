@@ -25,7 +25,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from omegaconf import DictConfig, OmegaConf
 
-from proxexp.analysis.loading import MM, Problem, Results, Trial, read_steps
+from proxexp.analysis.dataset import Problem, Results, Trial
+from proxexp.analysis.loading import MM, read_steps
 from proxexp.analysis.stats import METRICS, Metric, metric_values
 from proxexp.config import HandConfig, TaskConfig
 from proxexp.hand import HandDescription

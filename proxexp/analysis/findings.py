@@ -30,7 +30,7 @@ from proxexp.analysis.confidence import (
     resampled_success_power,
     success_test,
 )
-from proxexp.analysis.loading import Results
+from proxexp.analysis.dataset import Results
 from proxexp.analysis.stats import EXEC_TIME, GOAL_DIST, POSE_ERROR, Metric, format_interval
 from proxexp.analysis.table import PAPER_TABLE1
 

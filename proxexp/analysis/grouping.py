@@ -9,13 +9,12 @@ base seed (more trials or other seeds of one condition are still one condition).
 
 from __future__ import annotations
 
-import math
 import re
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from proxexp.analysis.loading import MODALITY_ORDER, Run
+from proxexp.analysis.dataset import Run
 
 # Never a condition: the modality is the group's first part; more trials, other base seeds
 # or another shard of trials (first_trial) of the same config are more samples of it.
@@ -93,29 +92,6 @@ def assign_groups(runs: list[Run]) -> dict[str, dict[str, Any]]:
             t.group = label
             conditions.setdefault(label, condition)
     return conditions
-
-
-def _sortable(value: Any) -> tuple:
-    if isinstance(value, bool) or value is None:
-        return (1, str(value))
-    if isinstance(value, int | float) and not (isinstance(value, float) and math.isnan(value)):
-        return (0, float(value))
-    return (1, repr(value))
-
-
-def order_groups(conditions: dict[str, dict[str, Any]], modality_of: dict[str, str]) -> list[str]:
-    """Groups by condition (values numerically), then modality in the paper's order.
-
-    So the modalities of one condition sit side by side, as they are compared.
-    """
-
-    def key(group: str):
-        modality = modality_of[group]
-        rank = MODALITY_ORDER.index(modality) if modality in MODALITY_ORDER else len(MODALITY_ORDER)
-        values = tuple(_sortable(v) for v in conditions.get(group, {}).values())
-        return (values, rank, modality, group)
-
-    return sorted(conditions, key=key)
 
 
 def slug(group: str) -> str:

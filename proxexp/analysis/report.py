@@ -9,8 +9,8 @@ from pathlib import Path
 import pandas as pd
 
 from proxexp.analysis.confidence import ConfidenceSettings
+from proxexp.analysis.dataset import Problem, Results, Run
 from proxexp.analysis.findings import findings_markdown
-from proxexp.analysis.loading import Problem, Results, Run
 from proxexp.analysis.stats import stats_markdown
 from proxexp.analysis.table import comparison_markdown, table1_markdown
 

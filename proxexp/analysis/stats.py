@@ -26,7 +26,7 @@ from proxexp.analysis.confidence import (
     generator_for,
     resampled_power,
 )
-from proxexp.analysis.loading import Results
+from proxexp.analysis.dataset import Results
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from proxexp.analysis.confidence import (
     generator_for,
     wilson_interval,
 )
-from proxexp.analysis.loading import Results
+from proxexp.analysis.dataset import Results
 from proxexp.analysis.stats import (
     EXEC_TIME,
     GOAL_DIST,
