@@ -27,7 +27,14 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
+from proxexp.config import (
+    DynamicsConfig,
+    HandConfig,
+    MPPIConfig,
+    SimBackendConfig,
+    TaskConfig,
+    to_dataclass,
+)
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import OBJ_XY, HandDynamics, make_action, make_state
 from proxexp.hand import HandDescription
@@ -127,14 +134,10 @@ def main() -> None:
     hand_cfg, task, dynamics = HandConfig(), TaskConfig(), DynamicsConfig()
     if args.runs:  # the model the runs' controller used
         saved = OmegaConf.load(args.runs[0] / "config.yaml")
-        hand_cfg = OmegaConf.to_object(
-            OmegaConf.merge(OmegaConf.structured(HandConfig), saved.hand)
-        )
-        task = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TaskConfig), saved.task))
+        hand_cfg = to_dataclass(saved.hand, HandConfig)
+        task = to_dataclass(saved.task, TaskConfig)
         if "dynamics" in saved:
-            dynamics = OmegaConf.to_object(
-                OmegaConf.merge(OmegaConf.structured(DynamicsConfig), saved.dynamics)
-            )
+            dynamics = to_dataclass(saved.dynamics, DynamicsConfig)
     hand = HandDescription.from_config(hand_cfg)
     period = 1.0 / MPPIConfig().rate_hz
     rng = np.random.default_rng(args.seed)

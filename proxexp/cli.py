@@ -466,9 +466,14 @@ def emulate(
     import numpy as np
     from hydra import compose, initialize_config_dir
 
-    from proxexp.config import HandConfig, RealBackendConfig, SimBackendConfig, TaskConfig
+    from proxexp.config import (
+        HandConfig,
+        RealBackendConfig,
+        SimBackendConfig,
+        TaskConfig,
+        to_dataclass,
+    )
     from proxexp.hand import HandDescription
-    from proxexp.trial.build import to_dataclass
     from proxexp.world.emulated_bus import EmulatedBus, Fault
 
     overrides = ["backend=real", *ctx.args]

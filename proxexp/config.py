@@ -17,7 +17,14 @@ from typing import Any
 
 import numpy as np
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
+
+
+def to_dataclass(node: Any, schema: type) -> Any:
+    """A config node (a run's group, or one read back from its ``config.yaml``) as its
+    schema's dataclass instance: keys it lacks take the schema's defaults, enums and nested
+    types are restored, and a key or value the schema refuses raises OmegaConf's error."""
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 
 class ToFModel(str, Enum):

@@ -20,6 +20,8 @@ from proxexp.config import (
     RealBackendConfig,
     SimBackendConfig,
     TaskConfig,
+    goal_of,
+    to_dataclass,
 )
 from proxexp.hand import N_FINGERS, HandDescription
 from proxexp.hand.poses import contact_pose
@@ -43,9 +45,6 @@ def _require(ok: bool, key: str, message: str) -> None:
 
 def validate(cfg: DictConfig) -> None:
     """Raise :class:`ConfigError` for the first value that cannot run."""
-    from proxexp.config import goal_of
-    from proxexp.trial.build import to_dataclass
-
     _require(cfg.trials >= 1, "trials", f"must be a whole number >= 1, got {cfg.trials}")
     _require(cfg.seed >= 0, "seed", f"must be a whole number >= 0, got {cfg.seed}")
     _require(

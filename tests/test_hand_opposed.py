@@ -10,10 +10,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from proxexp.cli import CONF_DIR
-from proxexp.config import HandConfig, TaskConfig, goal_of
+from proxexp.config import HandConfig, TaskConfig, goal_of, to_dataclass
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose, finger_clearance
-from proxexp.trial.build import to_dataclass
 
 MM = 1e-3
 

@@ -23,12 +23,12 @@ from matplotlib.colors import to_rgb
 from matplotlib.container import BarContainer
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from proxexp.analysis.dataset import Problem, Results, Trial
 from proxexp.analysis.loading import MM, read_steps
 from proxexp.analysis.stats import METRICS, Metric, metric_values
-from proxexp.config import HandConfig, TaskConfig
+from proxexp.config import HandConfig, TaskConfig, to_dataclass
 from proxexp.hand import HandDescription
 from proxexp.viz.export import save_figure_file
 
@@ -338,13 +338,12 @@ def figure6(results: Results, dt: float = 0.1):
 
 def hand_of(cfg: DictConfig) -> HandDescription:
     """The run's hand, from its config.yaml's ``hand`` group merged onto the schema."""
-    merged = OmegaConf.merge(OmegaConf.structured(HandConfig), cfg.hand)
-    return HandDescription.from_config(OmegaConf.to_object(merged))
+    return HandDescription.from_config(to_dataclass(cfg.hand, HandConfig))
 
 
 def task_of(cfg: DictConfig) -> TaskConfig:
     """The run's task, from its config.yaml's ``task`` group merged onto the schema."""
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TaskConfig), cfg.task))
+    return to_dataclass(cfg.task, TaskConfig)
 
 
 def representative_trial(trials: list[Trial]) -> Trial | None:

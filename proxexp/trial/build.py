@@ -27,6 +27,7 @@ from proxexp.config import (
     TaskConfig,
     TrackerConfig,
     goal_of,
+    to_dataclass,
 )
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
@@ -61,11 +62,6 @@ class TrialController(Protocol):
     def reset(self, handover: Action) -> None: ...
 
     def command(self, state: Any) -> Action: ...
-
-
-def to_dataclass(node: Any, schema: type) -> Any:
-    """A config node as its schema's dataclass instance (enums and nested types restored)."""
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 
 @dataclass

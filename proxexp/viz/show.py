@@ -48,6 +48,7 @@ from proxexp.config import (
     TaskConfig,
     ToFModel,
     goal_of,  # the runner's rule, so the picture agrees
+    to_dataclass,
 )
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
 from proxexp.viz import topdown
@@ -298,7 +299,7 @@ def _structured(node: DictConfig | None, schema: type, key: str, config_path: Pa
     if node is None:
         raise typer.BadParameter(f"{config_path} has no '{key}' section", param_hint="--run")
     try:
-        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
+        return to_dataclass(node, schema)
     except OmegaConfBaseException as err:
         raise typer.BadParameter(
             f"{config_path}: '{key}' does not fit {schema.__name__}: {err}", param_hint="--run"

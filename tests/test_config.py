@@ -1,0 +1,32 @@
+"""``to_dataclass``: the one conversion of a config node (composed, or read back from a run's
+config.yaml) into its schema's dataclass, which the runner, ``show --run``, the analysis'
+figures and validation all use."""
+
+import pytest
+from omegaconf import OmegaConf
+from omegaconf.errors import ConfigKeyError, ValidationError
+
+from proxexp.config import FilterConfig, HandConfig, TaskConfig, ToFModel, to_dataclass
+
+
+def test_a_saved_group_missing_keys_gets_the_schemas_defaults_and_its_enums_back():
+    # An older run's config.yaml: written with enums as text, and without later keys.
+    saved = OmegaConf.create({"particles": 200, "expected_model": "line"})
+    pf = to_dataclass(saved, FilterConfig)
+    assert isinstance(pf, FilterConfig)
+    assert pf.particles == 200
+    assert pf.expected_model is ToFModel.line
+    assert pf.sigma_mm == FilterConfig().sigma_mm
+
+
+def test_nested_groups_come_back_as_their_dataclasses():
+    hand = to_dataclass(OmegaConf.create({"tof": {"cone_rays": 7}}), HandConfig)
+    assert hand.tof.cone_rays == 7
+    assert hand.tof.model is HandConfig().tof.model
+
+
+def test_a_key_the_schema_lacks_or_a_wrong_type_is_refused_by_name():
+    with pytest.raises(ConfigKeyError, match="object_radius"):
+        to_dataclass(OmegaConf.create({"object_radius": 40.0}), TaskConfig)
+    with pytest.raises(ValidationError, match="timeout_s"):
+        to_dataclass(OmegaConf.create({"timeout_s": "long"}), TaskConfig)
