@@ -29,6 +29,7 @@ from proxexp.config import (
     goal_of,
     to_dataclass,
 )
+from proxexp.control.state import ControlState
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
 from proxexp.world import Action, Observation, World
@@ -61,7 +62,7 @@ class TrialController(Protocol):
 
     def reset(self, handover: Action) -> None: ...
 
-    def command(self, state: Any) -> Action: ...
+    def command(self, state: ControlState) -> Action: ...
 
 
 @dataclass
@@ -235,7 +236,7 @@ class MPPIControl:
     def reset(self, handover: Action) -> None:
         self._mppi.reset()
 
-    def command(self, state: Any) -> Action:
+    def command(self, state: ControlState) -> Action:
         from proxexp.dynamics.model import CONTACT, make_state
 
         x = make_state(
@@ -261,7 +262,7 @@ class ScriptedControl:
     def reset(self, handover: Action) -> None:
         self._script.reset(handover)
 
-    def command(self, state: Any) -> Action:
+    def command(self, state: ControlState) -> Action:
         return self._script.command(state.t)
 
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
+from proxexp.control.state import ControlState
 from proxexp.estimation.cloud import CloudShape, cloud_shape
 from proxexp.trial.build import Components
 from proxexp.trial.log import StepLog, brake_config_of
@@ -22,27 +22,6 @@ from proxexp.world import Action, Observation, WorldFault
 
 M_TO_MM = 1e3
 PARTICLE_SNAPSHOT_PERIOD_S = 0.5
-
-
-@dataclass(frozen=True)
-class ControlState:
-    """What a controller is told at a control tick. SI units.
-
-    Attributes:
-        t: time since hand-over (first contact) [s].
-        q: ``(6,)`` encoder joint angles [rad].
-        qdot: ``(6,)`` joint velocities from successive encoder readings [rad/s].
-        motors: ``(2,)`` present motor positions [rad].
-        object_xy: ``(2,)`` the modality's estimate of the object's position [m].
-        object_vel: ``(2,)`` its velocity [m/s].
-    """
-
-    t: float
-    q: np.ndarray
-    qdot: np.ndarray
-    motors: np.ndarray
-    object_xy: np.ndarray
-    object_vel: np.ndarray
 
 
 def run_trial(
