@@ -42,6 +42,7 @@ PLAUSIBLE = {
     "tactile": ((5.5, 1.6), 0.5, (11.2, 3.6), (48.6, 10.0)),
 }
 TICK_S = 1.0 / 30.0
+ENCODER_COUNT_DEG = 360.0 / 4096
 APPROACH_S = 0.5
 
 
@@ -131,8 +132,9 @@ def write_trial(
         q = np.full(6, 20.0 * min(1.0, tk / APPROACH_S)) + frac[k, 0] * np.array(
             [10, 5, 0, -10, -5, 0]
         )
+        encoders = np.round(q / ENCODER_COUNT_DEG) * ENCODER_COUNT_DEG  # 12-bit, as logged
         for i in range(6):
-            row[f"q{i}_deg"] = f"{q[i]:.2f}"
+            row[f"q{i}_deg"] = f"{encoders[i]:.3f}"
             row[f"qtrue{i}_deg"] = f"{q[i]:.3f}"
         row.update(motor0_rad="1.0", motor1_rad="1.0", cmd0_rad="1.0", cmd1_rad="1.0")
         row["brake_config"] = str(int(rng.integers(0, 9)) if in_control else -1)

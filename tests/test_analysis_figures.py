@@ -241,3 +241,46 @@ print(pyplot.get_fignums() if pyplot else [])
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split("\n")[:3] == ["svg", "svg", "[]"]
+
+
+def _drawn(art) -> dict:
+    """What a top-down scene put on the page, as numbers (mm)."""
+    return {
+        "links": [p.get_xy() for p in art.links],
+        "fingertips": [c.center for c in art.fingertips],
+        "beams": [b.get_xydata() for b in art.beams],
+        "objects": [c.center for c in art.objects],
+        "goal": None if art.goal is None else art.goal.center,
+        "particles": None if art.particles is None else art.particles.get_offsets(),
+    }
+
+
+def test_fig4_and_show_run_draw_the_same_frame_from_one_log(results):
+    """One reader of a logged row (proxexp.trial.log.logged_step) for both pictures: the hand
+    at its exact joint angles, the true object and the latest particle snapshot."""
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from proxexp.viz.show import draw_scene_of, logged_scene
+
+    trial = representative_trial([t for t in results.trials if t.modality == "proximity"])
+    cfg = next(r.config for r in results.runs if r.path == trial.run_dir)
+    problems: list[Problem] = []
+    _, strip = figure4_strip(trial, cfg, problems)
+    assert problems == []
+    steps = pd.read_csv(trial.steps_path)
+    q_cols = [f"q{j}_deg" for j in range(6)]
+    true_cols = [f"qtrue{j}_deg" for j in range(6)]
+    for row, fig4 in zip(strip.rows, strip.scenes, strict=True):
+        scene, hand = logged_scene(trial.run_dir, trial.trial, row)
+        # The fixture's encoders read other angles than the exact ones: the test can tell.
+        if row:
+            assert not np.array_equal(steps.loc[row, q_cols], steps.loc[row, true_cols])
+        np.testing.assert_allclose(scene.q, np.radians(steps.loc[row, true_cols].to_numpy(float)))
+        shown = _drawn(draw_scene_of(Figure().add_subplot(), hand, scene, ""))
+        drawn = _drawn(fig4)
+        assert (shown["particles"] is None) == (drawn["particles"] is None)
+        for key, value in shown.items():
+            if value is not None:
+                np.testing.assert_allclose(np.asarray(drawn[key]), np.asarray(value), err_msg=key)
+    assert sum(s.particles is not None for s in strip.scenes) >= 2

@@ -15,6 +15,7 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from proxexp.config import HandConfig, TaskConfig
+from proxexp.trial.log import ParticleSnapshots
 from proxexp.viz.show import (
     _cloud_note,
     _row_scene,
@@ -101,7 +102,9 @@ def test_each_frame_shows_the_latest_snapshot_never_a_later_one(tmp_path):
     run = _write_run(tmp_path)
     first, _ = logged_scene(run, 0, 0)
     steps = pd.read_csv(run / "trials" / "trial_0000" / "steps.csv")
-    snaps = (np.array([0.5, 1.0]), np.array([np.full((50, 2), -0.06), np.full((50, 2), -0.01)]))
+    snaps = ParticleSnapshots(
+        np.array([0.5, 1.0]), np.array([np.full((50, 2), -0.06), np.full((50, 2), -0.01)])
+    )
     tdir = run / "trials" / "trial_0000"
     at = {round(t, 2): k for k, t in enumerate(steps["t_s"])}
     assert _row_scene(steps, at[0.4], first, snaps, tdir, 8).particles is None

@@ -227,7 +227,9 @@ def test_logged_step_is_redrawn_from_the_log(tmp_path):
     np.testing.assert_allclose(scene.object_xy, [-0.038, 0.050])
     np.testing.assert_allclose(scene.estimate_xy, [-0.036, 0.052])
     np.testing.assert_allclose(scene.goal_xy, [0.040, 0.050])  # the run's task, mirrored
-    np.testing.assert_allclose(scene.particles, np.full((50, 2), -0.020))  # 1.5 s is nearest
+    # The latest snapshot (1.0 s), not the nearest (1.5 s): the cloud had not been seen yet.
+    np.testing.assert_allclose(scene.particles, np.full((50, 2), -0.030))
+    assert "snapshot at t = 1.00 s" in scene.title
     assert "trial 3, step 2" in scene.title and "proximity" in scene.title
 
 

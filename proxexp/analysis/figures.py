@@ -30,6 +30,7 @@ from proxexp.analysis.loading import MM, read_steps
 from proxexp.analysis.stats import METRICS, Metric, metric_values
 from proxexp.config import HandConfig, TaskConfig, to_dataclass
 from proxexp.hand import HandDescription
+from proxexp.trial.log import ParticleSnapshots, logged_step, read_particles
 from proxexp.viz.export import save_figure_file
 
 # One colour per modality across every figure, so a reader matches them at a glance.
@@ -363,32 +364,26 @@ def representative_trial(trials: list[Trial]) -> Trial | None:
 
 @dataclass
 class StripArtists:
-    """What a Fig. 4 strip drew: the trial, the snapshot times and one scene per panel."""
+    """What a Fig. 4 strip drew: the trial, the snapshot times, their rows of ``steps.csv``
+    and one scene per panel."""
 
     trial: Trial
     times: list[float]
+    rows: list[int]
     axes: list[Axes]
     scenes: list[object]
 
 
-def _load_particles(trial: Trial, problems: list[Problem]):
+def _load_particles(trial: Trial, problems: list[Problem]) -> ParticleSnapshots | None:
     path = trial.trial_dir / "particles.npz"
     if not path.is_file():
         problems.append(Problem(path, "missing; the Fig. 4 strip is drawn without particles"))
         return None
     try:
-        with np.load(path) as data:
-            t = np.asarray(data["t_s"], dtype=float)
-            particles = np.asarray(data["particles_mm"], dtype=float) * MM
-    except Exception as err:  # zipfile.BadZipFile, KeyError, ValueError, OSError
-        problems.append(
-            Problem(path, f"unreadable ({type(err).__name__}: {err}); drawn without particles")
-        )
+        return read_particles(path)
+    except ValueError as err:
+        problems.append(Problem(path, f"{err}; drawn without particles"))
         return None
-    if particles.ndim != 3 or particles.shape[0] != len(t) or particles.shape[2] != 2:
-        problems.append(Problem(path, f"particles_mm has shape {particles.shape}, not (K, N, 2)"))
-        return None
-    return t, particles
 
 
 def strip_times(steps: pd.DataFrame, snapshot_t: np.ndarray | None, later: int) -> list[int]:
@@ -419,8 +414,10 @@ def strip_times(steps: pd.DataFrame, snapshot_t: np.ndarray | None, later: int) 
 def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later: int = 3):
     """A Fig. 4-style strip of one trial: top-down snapshots from start to end.
 
-    Drawn with :func:`proxexp.viz.topdown.draw_scene`: hand, beams (the readings as
-    reported), true object, goal and, for filter modalities, estimate and particles.
+    Drawn with :func:`proxexp.viz.topdown.draw_scene` from each row as
+    :func:`proxexp.trial.log.logged_step` reads it for ``proxexp show --run`` too: the hand at
+    its exact joint angles, beams (the readings as reported), true object, goal and, for
+    filter modalities, estimate and the latest particle snapshot.
 
     Args:
         trial: the trial to show (needs its steps.csv).
@@ -444,31 +441,21 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     radius = task.object_radius_mm * MM
     has_estimate = "est_x_mm" in steps and steps["est_x_mm"].notna().any()
     particles = _load_particles(trial, problems) if has_estimate else None
-    rows = strip_times(steps, None if particles is None else particles[0], later)
+    rows = strip_times(steps, None if particles is None else particles.t, later)
 
-    q_cols = [f"q{j}_deg" for j in range(6)]
-    tof_cols = [f"tof{j}_mm" for j in range(hand.n_sensors)]
     fig = Figure(figsize=(3.2 * len(rows) + 1.8, 3.6))
     axes = fig.subplots(1, len(rows))
     axes = list(np.atleast_1d(axes))
     scenes = []
-    t_all = steps["t_s"].to_numpy(dtype=float)
     times = []
     for i, (ax, row_idx) in enumerate(zip(axes, rows, strict=True)):
+        try:
+            # The same reading of a row as ``proxexp show --run``'s, so the two agree.
+            logged = logged_step(steps, row_idx, hand.n_sensors, particles)
+        except ValueError as err:
+            problems.append(Problem(trial.steps_path, f"row {row_idx}: {err}; no Fig. 4 strip"))
+            return None
         row = steps.iloc[row_idx]
-        q = np.radians(row[q_cols].to_numpy(dtype=float))
-        ranges = None
-        if set(tof_cols) <= set(row.index):
-            ranges = row[tof_cols].to_numpy(dtype=float) * MM
-        true_xy = row[["true_x_mm", "true_y_mm"]].to_numpy(dtype=float) * MM
-        estimate = None
-        if has_estimate and math.isfinite(row["est_x_mm"]):
-            estimate = row[["est_x_mm", "est_y_mm"]].to_numpy(dtype=float) * MM
-        cloud = None
-        if particles is not None and math.isfinite(row["t_contact_s"]):
-            k = int(np.argmin(np.abs(particles[0] - t_all[row_idx])))
-            if abs(particles[0][k] - t_all[row_idx]) < 0.1:
-                cloud = particles[1][k]
         tc = row["t_contact_s"]
         if i == 0:
             label = f"start, t = {row['t_s']:.1f} s"
@@ -481,13 +468,13 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
         scene = draw_scene(
             ax,
             hand,
-            q,
-            true_xy,
+            logged.q,
+            logged.object_xy,
             radius,
-            ranges=ranges,
+            ranges=logged.ranges,
             goal_xy=goal,
-            particles=cloud,
-            estimate_xy=estimate,
+            particles=logged.particles,
+            estimate_xy=logged.estimate_xy,
             title=label,
             legend=(i == len(rows) - 1),
         )
@@ -508,7 +495,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
         fontsize=10,
     )
     fig.tight_layout()
-    return fig, StripArtists(trial=trial, times=times, axes=axes, scenes=scenes)
+    return fig, StripArtists(trial=trial, times=times, rows=rows, axes=axes, scenes=scenes)
 
 
 def _share_view(axes: list[Axes]) -> None:

@@ -1,8 +1,13 @@
-"""The per-step log of a trial: one row per 30 Hz tick, in the units of ``docs/results.md``."""
+"""The per-step log of a trial: one row per 30 Hz tick, in the units of ``docs/results.md``;
+and its reading back, one row (with the particle snapshot of its moment) at a time, which
+``proxexp show --run`` and the analysis' Fig. 4 both draw from.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -13,6 +18,7 @@ from proxexp.estimation.cloud import CloudShape
 from proxexp.world import Action, Observation
 
 M_TO_MM = 1e3
+MM = 1e-3
 
 _NAN2 = np.full(2, np.nan)
 _NAN22 = np.full((2, 2), np.nan)
@@ -117,3 +123,143 @@ def brake_config_of(brakes: np.ndarray) -> int:
         return config_index(brakes)
     except ValueError:
         return -1
+
+
+# ------------------------------------------------------------------ reading a log back
+
+# A snapshot is taken on a row's tick, at that row's t_s; a time that lost digits on its way
+# through a CSV still finds its own snapshot, and 1 ms is far below the 33 ms between rows.
+SNAPSHOT_MATCH_S = 1e-3
+
+
+@dataclass(frozen=True)
+class ParticleSnapshots:
+    """A trial's ``particles.npz``: the filter's cloud, kept every 0.5 s after contact.
+
+    Attributes:
+        t: ``(K,)`` trial time of each snapshot [s], increasing.
+        particles: ``(K, N, 2)`` particle positions [m].
+    """
+
+    t: np.ndarray
+    particles: np.ndarray
+
+    def latest(self, t: float) -> int | None:
+        """Index of the latest snapshot at or before ``t`` [s]; None before the first.
+
+        Never a later one: a replay that showed the cloud of a moment still to come would
+        show the filter knowing what it had not yet measured.
+        """
+        k = int(np.searchsorted(self.t, t + SNAPSHOT_MATCH_S, side="right")) - 1
+        return k if k >= 0 else None
+
+
+def read_particles(path: Path) -> ParticleSnapshots | None:
+    """A trial's particle snapshots; None when the file is absent or holds none.
+
+    Raises:
+        ValueError: the file is unreadable or its arrays are not ``(K,)`` and ``(K, N, 2)``;
+            the message says which.
+    """
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            t = np.asarray(data["t_s"], dtype=float)
+            particles = np.asarray(data["particles_mm"], dtype=float) * MM
+    except Exception as err:  # zipfile.BadZipFile, KeyError, ValueError, OSError: unusable
+        raise ValueError(f"unreadable ({type(err).__name__}: {err})") from None
+    shape = particles.shape
+    if t.ndim != 1 or len(shape) != 3 or shape[0] != len(t) or shape[2] != 2:
+        raise ValueError(f"particles_mm has shape {shape}, not (K, N, 2) for K = {len(t)} times")
+    if len(t) == 0:
+        return None
+    return ParticleSnapshots(t, particles)
+
+
+@dataclass(frozen=True)
+class LoggedStep:
+    """One row of ``steps.csv`` as a picture shows it, in SI units.
+
+    Attributes:
+        t: trial time [s]; t_contact: time since first contact [s], NaN before it.
+        phase: ``approach`` or ``control``.
+        q: ``(6,)`` joint angles [rad] (see :func:`logged_joint_angles`).
+        ranges: ``(S,)`` the readings as reported [m], or None when not logged.
+        object_xy: ``(2,)`` the true object (the tracker's where no truth is logged) [m].
+        estimate_xy: ``(2,)`` the modality's estimate [m], or None (none yet, or fiducial).
+        particles: ``(N, 2)`` the latest snapshot at or before ``t`` [m], or None.
+        particles_t: that snapshot's time [s], NaN without one.
+    """
+
+    t: float
+    t_contact: float
+    phase: str
+    q: np.ndarray
+    ranges: np.ndarray | None
+    object_xy: np.ndarray | None
+    estimate_xy: np.ndarray | None
+    particles: np.ndarray | None = None
+    particles_t: float = math.nan
+
+
+def logged_joint_angles(row: pd.Series) -> np.ndarray:
+    """``(6,)`` joint angles [rad] of a logged row: the exact ones (``qtrue*_deg``).
+
+    A replay shows the hand as it was, where the world cast its beams and pushed the object,
+    so the picture's beams start where the readings were taken. The encoders' angles
+    (``q*_deg``: quantised, noisy) are what the filter and the controller saw; they stand in
+    only where a log has no exact angles (the real hand's encoders are its only angles).
+
+    Raises:
+        ValueError: the row has neither set of angles, finite.
+    """
+    for prefix in ("qtrue", "q"):
+        cols = [f"{prefix}{j}_deg" for j in range(6)]
+        if all(c in row.index for c in cols):
+            q_deg = row[cols].to_numpy(dtype=float)
+            if np.all(np.isfinite(q_deg)):
+                return np.radians(q_deg)
+    raise ValueError("no joint angles (qtrue0_deg..qtrue5_deg or q0_deg..q5_deg)")
+
+
+def logged_step(
+    steps: pd.DataFrame, row: int, n_sensors: int, snapshots: ParticleSnapshots | None = None
+) -> LoggedStep:
+    """Row ``row`` of a trial's ``steps.csv`` (read as a table) with its moment's particles.
+
+    Args:
+        steps: the table, columns as written (mm, degrees).
+        row: its row index (0-based).
+        n_sensors: the hand's ToF modules (``tof0_mm``...).
+        snapshots: the trial's particle snapshots, or None.
+
+    Raises:
+        ValueError: the row has no joint angles.
+    """
+    r = steps.iloc[row]
+    tof = [f"tof{j}_mm" for j in range(n_sensors)]
+    ranges = r[tof].to_numpy(dtype=float) * MM if all(c in r.index for c in tof) else None
+    object_xy = _finite_xy(r, "true_x_mm", "true_y_mm")
+    if object_xy is None:
+        object_xy = _finite_xy(r, "fid_x_mm", "fid_y_mm")
+    t = float(r["t_s"]) if "t_s" in r.index else math.nan
+    k = snapshots.latest(t) if snapshots is not None and math.isfinite(t) else None
+    return LoggedStep(
+        t=t,
+        t_contact=float(r["t_contact_s"]) if "t_contact_s" in r.index else math.nan,
+        phase=str(r["phase"]) if "phase" in r.index else "?",
+        q=logged_joint_angles(r),
+        ranges=ranges,
+        object_xy=object_xy,
+        estimate_xy=_finite_xy(r, "est_x_mm", "est_y_mm"),
+        particles=None if k is None else snapshots.particles[k],
+        particles_t=math.nan if k is None else float(snapshots.t[k]),
+    )
+
+
+def _finite_xy(row: pd.Series, x: str, y: str) -> np.ndarray | None:
+    if x not in row.index or y not in row.index:
+        return None
+    xy = np.array([row[x], row[y]], dtype=float)
+    return xy * MM if np.all(np.isfinite(xy)) else None

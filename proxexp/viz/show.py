@@ -51,9 +51,15 @@ from proxexp.config import (
     to_dataclass,
 )
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
+from proxexp.trial.log import (
+    LoggedStep,
+    ParticleSnapshots,
+    logged_step,
+    read_particles,
+)
 from proxexp.viz import topdown
 from proxexp.viz.export import save_figure_file
-from proxexp.viz.topdown import draw_scene
+from proxexp.viz.topdown import SceneArtists, draw_scene
 
 MM = 1e-3
 OUT_SUFFIXES = (".png", ".pdf")
@@ -190,9 +196,9 @@ def ray_cast_ranges(
     return ranges, "numpy ray cast (expected_ranges)"
 
 
-def draw_scene_of(ax: Axes, hand: HandDescription, scene: Scene, title: str) -> None:
+def draw_scene_of(ax: Axes, hand: HandDescription, scene: Scene, title: str) -> SceneArtists:
     """Draw one :class:`Scene` on ``ax`` (a still or one frame of a replay)."""
-    draw_scene(
+    return draw_scene(
         ax,
         hand,
         scene.q,
@@ -306,18 +312,11 @@ def _structured(node: DictConfig | None, schema: type, key: str, config_path: Pa
         ) from None
 
 
-def _finite_xy(row: pd.Series, x: str, y: str) -> np.ndarray | None:
-    if x not in row or y not in row:
-        return None
-    xy = np.array([row[x], row[y]], dtype=float)
-    return xy * MM if np.all(np.isfinite(xy)) else None
-
-
 def logged_scene(run: Path, trial: int, step: int) -> tuple[Scene, HandDescription]:
     """The scene of mode (b): row ``step`` of a logged trial, drawn with the run's own config.
 
-    The hand is drawn at the exact joint angles (``qtrue*_deg``) where the log has them, since
-    those are where the readings were taken; the encoder columns ``q*_deg`` otherwise.
+    The row is read as :func:`proxexp.trial.log.logged_step` reads it for Fig. 4 too: the hand
+    at its exact joint angles, the true object, the latest particle snapshot.
 
     Raises:
         typer.BadParameter: missing run folder, config, trial or steps file; a step out of
@@ -352,62 +351,54 @@ def logged_scene(run: Path, trial: int, step: int) -> tuple[Scene, HandDescripti
             f"(0-{len(steps) - 1})",
             param_hint="--step",
         )
-    row = steps.iloc[step]
-    q = _joint_angles(row, steps_path)
-    tof_cols = [f"tof{j}_mm" for j in range(hand.n_sensors)]
-    ranges = None
-    if all(c in row for c in tof_cols):
-        ranges = np.array([row[c] for c in tof_cols], dtype=float) * MM
-    object_xy = _finite_xy(row, "true_x_mm", "true_y_mm")
-    if object_xy is None:
-        object_xy = _finite_xy(row, "fid_x_mm", "fid_y_mm")
-    estimate_xy = _finite_xy(row, "est_x_mm", "est_y_mm")
-
-    t = float(row["t_s"]) if "t_s" in row else float("nan")
-    particles, particles_note = _nearest_particles(trial_dir / "particles.npz", t)
+    logged = _logged_step(steps, step, hand.n_sensors, _particles_of(trial_dir), steps_path)
     modality = OmegaConf.select(cfg, "modality.name", default="?")
-    phase = row["phase"] if "phase" in row else "?"
+    note = ""
+    if logged.particles is not None:
+        note = f"\nparticles: snapshot at t = {logged.particles_t:.2f} s"
     title = (
-        f"{run.name}: trial {trial}, step {step}, t = {t:.2f} s ({phase}), {modality}"
-        f"{particles_note}"
+        f"{run.name}: trial {trial}, step {step}, t = {logged.t:.2f} s ({logged.phase}), "
+        f"{modality}{note}"
     )
-    scene = Scene(
-        q,
-        object_xy,
-        task.object_radius_mm * MM,
-        ranges,
-        goal_of(task),
-        particles=particles,
-        estimate_xy=estimate_xy,
-        title=title,
-    )
+    scene = scene_of(logged, task.object_radius_mm * MM, goal_of(task), title)
     return scene, hand
 
 
-def _joint_angles(row: pd.Series, steps_path: Path) -> np.ndarray:
-    for prefix in ("qtrue", "q"):
-        cols = [f"{prefix}{i}_deg" for i in range(N_JOINTS)]
-        if all(c in row for c in cols):
-            q_deg = np.array([row[c] for c in cols], dtype=float)
-            if np.all(np.isfinite(q_deg)):
-                return np.radians(q_deg)
-    raise typer.BadParameter(
-        f"{steps_path} has no joint angles (q0_deg..q5_deg) in this step", param_hint="--step"
+def scene_of(logged: LoggedStep, object_radius: float, goal_xy, title: str = "") -> Scene:
+    """The picture of one logged step (``goal_xy`` and the radius are the run's task's)."""
+    return Scene(
+        logged.q,
+        logged.object_xy,
+        object_radius,
+        logged.ranges,
+        goal_xy,
+        particles=logged.particles,
+        estimate_xy=logged.estimate_xy,
+        title=title,
     )
 
 
-def _nearest_particles(path: Path, t: float) -> tuple[np.ndarray | None, str]:
-    """The particle snapshot closest in time to ``t`` [s], and a note for the title."""
-    if not path.is_file() or not np.isfinite(t):
-        return None, ""
-    with np.load(path) as snap:
-        times = np.asarray(snap["t_s"], dtype=float)
-        if times.size == 0:
-            return None, ""
-        k = int(np.argmin(np.abs(times - t)))
-        return np.asarray(snap["particles_mm"][k], dtype=float) * MM, (
-            f"\nparticles: snapshot at t = {times[k]:.2f} s"
-        )
+def _logged_step(
+    steps: pd.DataFrame,
+    row: int,
+    n_sensors: int,
+    snapshots: ParticleSnapshots | None,
+    steps_path: Path,
+) -> LoggedStep:
+    try:
+        return logged_step(steps, row, n_sensors, snapshots)
+    except ValueError as err:
+        raise typer.BadParameter(f"{steps_path}, step {row}: {err}", param_hint="--step") from None
+
+
+def _particles_of(trial_dir: Path) -> ParticleSnapshots | None:
+    """The trial's particle snapshots; an unusable file is said and the picture drawn without."""
+    path = trial_dir / "particles.npz"
+    try:
+        return read_particles(path)
+    except ValueError as err:
+        typer.echo(f"warning: {path}: {err}; drawn without particles", err=True)
+        return None
 
 
 # ------------------------------------------------------------------ --animate: a replay
@@ -415,17 +406,6 @@ def _nearest_particles(path: Path, t: float) -> tuple[np.ndarray | None, str]:
 FRAME_PERIOD_S = 0.2  # one frame per control tick at the paper's 5 Hz
 PLAYBACK_SPEEDUP = 2.0  # a 60 s trial plays in 30 s
 FRAME_DPI = 80  # keeps a 300-frame GIF to a few MB
-
-
-def _snapshots(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
-    """All particle snapshots: ``(K,)`` times [s] and ``(K, N, 2)`` positions [m]."""
-    if not path.is_file():
-        return None
-    with np.load(path) as snap:
-        times = np.asarray(snap["t_s"], dtype=float)
-        if times.size == 0:
-            return None
-        return times, np.asarray(snap["particles_mm"], dtype=float) * MM
 
 
 def frame_rows(steps: pd.DataFrame, period: float = FRAME_PERIOD_S) -> list[int]:
@@ -467,10 +447,10 @@ def animate_trial(run: Path, trial: int, out: Path, speedup: float = PLAYBACK_SP
     first, hand = logged_scene(run, trial, 0)  # validates the run, its config and the trial
     trial_dir = run / "trials" / f"trial_{trial:04d}"
     steps = pd.read_csv(trial_dir / "steps.csv")
-    snapshots = _snapshots(trial_dir / "particles.npz")
+    snapshots = _particles_of(trial_dir)
     rows = frame_rows(steps)
     path = np.array([[r.true_x_mm, r.true_y_mm] for r in steps.itertuples()], dtype=float) * MM
-    limits = _fixed_limits(hand, steps, rows, first, path)
+    limits = _fixed_limits(hand, steps, rows, first, path, trial_dir / "steps.csv")
 
     fig = Figure(figsize=(8.0, 6.0), dpi=FRAME_DPI, layout="constrained")
     canvas = FigureCanvasAgg(fig)
@@ -528,38 +508,27 @@ def _row_scene(
     steps: pd.DataFrame,
     row: int,
     first: Scene,
-    snapshots: tuple[np.ndarray, np.ndarray] | None,
+    snapshots: ParticleSnapshots | None,
     trial_dir: Path,
     n_sensors: int,
 ) -> Scene:
     """The scene of one row: the logged pose and readings, the latest particle snapshot."""
-    r = steps.iloc[row]
-    q = _joint_angles(r, trial_dir / "steps.csv")
-    tof = [f"tof{j}_mm" for j in range(n_sensors)]
-    ranges = np.array([r[c] for c in tof], dtype=float) * MM if all(c in r for c in tof) else None
-    particles = None
-    if snapshots is not None:
-        times, clouds = snapshots
-        k = int(np.searchsorted(times, float(r["t_s"]) + 1e-9)) - 1  # latest, never a future one
-        particles = clouds[k] if k >= 0 else None
-    return Scene(
-        q,
-        _finite_xy(r, "true_x_mm", "true_y_mm"),
-        first.object_radius,
-        ranges,
-        first.goal_xy,
-        particles=particles,
-        estimate_xy=_finite_xy(r, "est_x_mm", "est_y_mm"),
-    )
+    logged = _logged_step(steps, row, n_sensors, snapshots, trial_dir / "steps.csv")
+    return scene_of(logged, first.object_radius, first.goal_xy)
 
 
 def _fixed_limits(
-    hand: HandDescription, steps: pd.DataFrame, rows: list[int], first: Scene, path: np.ndarray
+    hand: HandDescription,
+    steps: pd.DataFrame,
+    rows: list[int],
+    first: Scene,
+    path: np.ndarray,
+    steps_path: Path,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """One view (mm) holding the hand in every frame's pose, the object's path and the goal."""
     pts = []
     for r in rows:
-        caps = hand.capsules(_joint_angles(steps.iloc[r], Path("steps.csv")))
+        caps = hand.capsules(_logged_step(steps, r, hand.n_sensors, None, steps_path).q)
         pts += [caps.start - caps.radius[:, None], caps.end + caps.radius[:, None]]
         pts += [caps.start + caps.radius[:, None], caps.end - caps.radius[:, None]]
     finite = path[np.all(np.isfinite(path), axis=1)]
