@@ -9,13 +9,41 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from proxexp.analysis.dataset import Trial
 from proxexp.config import FilterConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
+
+
+def finished_trial(
+    run_dir: Path,
+    i: int,
+    modality: str,
+    success: bool,
+    goal_mm: float,
+    exec_s: float,
+    pose_mm: float,
+) -> Trial:
+    """Trial ``i`` (seed ``i``) of ``run_dir`` as loading returns it, built without files;
+    ``exec_s`` counts only when it succeeded, as for a loaded trial."""
+    return Trial(
+        run_dir=run_dir,
+        trial=i,
+        seed=i,
+        modality=modality,
+        status="ok",
+        success=success,
+        goal_dist=goal_mm * 1e-3,
+        exec_time=exec_s if success else math.nan,
+        avg_pose_err=pose_mm * 1e-3,
+        avg_pose_err_fid=math.nan,
+    )
+
 
 TRIALS_COLUMNS = [
     "trial", "seed", "modality", "backend", "controller", "success", "goal_dist_mm",

@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from analysis_fixtures import finished_trial
 from scipy.stats import norm
 
 from proxexp.analysis.confidence import ConfidenceSettings
-from proxexp.analysis.dataset import Results, Run, Trial
+from proxexp.analysis.dataset import Results, Run
 from proxexp.analysis.findings import findings_markdown, verdict
 from proxexp.analysis.stats import STATS_COLUMNS, pairwise_tests
 from proxexp.analysis.table import table1
@@ -42,18 +43,7 @@ def synthetic(n: int, tactile_pose_mm: float, tactile_success: float, seed: int 
         for i in range(n):
             success = i < n_success
             run.trials.append(
-                Trial(
-                    run_dir=run.path,
-                    trial=i,
-                    seed=i,
-                    modality=modality,
-                    status="ok",
-                    success=success,
-                    goal_dist=goal[i] * 1e-3,
-                    exec_time=exec_time[i] if success else math.nan,
-                    avg_pose_err=pose[i] * 1e-3,
-                    avg_pose_err_fid=math.nan,
-                )
+                finished_trial(run.path, i, modality, success, goal[i], exec_time[i], pose[i])
             )
     return Results(runs=[run], problems=[], scanned=[run.path])
 

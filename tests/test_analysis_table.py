@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from analysis_fixtures import write_run, write_sweep
+from analysis_fixtures import finished_trial, write_run, write_sweep
 from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
-from proxexp.analysis.dataset import Results, Run, Trial
+from proxexp.analysis.dataset import Results, Run
 from proxexp.analysis.grouping import IGNORED_KEYS
 from proxexp.analysis.loading import load_results
 from proxexp.analysis.table import (
@@ -35,20 +35,7 @@ def make_results(rows: list[tuple[str, bool, float, float, float]]) -> Results:
     """Results from (modality, success, goal_dist_mm, exec_time_s, pose_err_mm) tuples."""
     run = Run(path=Path("run"), config=None)
     for i, (modality, success, goal_mm, exec_s, pose_mm) in enumerate(rows):
-        run.trials.append(
-            Trial(
-                run_dir=run.path,
-                trial=i,
-                seed=i,
-                modality=modality,
-                status="ok",
-                success=success,
-                goal_dist=goal_mm * 1e-3,
-                exec_time=exec_s if success else NAN,
-                avg_pose_err=pose_mm * 1e-3,
-                avg_pose_err_fid=NAN,
-            )
-        )
+        run.trials.append(finished_trial(run.path, i, modality, success, goal_mm, exec_s, pose_mm))
     return Results(runs=[run], problems=[], scanned=[run.path])
 
 

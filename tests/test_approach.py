@@ -3,19 +3,13 @@
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig
+from proxexp.config import SimBackendConfig, TaskConfig
 from proxexp.control.approach import CLOSING, JointPositionApproach
-from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
 from proxexp.world.base import Action, Observation
 from proxexp.world.sim import SimWorld
 
 FAR = np.array([0.0, 1.0])
-
-
-@pytest.fixture(scope="module")
-def hand() -> HandDescription:
-    return HandDescription.from_config(HandConfig())
 
 
 def fake_obs(t, q) -> Observation:

@@ -3,12 +3,11 @@
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 
 from proxexp.bus.budget import tick_budget, tick_packets
 from proxexp.bus.protocol import BROADCAST_ID, Instruction, encode_instruction, encode_status
 from proxexp.bus.tables import BRAKE, ENCODER, FINGERTIP, XM430, markdown
-from proxexp.cli import CONF_DIR
 from proxexp.config import RealBackendConfig
 from proxexp.validation import validate
 
@@ -40,8 +39,7 @@ def test_the_budget_counts_the_bytes_the_packets_really_have():
 
 
 def test_the_default_baud_rate_passes_and_the_factory_one_is_refused():
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        validate(compose("config", overrides=["backend=real"]))
-        slow = compose("config", overrides=["backend=real", "backend.baud_rate=57600"])
+    validate(compose_config("backend=real"))
+    slow = compose_config("backend=real", "backend.baud_rate=57600")
     with pytest.raises(ValueError, match="backend.baud_rate: one tick needs 36.2 ms"):
         validate(slow)

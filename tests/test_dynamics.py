@@ -8,9 +8,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 
-from proxexp.cli import CONF_DIR
 from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
@@ -301,8 +300,7 @@ def test_runs_build_both_models_from_the_dynamics_group():
         "dynamics.tip_friction=0.1",
         "dynamics.contact_tolerance_mm=0.8",
     ]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    cfg = compose_config(*overrides)
     parts = Components.from_config(cfg)
     mppi = parts.make_controller(np.random.default_rng(0))._mppi.model
     motion = parts.motion_model()

@@ -5,17 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig
 from proxexp.estimation import ExpectedRanges, expected_ranges, fan_offsets, robot_ranges
 from proxexp.estimation.expected_ranges import beam_rays
-from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.hand import segment_point_distance
 
 R = 0.04  # the task's cylinder
-
-
-@pytest.fixture(scope="module")
-def hand() -> HandDescription:
-    return HandDescription.from_config(HandConfig())
 
 
 def _unit(angle: float) -> np.ndarray:

@@ -13,11 +13,6 @@ from proxexp.hand import (
 from proxexp.hand.poses import contact_pose, finger_clearance, finger_contacts
 
 
-@pytest.fixture(scope="module")
-def hand() -> HandDescription:
-    return HandDescription.from_config(HandConfig())
-
-
 def test_zero_pose_points_straight_along_y(hand):
     points = hand.joint_points(np.zeros(6))
     b = hand.config.base_half_spacing_mm * 1e-3

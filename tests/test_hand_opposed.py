@@ -7,9 +7,8 @@ grasp nor the object touches the palm.
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 
-from proxexp.cli import CONF_DIR
 from proxexp.config import HandConfig, TaskConfig, goal_of, to_dataclass
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose, finger_clearance
@@ -18,8 +17,7 @@ MM = 1e-3
 
 
 def _hand(name: str) -> HandDescription:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"hand={name}"])
+    cfg = compose_config(f"hand={name}")
     return HandDescription.from_config(to_dataclass(cfg.hand, HandConfig))
 
 

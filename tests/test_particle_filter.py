@@ -25,11 +25,6 @@ MIDLINE_XY = np.array([0.0, 0.06])
 
 
 @pytest.fixture(scope="module")
-def hand() -> HandDescription:
-    return HandDescription.from_config(HandConfig())
-
-
-@pytest.fixture(scope="module")
 def grasp(hand) -> np.ndarray:
     return contact_pose(hand, MIDLINE_XY, R)
 

@@ -8,7 +8,7 @@ import time
 import pytest
 import yaml
 from bus_fixtures import free_udp_port
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 from hydra.errors import ConfigCompositionException
 from typer.testing import CliRunner
 
@@ -18,16 +18,11 @@ from proxexp.validation import validate
 from proxexp.world.real import TrackerStream
 
 
-def compose_cfg(*overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
-
-
 def test_the_lab_hand_sets_every_key_itself_and_validates_on_the_real_backend():
     lab = yaml.safe_load((CONF_DIR / "hand" / "lab.yaml").read_text())
     keys = {f.name for f in dataclasses.fields(HandConfig)}
     assert keys - set(lab) == set(), "the lab hand must not inherit the simulation's defaults"
-    validate(compose_cfg("hand=lab", "backend=real"))
+    validate(compose_config("hand=lab", "backend=real"))
 
 
 def test_the_real_backends_filter_casts_the_hands_beam_and_has_no_cone_of_its_own():
@@ -35,14 +30,14 @@ def test_the_real_backends_filter_casts_the_hands_beam_and_has_no_cone_of_its_ow
 
     from proxexp.trial.build import Components
 
-    cfg = compose_cfg("hand=lab", "backend=real", "modality=proximity", "hand.tof.cone_rays=7")
+    cfg = compose_config("hand=lab", "backend=real", "modality=proximity", "hand.tof.cone_rays=7")
     validate(cfg)
     pf = Components.from_config(cfg).make_estimator(np.random.default_rng(0))._pf
     assert pf.cone_rays == 7
     assert pf.cone_half_angle == pytest.approx(np.radians(cfg.hand.tof.cone_half_angle_deg))
     # The beam is the sensor's: the real backend keeps no second copy of it.
     with pytest.raises(ConfigCompositionException, match="backend.tof"):
-        compose_cfg("backend=real", "backend.tof.cone_rays=7")
+        compose_config("backend=real", "backend.tof.cone_rays=7")
 
 
 @pytest.mark.parametrize(("backend", "sigma_mm"), [("sim", 2.0), ("real", 3.0)])
@@ -51,7 +46,7 @@ def test_the_fiducial_filter_takes_its_noise_from_either_backends_tracker(backen
 
     from proxexp.trial.build import Components
 
-    cfg = compose_cfg(
+    cfg = compose_config(
         f"backend={backend}", "modality=fiducial", f"backend.fiducial.sigma_mm={sigma_mm}"
     )
     kf = Components.from_config(cfg).make_estimator(np.random.default_rng(0))._kf._kf

@@ -8,6 +8,7 @@ import threading
 import pandas as pd
 import pytest
 from bus_fixtures import free_udp_port
+from cli_fixtures import proxexp_process
 
 from proxexp.analysis import analyze
 from proxexp.trial.results import TRIAL_COLUMNS
@@ -16,9 +17,7 @@ SHORT = ["task.timeout_s=0.5", "backend.placement_hold_s=0.1", "backend.placemen
 
 
 def proxexp(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True, timeout=180
-    )
+    return proxexp_process(*args, timeout=180)
 
 
 @pytest.fixture(scope="module")

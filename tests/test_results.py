@@ -13,10 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 import scipy
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 
 import proxexp
-from proxexp.cli import CONF_DIR
 from proxexp.trial.results import (
     GIT_LOCATION_VARIABLES,
     RECORDED_LIBRARIES,
@@ -26,11 +25,6 @@ from proxexp.trial.results import (
     TrialRecord,
     source_commit,
 )
-
-
-def _cfg(*overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
 
 
 def _record(trial: int) -> TrialRecord:
@@ -55,7 +49,7 @@ def _record(trial: int) -> TrialRecord:
 
 def test_trials_are_written_whole_and_indexed(tmp_path):
     folder = RunFolder(tmp_path)
-    folder.start(_cfg(), ["trials=2"])
+    folder.start(compose_config(), ["trials=2"])
     assert (tmp_path / "config.yaml").is_file()
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["overrides"] == ["trials=2"]
@@ -73,7 +67,7 @@ def test_trials_are_written_whole_and_indexed(tmp_path):
 
 def test_a_half_written_trial_does_not_count_as_finished(tmp_path):
     folder = RunFolder(tmp_path)
-    folder.start(_cfg(), [])
+    folder.start(compose_config(), [])
     folder.write_trial(0, _record(0))
     # A crash mid-trial leaves only a temporary folder behind.
     (tmp_path / "trials" / ".trial_0001.tmp").mkdir()
@@ -85,11 +79,12 @@ def test_a_half_written_trial_does_not_count_as_finished(tmp_path):
 
 def test_resuming_with_another_config_is_refused(tmp_path):
     folder = RunFolder(tmp_path)
-    folder.start(_cfg("modality=proximity"), [])
+    folder.start(compose_config("modality=proximity"), [])
     folder.write_trial(0, _record(0))
-    RunFolder(tmp_path).start(_cfg("modality=proximity", "trials=20"), [])  # more trials: fine
+    more_trials = compose_config("modality=proximity", "trials=20")
+    RunFolder(tmp_path).start(more_trials, [])  # fine
     with pytest.raises(RunFolderError, match="modality"):
-        RunFolder(tmp_path).start(_cfg("modality=tactile"), [])
+        RunFolder(tmp_path).start(compose_config("modality=tactile"), [])
 
 
 def git(where: Path, *args: str) -> str:
@@ -112,7 +107,7 @@ def checkout_head() -> str:
 
 
 def test_run_json_records_the_checkout_commit_and_library_versions(tmp_path):
-    RunFolder(tmp_path).start(_cfg(), [])
+    RunFolder(tmp_path).start(compose_config(), [])
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["git_commit"] == checkout_head()
     assert isinstance(info["git_dirty"], bool)
@@ -182,15 +177,15 @@ def test_an_installed_package_inside_another_repo_records_no_commit(tmp_path):
 
 def test_resuming_with_other_library_versions_is_logged(tmp_path, caplog):
     folder = RunFolder(tmp_path)
-    folder.start(_cfg(), [])
+    folder.start(compose_config(), [])
     folder.write_trial(0, _record(0))
     info = json.loads((tmp_path / "run.json").read_text())
     info["versions"]["numpy"] = "1.0.0"
     (tmp_path / "run.json").write_text(json.dumps(info))
     with caplog.at_level(logging.WARNING, logger="proxexp"):
-        RunFolder(tmp_path).start(_cfg(), [])
+        RunFolder(tmp_path).start(compose_config(), [])
     assert f"numpy 1.0.0 -> {np.__version__}" in caplog.text
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="proxexp"):
-        RunFolder(tmp_path).start(_cfg(), [])  # the same libraries again: nothing to say
+        RunFolder(tmp_path).start(compose_config(), [])  # the same libraries again: nothing to say
     assert "resuming" not in caplog.text

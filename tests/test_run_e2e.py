@@ -12,23 +12,11 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from hydra import compose, initialize_config_dir
+from cli_fixtures import TERMINAL_OVERRIDES, compose_config, proxexp_process
 
 from proxexp import __file__ as PACKAGE_FILE
-from proxexp.cli import CONF_DIR
 from proxexp.trial import runner
 from proxexp.trial.results import GIT_LOCATION_VARIABLES, RECORDED_LIBRARIES, TRIAL_COLUMNS
-
-# rich's switches that would make a pipe count as a terminal (or a terminal not).
-TERMINAL_OVERRIDES = ("FORCE_COLOR", "TTY_COMPATIBLE")
-
-
-def proxexp(*args: str) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k not in TERMINAL_OVERRIDES}
-    return subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True, env=env
-    )
-
 
 SHORT = ["controller=scripted", "task.timeout_s=2"]
 
@@ -36,7 +24,7 @@ SHORT = ["controller=scripted", "task.timeout_s=2"]
 @pytest.fixture(scope="module")
 def scripted_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("scripted") / "run"
-    result = proxexp("run", *SHORT, "trials=2", f"hydra.run.dir={run_dir}")
+    result = proxexp_process("run", *SHORT, "trials=2", f"hydra.run.dir={run_dir}")
     assert result.returncode == 0, result.stderr
     return run_dir, result
 
@@ -111,8 +99,7 @@ def test_a_trial_that_stops_the_run_is_named_in_the_log(tmp_path, monkeypatch, c
         return real_trial(parts, trial, seed)
 
     monkeypatch.setattr(runner, "run_trial", trial_one_stops)
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[*SHORT, "trials=3", "seed=5"])
+    cfg = compose_config(*SHORT, "trials=3", "seed=5")
     with pytest.raises(type(stop)), caplog.at_level(logging.INFO, logger="proxexp"):
         runner.run_experiment(cfg, tmp_path / "run")
     last = caplog.records[-1]
@@ -173,12 +160,15 @@ def _checkout_head() -> str:
 def test_same_seed_same_numbers_other_seed_other_numbers(scripted_run, tmp_path):
     run_dir, _ = scripted_run
     again = tmp_path / "again"
-    assert proxexp("run", *SHORT, "trials=1", f"hydra.run.dir={again}").returncode == 0
+    assert proxexp_process("run", *SHORT, "trials=1", f"hydra.run.dir={again}").returncode == 0
     first = pd.read_csv(run_dir / "trials" / "trial_0000" / "steps.csv")
     repeat = pd.read_csv(again / "trials" / "trial_0000" / "steps.csv")
     pd.testing.assert_frame_equal(first, repeat)
     other = tmp_path / "other"
-    assert proxexp("run", *SHORT, "trials=1", "seed=7", f"hydra.run.dir={other}").returncode == 0
+    assert (
+        proxexp_process("run", *SHORT, "trials=1", "seed=7", f"hydra.run.dir={other}").returncode
+        == 0
+    )
     different = pd.read_csv(other / "trials" / "trial_0000" / "steps.csv")
     assert not first["tof0_mm"].equals(different["tof0_mm"]) or not first["true_x_mm"].equals(
         different["true_x_mm"]
@@ -187,12 +177,12 @@ def test_same_seed_same_numbers_other_seed_other_numbers(scripted_run, tmp_path)
 
 def test_interrupted_run_resumes_and_skips_finished_trials(tmp_path):
     run_dir = tmp_path / "run"
-    assert proxexp("run", *SHORT, "trials=1", f"hydra.run.dir={run_dir}").returncode == 0
+    assert proxexp_process("run", *SHORT, "trials=1", f"hydra.run.dir={run_dir}").returncode == 0
     summary = run_dir / "trials" / "trial_0000" / "summary.json"
     before = summary.read_text()
     # A crash in the middle of trial 1 leaves a temporary folder behind.
     (run_dir / "trials" / ".trial_0001.tmp").mkdir()
-    result = proxexp("run", *SHORT, "trials=2", f"hydra.run.dir={run_dir}")
+    result = proxexp_process("run", *SHORT, "trials=2", f"hydra.run.dir={run_dir}")
     assert result.returncode == 0, result.stderr
     assert "resuming: 1 trials already finished" in result.stderr
     assert summary.read_text() == before  # trial 0 was not rerun
@@ -203,17 +193,22 @@ def test_interrupted_run_resumes_and_skips_finished_trials(tmp_path):
 
 def test_resuming_into_a_folder_of_another_modality_is_refused(tmp_path):
     run_dir = tmp_path / "run"
-    assert proxexp("run", *SHORT, "trials=1", f"hydra.run.dir={run_dir}").returncode == 0
-    result = proxexp("run", *SHORT, "modality=tactile", "trials=1", f"hydra.run.dir={run_dir}")
+    assert proxexp_process("run", *SHORT, "trials=1", f"hydra.run.dir={run_dir}").returncode == 0
+    result = proxexp_process(
+        "run", *SHORT, "modality=tactile", "trials=1", f"hydra.run.dir={run_dir}"
+    )
     assert result.returncode == 2
     assert "modality" in result.stderr
 
 
 def test_a_shard_of_trials_reproduces_the_same_trials_of_a_whole_run(tmp_path):
     shard, alone = tmp_path / "shard", tmp_path / "alone"
-    result = proxexp("run", *SHORT, "trials=1", "first_trial=3", f"hydra.run.dir={shard}")
+    result = proxexp_process("run", *SHORT, "trials=1", "first_trial=3", f"hydra.run.dir={shard}")
     assert result.returncode == 0
-    assert proxexp("run", *SHORT, "trials=1", "seed=3", f"hydra.run.dir={alone}").returncode == 0
+    assert (
+        proxexp_process("run", *SHORT, "trials=1", "seed=3", f"hydra.run.dir={alone}").returncode
+        == 0
+    )
     table = pd.read_csv(shard / "trials.csv")
     assert table["trial"].tolist() == [3] and table["seed"].tolist() == [3]
     pd.testing.assert_frame_equal(

@@ -1,10 +1,8 @@
 """A sweep end to end: three modalities x 2 trials on both cores, then `proxexp analyze`."""
 
-import subprocess
-import sys
-
 import pandas as pd
 import pytest
+from cli_fixtures import proxexp_process
 from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
@@ -19,16 +17,10 @@ TIMEOUT_S = 4.0
 POSE_ERR_BOUND_MM = 3.0
 
 
-def proxexp(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", *args], capture_output=True, text=True
-    )
-
-
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     sweep_dir = tmp_path_factory.mktemp("sweep") / "sweep"
-    result = proxexp(
+    result = proxexp_process(
         "run",
         "-m",
         "modality=proximity,tactile,fiducial",
@@ -86,7 +78,7 @@ def test_sweep_end_leaves_the_analysis_in_the_sweep_folder(sweep):
 
 def test_analyze_redoes_it_on_the_sweep_folder(sweep, tmp_path):
     out = tmp_path / "again"
-    result = proxexp("analyze", str(sweep), "--out", str(out))
+    result = proxexp_process("analyze", str(sweep), "--out", str(out))
     assert result.returncode == 0, result.stderr
     report = (out / "report.md").read_text()
     assert "Table I" in report and "Proximity" in report and "Tactile" in report
@@ -114,11 +106,11 @@ def test_table1_experiment_composes_to_three_modalities_of_ten_trials():
 def test_an_interrupted_sweep_rerun_into_its_folder_resumes(tmp_path):
     sweep_dir = tmp_path / "sweep"
     common = ["controller=scripted", "task.timeout_s=2", f"hydra.sweep.dir={sweep_dir}"]
-    first = proxexp("run", "-m", "modality=proximity,fiducial", "trials=1", *common)
+    first = proxexp_process("run", "-m", "modality=proximity,fiducial", "trials=1", *common)
     assert first.returncode == 0, first.stderr[-2000:]
     before = {p: p.read_text() for p in sweep_dir.glob("*/trials/trial_0000/summary.json")}
     assert len(before) == 2
-    again = proxexp("run", "-m", "modality=proximity,fiducial", "trials=2", *common)
+    again = proxexp_process("run", "-m", "modality=proximity,fiducial", "trials=2", *common)
     assert again.returncode == 0, again.stderr[-2000:]
     assert again.stderr.count("resuming: 1 trials already finished") == 2
     for path, text in before.items():

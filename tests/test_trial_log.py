@@ -3,9 +3,8 @@
 import numpy as np
 import pandas as pd
 import pytest
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 
-from proxexp.cli import CONF_DIR
 from proxexp.trial.build import Components
 from proxexp.trial.trial import run_trial
 
@@ -13,8 +12,7 @@ FID_EST = ["fid_est_x_mm", "fid_est_y_mm", "fid_est_err_mm"]
 
 
 def _steps(*overrides: str) -> pd.DataFrame:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["controller=scripted", *overrides])
+    cfg = compose_config("controller=scripted", *overrides)
     return run_trial(Components.from_config(cfg), trial=0, seed=0).steps
 
 

@@ -7,6 +7,7 @@ checks the key named and the whole message; the default config itself passes.
 from dataclasses import dataclass
 
 import pytest
+from cli_fixtures import compose_config
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -85,8 +86,7 @@ REFUSALS = [
 
 
 def refusal_of(overrides: list[str]) -> ConfigError:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    cfg = compose_config(*overrides)
     with pytest.raises(ConfigError) as caught:
         validate(cfg)
     return caught.value
@@ -119,8 +119,7 @@ def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrid
 
 
 def test_the_shipped_defaults_pass():
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        validate(compose(config_name="config"))
+    validate(compose_config())
 
 
 # ---------------------------------------------------------------- what a modality needs

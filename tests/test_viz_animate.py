@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
 import pytest
-import typer
+from cli_fixtures import invoke_show, unframed
 from matplotlib.colors import to_rgb
 from omegaconf import OmegaConf
 from PIL import Image
-from typer.testing import CliRunner
 
 from proxexp.config import HandConfig, TaskConfig
 from proxexp.trial.log import ParticleSnapshots
@@ -22,18 +20,8 @@ from proxexp.viz.show import (
     frame_rows,
     gif_palette,
     logged_scene,
-    show_command,
 )
 from proxexp.viz.topdown import PARTICLE_COLOR
-
-app = typer.Typer()
-app.command("show")(show_command)
-
-
-@app.command("other")
-def _other() -> None:  # a second command, so `show` is a subcommand as in the real CLI
-    pass
-
 
 TICK = 1 / 30
 
@@ -83,14 +71,6 @@ def _write_run(tmp_path, duration_s: float = 2.0):
     return run
 
 
-def _invoke(*args: str):
-    return CliRunner().invoke(app, ["show", *args], env={"COLUMNS": "1000"})
-
-
-def _flat(text: str) -> str:
-    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
-
-
 def test_frames_are_one_control_period_apart_with_the_last_row():
     steps = pd.DataFrame({"t_s": np.arange(61) * TICK})
     rows = frame_rows(steps)
@@ -125,7 +105,7 @@ def test_title_names_the_clouds_latest_logged_shape(tmp_path):
 def test_animate_writes_a_gif_replaying_the_trial(tmp_path):
     run = _write_run(tmp_path)
     out = tmp_path / "replay.gif"
-    res = _invoke("--run", str(run), "--trial", "0", "--animate", str(out))
+    res = invoke_show("--run", str(run), "--trial", "0", "--animate", str(out))
     assert res.exit_code == 0, res.output
     assert "11 frames" in res.output
     gif = Image.open(out)
@@ -168,6 +148,6 @@ def test_bad_animate_input_exits_2_naming_the_problem(args, message, tmp_path):
     args = [
         str(run) if a == "RUN" else str(tmp_path / a) if a.startswith("x.") else a for a in args
     ]
-    res = _invoke(*args)
+    res = invoke_show(*args)
     assert res.exit_code == 2
-    assert message in _flat(res.output)
+    assert message in unframed(res.output)

@@ -2,23 +2,21 @@
 
 from __future__ import annotations
 
-import re
 import sys
 from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
 import pytest
-import typer
+from cli_fixtures import invoke_show, unframed
 from matplotlib.image import imread
 from omegaconf import OmegaConf
-from typer.testing import CliRunner
 
 from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.estimation.expected_ranges import expected_ranges, robot_ranges
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
-from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene, show_command
+from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene
 from proxexp.viz.topdown import FINGERTIP_COLOR
 
 HAND = HandDescription.from_config(HandConfig())
@@ -29,24 +27,6 @@ RADIUS = 0.040
 Q_CONTACT = contact_pose(HAND, START, RADIUS, penetration=0.0)
 Q_CONTACT_DEG = ",".join(f"{v:.6f}" for v in np.degrees(Q_CONTACT))
 
-app = typer.Typer()
-app.command("show")(show_command)
-
-
-@app.command("other")
-def _other() -> None:  # a second command, so `show` is a subcommand as in the real CLI
-    pass
-
-
-def _invoke(*args: str):
-    # A wide terminal, so the error box never breaks a long path or message mid-word.
-    return CliRunner().invoke(app, ["show", *args], env={"COLUMNS": "1000"})
-
-
-def _flat(text: str) -> str:
-    """The CLI's error box with its frame and line wrapping removed."""
-    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
-
 
 def _colour_fraction(img: np.ndarray, hex_colour: str, tol: float = 0.12) -> float:
     rgb = np.array([int(hex_colour[i : i + 2], 16) / 255 for i in (1, 3, 5)])
@@ -56,7 +36,7 @@ def _colour_fraction(img: np.ndarray, hex_colour: str, tol: float = 0.12) -> flo
 # ------------------------------------------------------------------ mode (a): a typed pose
 def test_pose_writes_a_png_showing_hand_and_object(tmp_path):
     out = tmp_path / "pose.png"
-    res = _invoke("--q", Q_CONTACT_DEG, "--object", "-45,45", "--out", str(out))
+    res = invoke_show("--q", Q_CONTACT_DEG, "--object", "-45,45", "--out", str(out))
     assert res.exit_code == 0, res.output
     img = imread(out)
     assert img.shape[0] > 200 and img.shape[1] > 200
@@ -69,7 +49,7 @@ def test_pose_writes_a_png_showing_hand_and_object(tmp_path):
 
 def test_pose_also_writes_pdf(tmp_path):
     out = tmp_path / "sub" / "pose.pdf"
-    res = _invoke("--out", str(out))
+    res = invoke_show("--out", str(out))
     assert res.exit_code == 0, res.output
     assert out.read_bytes().startswith(b"%PDF")
 
@@ -149,9 +129,9 @@ def test_overlap_is_reported_not_hidden(tmp_path):
     parts = overlapping_parts(HAND, np.zeros(6), on_link, RADIUS)
     assert "left link 0" in parts and "right link 0" not in parts
     object_mm = ",".join(f"{v:.3f}" for v in on_link * 1e3)
-    res = _invoke("--object", object_mm, "--out", str(tmp_path / "o.png"))
+    res = invoke_show("--object", object_mm, "--out", str(tmp_path / "o.png"))
     assert res.exit_code == 0
-    assert "overlaps the left link 0" in _flat(res.output)
+    assert "overlaps the left link 0" in unframed(res.output)
 
 
 @pytest.mark.parametrize(
@@ -168,9 +148,13 @@ def test_overlap_is_reported_not_hidden(tmp_path):
     ],
 )
 def test_bad_pose_input_exits_2_naming_the_problem(args, message, tmp_path):
-    res = _invoke(*args) if "--out" in args else _invoke(*args, "--out", str(tmp_path / "x.png"))
+    res = (
+        invoke_show(*args)
+        if "--out" in args
+        else invoke_show(*args, "--out", str(tmp_path / "x.png"))
+    )
     assert res.exit_code == 2
-    assert message in _flat(res.output)
+    assert message in unframed(res.output)
     assert not (tmp_path / "x.png").exists()
 
 
@@ -244,7 +228,7 @@ def test_logged_step_before_contact_has_no_estimate(tmp_path):
 def test_logged_step_writes_a_png(tmp_path):
     run = _write_run(tmp_path)
     out = tmp_path / "step.png"
-    res = _invoke("--run", str(run), "--trial", "3", "--step", "1", "--out", str(out))
+    res = invoke_show("--run", str(run), "--trial", "3", "--step", "1", "--out", str(out))
     assert res.exit_code == 0, res.output
     assert imread(out)[..., :3].std() > 0.1
 
@@ -260,20 +244,20 @@ def test_logged_step_writes_a_png(tmp_path):
 )
 def test_bad_run_input_exits_2_naming_the_problem(args, message, tmp_path):
     run = _write_run(tmp_path)
-    res = _invoke("--run", str(run), *args, "--out", str(tmp_path / "x.png"))
+    res = invoke_show("--run", str(run), *args, "--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2
-    assert message in _flat(res.output)
+    assert message in unframed(res.output)
 
 
 def test_missing_run_folder_or_config_is_named(tmp_path):
-    res = _invoke("--run", str(tmp_path / "nope"), "--out", str(tmp_path / "x.png"))
+    res = invoke_show("--run", str(tmp_path / "nope"), "--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2
-    assert "no run folder at" in _flat(res.output)
+    assert "no run folder at" in unframed(res.output)
     run = _write_run(tmp_path)
     (run / "config.yaml").unlink()
-    res = _invoke("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
+    res = invoke_show("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2
-    assert "config.yaml is missing" in _flat(res.output)
+    assert "config.yaml is missing" in unframed(res.output)
 
 
 def test_config_that_does_not_fit_the_hand_schema_is_named(tmp_path):
@@ -281,9 +265,9 @@ def test_config_that_does_not_fit_the_hand_schema_is_named(tmp_path):
     cfg = OmegaConf.load(run / "config.yaml")
     cfg.hand.finger_count = 3
     (run / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    res = _invoke("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
+    res = invoke_show("--run", str(run), "--trial", "3", "--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2
-    assert "'hand' does not fit HandConfig" in _flat(res.output)
+    assert "'hand' does not fit HandConfig" in unframed(res.output)
 
 
 def test_cone_model_reads_no_farther_than_the_line():

@@ -8,17 +8,12 @@ import json
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 from typer.testing import CliRunner
 
 import proxexp.validation as validation
 from proxexp.cli import CONF_DIR, app
 from proxexp.validation import ConfigError, validate
-
-
-def _cfg(*overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
 
 
 @pytest.mark.parametrize(
@@ -38,7 +33,7 @@ def _cfg(*overrides):
 )  # fmt: skip
 def test_infeasible_condition_is_refused_naming_its_key(overrides, key, words):
     with pytest.raises(ConfigError) as err:
-        validate(_cfg(*overrides))
+        validate(compose_config(*overrides))
     assert err.value.key == key
     assert words in str(err.value)
 
@@ -54,14 +49,14 @@ def test_a_path_whose_middle_the_hand_cannot_hold_is_refused(monkeypatch):
 
     monkeypatch.setattr(validation, "contact_pose", holed)
     with pytest.raises(ConfigError) as err:
-        validate(_cfg())
+        validate(compose_config())
     assert err.value.key == "task.goal_mm"
     assert "half-way" in str(err.value) and "(0.0, 45.0) mm" in str(err.value)
 
 
 @pytest.mark.parametrize("hand", ["paper", "opposed"])
 def test_the_papers_task_is_feasible_for_both_hands(hand):
-    validate(_cfg(f"hand={hand}"))
+    validate(compose_config(f"hand={hand}"))
 
 
 def test_cli_refuses_an_infeasible_start_before_any_trial(tmp_path):
@@ -101,4 +96,6 @@ def test_every_condition_of_the_workspace_sweep_is_feasible_for_its_hand(hand):
     # (checked once when the sweeps were chosen; the sweep's precheck checks them all).
     for job in _sweep_jobs(f"workspace_{hand}"):
         if "task.object_radius_mm=50" in job and "modality=fiducial" in job:
-            validate(_cfg(f"hand={hand}", *(o for o in job if not o.startswith("modality"))))
+            validate(
+                compose_config(f"hand={hand}", *(o for o in job if not o.startswith("modality")))
+            )

@@ -9,11 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 from bus_fixtures import emulated_bus
-from hydra import compose, initialize_config_dir
+from cli_fixtures import compose_config
 
 from proxexp.analysis import analyze
 from proxexp.bus.calibration import Calibration
-from proxexp.cli import CONF_DIR
 from proxexp.config import BusCalibrationConfig, HandConfig, RealBackendConfig, TaskConfig
 from proxexp.hand import HandDescription
 from proxexp.trial.build import Components
@@ -28,17 +27,13 @@ SHORT = ["task.timeout_s=0.5", "backend.placement_hold_s=0.1", "backend.placemen
 
 
 def real_cfg(emu, *overrides):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(
-            "config",
-            overrides=[
-                "backend=real",
-                f"backend.port={emu.port}",
-                f"backend.fiducial.udp_port={emu.bus.fiducial.udp_port}",
-                *SHORT,
-                *overrides,
-            ],
-        )
+    return compose_config(
+        "backend=real",
+        f"backend.port={emu.port}",
+        f"backend.fiducial.udp_port={emu.bus.fiducial.udp_port}",
+        *SHORT,
+        *overrides,
+    )
 
 
 def backend_of(emu, **changes) -> RealBackendConfig:

@@ -22,11 +22,6 @@ FAR = np.array([0.0, 1.0])  # the object out of every beam's reach
 ALL_BRAKED = np.ones(6, dtype=bool)
 
 
-@pytest.fixture(scope="module")
-def hand() -> HandDescription:
-    return HandDescription.from_config(HandConfig())
-
-
 def quiet_backend(**tof) -> SimBackendConfig:
     cfg = dict(sigma_mm=0.0, outlier_prob=0.0, dropout_prob=0.0)
     cfg.update(tof)
