@@ -94,11 +94,10 @@ class HandConfig:
     joint_zero_offsets_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     palm_thickness_mm: float = 20.0
     # The palm's surface (its depth), this far along y from the line of the finger bases
-    # (negative: below it). For hand=paper: at 5 mm the paper's object (radius 40 mm, start
-    # and goal 45 mm above the bases) rests on the palm exactly at the start's and the goal's
-    # height. At 0 every grasp pressed it 5 mm below the goal, the goal distance could not
-    # fall under 5 mm and MPPI's goal cost hardly changed over the last mm: fiducial 9/10 ->
-    # 10/10 (seeds 0-9). hand=opposed holds the object off its deeper palm instead.
+    # (negative: below it). For hand=paper, 5 mm rests the paper's object (radius 40 mm,
+    # start and goal 45 mm above the bases) on the palm exactly at the start's and the
+    # goal's height, so no grasp presses it below the goal (docs/tuning.md). hand=opposed
+    # holds the object off its deeper palm instead.
     palm_surface_mm: float = 5.0
     hand_height_mm: float = 40.0  # height of the hand's plane above the support
     # Fingertip sensors (paper): 4 modules on a 15 mm arc at 25 deg, PDMS 15 mm beyond them.
@@ -118,9 +117,9 @@ class HandConfig:
     encoder_bits: int = 12
     # Actuation (ours): tendon through all three joints of a finger, springs extend them.
     motor_pulley_radius_mm: float = 10.0
-    # The motors' profile velocity (XM430-W350 no-load speed is 4.8 rad/s, 46 rpm): at full
-    # speed the released tendon snapped the object across the hand at up to 0.5 m/s in sim,
-    # faster than a 30 Hz filter can follow (proximity 3.5 -> 2.0 mm over 10 trials at 1.0).
+    # The motors' profile velocity, below the XM430-W350's no-load 4.8 rad/s: at full speed
+    # the released tendon snaps the object across the hand faster than a 30 Hz filter can
+    # follow (docs/tuning.md).
     motor_max_speed_rad_s: float = 1.0
     motor_min_rad: float = 0.0
     motor_max_rad: float = 6.0
@@ -349,12 +348,9 @@ class FilterConfig:
     w_hit: float = 0.95
     w_rand: float = 0.05
     # The beam shape of the expected readings: the sensor's (a thin cone, hand.tof), or the
-    # paper's infinitely thin line. The paper blamed its early errors on the line; here its
-    # mismatch with the cone is proximity's main error where beams graze the object. Object
-    # held still (bench/filter.py): 0.4 / 2.0 mm at the start / half-way across with the cone,
-    # 1.2 / 5.6 mm with the line. Closed loop, seeds 0-29 (README): proximity 1.2 +- 0.3 mm
-    # against tactile 1.8 +- 0.8 (p = 2e-4) with the cone; with the line 1.9 +- 0.9 against
-    # 2.0 +- 0.8 (p = 0.66).
+    # paper's infinitely thin line. The cone, because the line's mismatch with the sensor's
+    # cone is proximity's main error where beams graze the object; the paper blamed its
+    # early errors on the line (docs/tuning.md).
     expected_model: ToFModel = ToFModel.cone
     resample_ess_fraction: float = 0.5
     roughening_mm: float = 0.3
@@ -362,13 +358,12 @@ class FilterConfig:
     motion_noise_mm: float = 0.3
     # Motion noise also grows with the predicted displacement (odometry-style): the dynamics
     # model is least trustworthy when it predicts the object moves. sd = base + rel * |step|.
-    # Sim, 10 trials: 0 -> 4.6 / 5.3 mm avg pose error (proximity / tactile), 0.5 -> 1.5 / 1.4,
-    # 1.0 -> 1.7 / 12.4 (a tactile cloud that wide wanders), 2.0 -> tactile 59 mm.
+    # Without it the cloud lags a moving object; much more and a tactile cloud grows wide
+    # enough to wander (docs/tuning.md).
     motion_noise_rel: float = 0.5
-    # Not in the paper (off by default): hypotheses inside the hand are impossible, so weigh
-    # them down. The paper's filter weighs by the readings alone; with this prior the tactile
-    # baseline got as accurate as proximity in simulation (1.35 vs 1.45 mm over 10 trials),
-    # because the hand's shape then does what the tactile readings cannot.
+    # Not in the paper: hypotheses inside the hand are impossible, so weigh them down. Off,
+    # so the filter is the paper's, which weighs by the readings alone; on, the hand's shape
+    # does what the tactile readings cannot (docs/tuning.md: the tactile baseline with it).
     overlap_penalty: bool = False
     # The compliant PDMS allows a few mm; beyond the tolerance each mm of overlap costs
     # 0.5 * (mm / overlap_sigma_mm)^2 in log weight.
@@ -381,11 +376,10 @@ class FilterConfig:
     # paper's filter follows; the paper does not say whether it recovers): when the
     # short-term average likelihood of the readings falls below the long-term one, that
     # share of particles is redrawn around the estimate, where the object can be: not inside
-    # the hand, nor behind a finger (reachable in a straight line from the estimate). The
-    # object can snap across the hand faster than the motion model predicts: without
-    # recovery proximity averaged 3.3 +- 3.4 mm (9/10) and 17.0 +- 46.1 mm (one trial lost at
-    # 148 mm) over seeds 0-9 / 10-19, with it 2.2 +- 1.4 and 2.2 +- 1.6 (10/10 each; both
-    # measured before the straight-path check, whose effect README.md reports).
+    # the hand, nor behind a finger (reachable in a straight line from the estimate). On,
+    # because the object can snap across the hand faster than the motion model predicts,
+    # and a filter that cannot recover then loses the track for the rest of the trial
+    # (docs/tuning.md).
     recovery: bool = True
     recovery_alpha_slow: float = 0.01
     recovery_alpha_fast: float = 0.3
@@ -397,15 +391,16 @@ class DynamicsConfig:
     """The batched dynamics model that MPPI's rollouts and the filter's motion model share."""
 
     name: str = "quasistatic"
-    # Longest internal sub-step: 2 per 0.2 s control step, as close to SimWorld as 0.05 s.
+    # Longest internal sub-step: 2 per 0.2 s control step, as few as follow SimWorld as
+    # closely as finer ones (docs/tuning.md).
     substep_s: float = 0.1
     # A fingertip within this gap of the object counts as touching (the cost's indicator I).
     contact_tolerance_mm: float = 0.5
     # The model's belief of the palm-object Coulomb coefficient (the world's link_friction).
     palm_friction: float = 0.05
     # ...and of the fingertips against the object sliding across them; null: the hand's.
-    # 0: a pushing fingertip moves with the object (closed loop 3/3 vs 2/2 slower at 0.3,
-    # and the model at the hand's 0.8 predicts no push ever moves the object).
+    # 0: a pushing fingertip moves with the object; at the hand's 0.8 the model predicts that
+    # no push ever moves it (docs/tuning.md).
     tip_friction: float | None = 0.0
 
 
