@@ -19,7 +19,8 @@ Two ways to say what to draw:
   few pixels of, and the particles then flicker red.
 * a logged step: ``--run DIR --trial N --step K`` redraws row K of
   ``DIR/trials/trial_NNNN/steps.csv`` (see ``docs/results.md``) with the run's own hand and
-  task from ``DIR/config.yaml`` and the nearest particle snapshot of ``particles.npz``.
+  task from ``DIR/config.yaml`` and the latest particle snapshot of ``particles.npz`` at or
+  before it, read as Fig. 4 reads it (:func:`proxexp.trial.log.logged_step`).
 
 Inputs at this edge are mm and degrees, as a person types them; everything is converted to
 SI once, here, before it reaches the hand description or the drawing.
