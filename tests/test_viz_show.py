@@ -233,6 +233,19 @@ def test_logged_step_writes_a_png(tmp_path):
     assert imread(out)[..., :3].std() > 0.1
 
 
+def test_an_unreadable_particle_file_is_named_and_the_step_drawn_without(tmp_path):
+    run = _write_run(tmp_path)
+    snapshots = run / "trials" / "trial_0003" / "particles.npz"
+    snapshots.write_bytes(b"not a zip archive")
+    out = tmp_path / "step.png"
+    res = invoke_show("--run", str(run), "--trial", "3", "--step", "2", "--out", str(out))
+    assert res.exit_code == 0, res.output
+    assert f"warning: {snapshots}: unreadable" in unframed(res.output)
+    assert out.is_file()
+    scene, _ = logged_scene(run, 3, 2)
+    assert scene.particles is None and "snapshot" not in scene.title
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
