@@ -9,13 +9,41 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from proxexp.analysis.dataset import Trial
 from proxexp.config import FilterConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
+
+
+def finished_trial(
+    run_dir: Path,
+    i: int,
+    modality: str,
+    success: bool,
+    goal_mm: float,
+    exec_s: float,
+    pose_mm: float,
+) -> Trial:
+    """Trial ``i`` (seed ``i``) of ``run_dir`` as loading returns it, built without files;
+    ``exec_s`` counts only when it succeeded, as for a loaded trial."""
+    return Trial(
+        run_dir=run_dir,
+        trial=i,
+        seed=i,
+        modality=modality,
+        status="ok",
+        success=success,
+        goal_dist=goal_mm * 1e-3,
+        exec_time=exec_s if success else math.nan,
+        avg_pose_err=pose_mm * 1e-3,
+        avg_pose_err_fid=math.nan,
+    )
+
 
 TRIALS_COLUMNS = [
     "trial", "seed", "modality", "backend", "controller", "success", "goal_dist_mm",
@@ -42,6 +70,7 @@ PLAUSIBLE = {
     "tactile": ((5.5, 1.6), 0.5, (11.2, 3.6), (48.6, 10.0)),
 }
 TICK_S = 1.0 / 30.0
+ENCODER_COUNT_DEG = 360.0 / 4096
 APPROACH_S = 0.5
 
 
@@ -131,8 +160,9 @@ def write_trial(
         q = np.full(6, 20.0 * min(1.0, tk / APPROACH_S)) + frac[k, 0] * np.array(
             [10, 5, 0, -10, -5, 0]
         )
+        encoders = np.round(q / ENCODER_COUNT_DEG) * ENCODER_COUNT_DEG  # 12-bit, as logged
         for i in range(6):
-            row[f"q{i}_deg"] = f"{q[i]:.2f}"
+            row[f"q{i}_deg"] = f"{encoders[i]:.3f}"
             row[f"qtrue{i}_deg"] = f"{q[i]:.3f}"
         row.update(motor0_rad="1.0", motor1_rad="1.0", cmd0_rad="1.0", cmd1_rad="1.0")
         row["brake_config"] = str(int(rng.integers(0, 9)) if in_control else -1)

@@ -2,37 +2,26 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
 import pytest
-import typer
+from cli_fixtures import invoke_show, unframed
 from matplotlib.colors import to_rgb
 from omegaconf import OmegaConf
 from PIL import Image
-from typer.testing import CliRunner
 
 from proxexp.config import HandConfig, TaskConfig
+from proxexp.trial.log import ParticleSnapshots
 from proxexp.viz.show import (
     _cloud_note,
     _row_scene,
     frame_rows,
     gif_palette,
     logged_scene,
-    show_command,
 )
 from proxexp.viz.topdown import PARTICLE_COLOR
-
-app = typer.Typer()
-app.command("show")(show_command)
-
-
-@app.command("other")
-def _other() -> None:  # a second command, so `show` is a subcommand as in the real CLI
-    pass
-
 
 TICK = 1 / 30
 
@@ -82,14 +71,6 @@ def _write_run(tmp_path, duration_s: float = 2.0):
     return run
 
 
-def _invoke(*args: str):
-    return CliRunner().invoke(app, ["show", *args], env={"COLUMNS": "1000"})
-
-
-def _flat(text: str) -> str:
-    return " ".join(re.sub(r"[│╭╮╰╯─]", " ", text).split())
-
-
 def test_frames_are_one_control_period_apart_with_the_last_row():
     steps = pd.DataFrame({"t_s": np.arange(61) * TICK})
     rows = frame_rows(steps)
@@ -101,7 +82,9 @@ def test_each_frame_shows_the_latest_snapshot_never_a_later_one(tmp_path):
     run = _write_run(tmp_path)
     first, _ = logged_scene(run, 0, 0)
     steps = pd.read_csv(run / "trials" / "trial_0000" / "steps.csv")
-    snaps = (np.array([0.5, 1.0]), np.array([np.full((50, 2), -0.06), np.full((50, 2), -0.01)]))
+    snaps = ParticleSnapshots(
+        np.array([0.5, 1.0]), np.array([np.full((50, 2), -0.06), np.full((50, 2), -0.01)])
+    )
     tdir = run / "trials" / "trial_0000"
     at = {round(t, 2): k for k, t in enumerate(steps["t_s"])}
     assert _row_scene(steps, at[0.4], first, snaps, tdir, 8).particles is None
@@ -122,7 +105,7 @@ def test_title_names_the_clouds_latest_logged_shape(tmp_path):
 def test_animate_writes_a_gif_replaying_the_trial(tmp_path):
     run = _write_run(tmp_path)
     out = tmp_path / "replay.gif"
-    res = _invoke("--run", str(run), "--trial", "0", "--animate", str(out))
+    res = invoke_show("--run", str(run), "--trial", "0", "--animate", str(out))
     assert res.exit_code == 0, res.output
     assert "11 frames" in res.output
     gif = Image.open(out)
@@ -165,6 +148,6 @@ def test_bad_animate_input_exits_2_naming_the_problem(args, message, tmp_path):
     args = [
         str(run) if a == "RUN" else str(tmp_path / a) if a.startswith("x.") else a for a in args
     ]
-    res = _invoke(*args)
+    res = invoke_show(*args)
     assert res.exit_code == 2
-    assert message in _flat(res.output)
+    assert message in unframed(res.output)
