@@ -13,7 +13,7 @@ at the start and with the object half-way across.
 Ends with ``filter_hz=<value> paper_hz=18 ratio=<value/18>``.
 
     /work/venv/bin/python bench/filter.py [--iterations 100] [--model line|cone]
-        [--accuracy-trials 10]
+        [--accuracy-trials 10] [--object cylinder|box]
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import numpy as np
 from filterpy.monte_carlo import systematic_resample as filterpy_systematic_resample
 
 from proxexp.config import (
+    OBJECT_SCHEMAS,
     DynamicsConfig,
     FilterConfig,
     HandConfig,
@@ -36,6 +37,7 @@ from proxexp.dynamics import HandDynamics
 from proxexp.estimation import ParticleFilter, expected_ranges, systematic_resample
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.world import Action
 
 MM = 1e-3
@@ -57,7 +59,9 @@ def median_seconds(fn, iterations: int, repeats: int = 11) -> float:
     return float(np.median(runs))
 
 
-def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "start") -> None:
+def static_accuracy(
+    hand, shape, task, backend, q, nominal, seeds: int, pose: str = "start"
+) -> None:
     """Pose error after 1 s of the world's noisy cone readings, object held still.
 
     The object sits at ``nominal`` plus a placement error (2 mm per axis), the hand at ``q``;
@@ -67,8 +71,7 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
     from proxexp.sensing import ToFNoise
     from proxexp.world.sim import SimWorld
 
-    radius = task.object_radius_mm * MM
-    world = SimWorld(hand, task, backend, np.random.default_rng(0))
+    world = SimWorld(hand, shape, task, backend, np.random.default_rng(0))
     variants = [
         (name, truncate, model)
         for name, truncate in (("proximity", None), ("tactile", 18.0))
@@ -85,7 +88,7 @@ def static_accuracy(hand, task, backend, q, nominal, seeds: int, pose: str = "st
                 noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
                 truncate = None if truncate_mm is None else truncate_mm * MM
                 cfg = FilterConfig(expected_model=ToFModel(model))
-                pf = ParticleFilter(hand, cfg, radius, rng, truncate)
+                pf = ParticleFilter(hand, cfg, shape, rng, truncate)
                 pf.initialize(nominal)
                 for _ in range(int(hand.config.tof_rate_hz)):
                     pf.predict(pf.particles)
@@ -109,20 +112,21 @@ def main() -> None:
     parser.add_argument(
         "--accuracy-trials", type=int, default=10, help="static accuracy trials (0: skip)"
     )
+    parser.add_argument("--object", choices=list(OBJECT_SCHEMAS), default="cylinder")
     args = parser.parse_args()
 
     hand = HandDescription.from_config(HandConfig())
     task, tof = TaskConfig(), SimBackendConfig().tof
-    radius = task.object_radius_mm * MM
+    shape = shape_from_config(OBJECT_SCHEMAS[args.object]())
     nominal = np.asarray(task.start_mm) * MM
     truth = nominal + np.array([1.5, -1.0]) * MM
-    q = contact_pose(hand, nominal, radius)
+    q = contact_pose(hand, nominal, shape)
     half, rays = hand.cone_half_angle, hand.cone_rays
     cfg = FilterConfig(expected_model=ToFModel(args.model))
     rng = np.random.default_rng(0)
-    pf = ParticleFilter(hand, cfg, radius, rng)
+    pf = ParticleFilter(hand, cfg, shape, rng)
     pf.initialize(nominal)
-    clean = expected_ranges(hand, q, truth[None], radius, args.model, half, rays)[0]
+    clean = expected_ranges(hand, q, truth[None], shape, args.model, half, rays)[0]
     readings = np.clip(
         np.round((clean + tof.sigma_mm * MM * rng.standard_normal(8)) / MM) * MM,
         hand.tof_min_range,
@@ -131,7 +135,7 @@ def main() -> None:
     # The runner's motion model: the dynamics model over one sensor period, for an action
     # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
     period = 1.0 / hand.config.tof_rate_hz
-    model = HandDynamics(hand, task, DynamicsConfig(), dt=period)
+    model = HandDynamics(hand, shape, task, DynamicsConfig(), dt=period)
     motors = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
     action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
 
@@ -162,10 +166,14 @@ def main() -> None:
         # At the start and half-way across (the hand's grasp there is another pose).
         midline = np.array([0.0, nominal[1]])
         for pose, xy in (("start", nominal), ("midline", midline)):
-            q_xy = contact_pose(hand, xy, radius)  # remembered: the start's is not searched again
-            static_accuracy(hand, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose)
+            q_xy = contact_pose(hand, xy, shape)  # remembered: the start's is not searched again
+            static_accuracy(
+                hand, shape, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose
+            )
     hz = 1.0 / t_full
-    print(f"model={args.model} particles={cfg.particles} beams={hand.n_sensors}")
+    print(
+        f"object={args.object} model={args.model} particles={cfg.particles} beams={hand.n_sensors}"
+    )
     print(
         f"full_update_ms={t_full * 1e3:.3f} dynamics_motion_ms={t_motion * 1e3:.3f} "
         f"weights_ms={t_weights * 1e3:.3f}"

@@ -33,9 +33,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from proxexp.config import HandConfig, TaskConfig, goal_of
+from proxexp.config import CylinderConfig, HandConfig, TaskConfig, goal_of
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import Cylinder
 
 MM = 1e-3
 HAND_CONF = Path(__file__).resolve().parents[1] / "proxexp" / "conf" / "hand"
@@ -44,7 +45,7 @@ HAND_CONF = Path(__file__).resolve().parents[1] / "proxexp" / "conf" / "hand"
 def normals_apart_deg(hand: HandDescription, xy: np.ndarray, radius: float, step: float):
     """Angle [deg] between the contact normals of the preset grasp at ``xy``, or the reason."""
     try:
-        q = contact_pose(hand, xy, radius, step_deg=step)
+        q = contact_pose(hand, xy, Cylinder(radius, CylinderConfig().height_mm * MM), step_deg=step)
     except ValueError as error:
         return None, "crossing" if "through the other" in str(error) else "no grasp"
     left, right = hand.fingertip_centers(q) - xy
@@ -157,7 +158,7 @@ def main() -> None:
         nominal = [
             f"{a:.0f}" if a is not None else why
             for name, r_mm, a, why, _ in rows
-            if name == "start+0" and r_mm == task.object_radius_mm
+            if name == "start+0" and r_mm == CylinderConfig().radius_mm
         ]
         if args.hand or args.detail:
             for name, r_mm, apart, why, g in rows:

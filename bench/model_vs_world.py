@@ -27,15 +27,24 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, SimBackendConfig, TaskConfig
+from proxexp.config import (
+    CylinderConfig,
+    DynamicsConfig,
+    HandConfig,
+    MPPIConfig,
+    SimBackendConfig,
+    TaskConfig,
+)
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import OBJ_XY, HandDynamics, make_action, make_state
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 
 MM = 1e-3
+SHAPE = shape_from_config(CylinderConfig())  # the paper's object
 
 
 def slack_motor(hand: HandDescription, q: np.ndarray) -> np.ndarray:
@@ -47,7 +56,7 @@ def collect(world, hand, task, rng, steps, sigma, period):
     """One episode: ``(steps + 1)`` world states and the ``steps`` actions between them."""
     world.reset()
     start = np.asarray(task.start_mm) * MM
-    q = contact_pose(hand, start, task.object_radius_mm * MM)
+    q = contact_pose(hand, start, SHAPE)
     motor = slack_motor(hand, q) + 0.05  # a little tension: the grasp holds
     world.set_state(q, start)
     world.set_motor_positions(motor)
@@ -147,7 +156,7 @@ def main() -> None:
         episodes = []
         for e in range(args.episodes):
             backend = SimBackendConfig()
-            world = SimWorld(hand, task, backend, np.random.default_rng([args.seed, e]))
+            world = SimWorld(hand, SHAPE, task, backend, np.random.default_rng([args.seed, e]))
             episodes.append(collect(world, hand, task, rng, args.steps, args.sigma, period))
             world.close()
         source = f"{args.episodes} x {args.steps} random-action transitions"
@@ -172,7 +181,7 @@ def main() -> None:
                 replace(hand_cfg, fingertip_contact_stiffness_n_per_m=k)
             )
         )
-        model = HandDynamics(model_hand, task, dynamics, dt=period)
+        model = HandDynamics(model_hand, SHAPE, task, dynamics, dt=period)
         one = np.concatenate([errors(model, s, a, 1) for s, a in episodes])
         ten = np.concatenate([errors(model, s, a, 10) for s, a in episodes])
         label = f"k_contact={model.k_contact:g}"

@@ -4,7 +4,7 @@ Ends with ``mppi_hz=<value> paper_hz=5 ratio=<value/5>``. Where ``pytorch_mppi``
 are importable it also times ``pytorch_mppi.MPPI.command`` on the same dynamics and cost at
 the same K and T (one braking configuration, as it has no hybrid modes) and prints the ratio.
 
-    /work/venv/bin/python bench/mppi.py [--steps 30]
+    /work/venv/bin/python bench/mppi.py [--steps 30] [--object cylinder|box]
 """
 
 from __future__ import annotations
@@ -14,20 +14,21 @@ import time
 
 import numpy as np
 
-from proxexp.config import HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import OBJECT_SCHEMAS, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import HandMPPI, paper_cost
 from proxexp.dynamics import make_state
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import ObjectShape, shape_from_config
 
 MM = 1e-3
 PAPER_HZ = 5.0
 
 
-def start_state(hand: HandDescription, task: TaskConfig) -> np.ndarray:
+def start_state(hand: HandDescription, shape: ObjectShape, task: TaskConfig) -> np.ndarray:
     start = np.asarray(task.start_mm) * MM
-    q = contact_pose(hand, start, task.object_radius_mm * MM)
+    q = contact_pose(hand, start, shape)
     slack = (hand.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / hand.motor_pulley_radius
     return make_state(q, slack + 0.05, start, contacts=[1, 1])
 
@@ -87,14 +88,18 @@ def time_pytorch_mppi(ctrl: HandMPPI, state: np.ndarray, steps: int) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=30)
+    parser.add_argument("--object", choices=list(OBJECT_SCHEMAS), default="cylinder")
     args = parser.parse_args()
     hand = HandDescription.from_config(HandConfig())
+    shape = shape_from_config(OBJECT_SCHEMAS[args.object]())
     task = TaskConfig()
     cfg = MPPIConfig()
-    ctrl = HandMPPI(hand, task, cfg, np.random.default_rng(0))
-    state = start_state(hand, task)
+    ctrl = HandMPPI(hand, shape, task, cfg, np.random.default_rng(0))
+    state = start_state(hand, shape, task)
     hz = time_ours(ctrl, state, args.steps)
-    print(f"K={ctrl.mppi.rollouts} T={cfg.horizon} substep={ctrl.model.substep}s")
+    print(
+        f"object={args.object} K={ctrl.mppi.rollouts} T={cfg.horizon} substep={ctrl.model.substep}s"
+    )
     peer = time_pytorch_mppi(ctrl, state, args.steps)
     if peer.startswith("pytorch_mppi_hz="):
         peer_hz = float(peer.split("=")[1])

@@ -16,22 +16,24 @@ import time
 
 import numpy as np
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import CylinderConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.control.approach import JointPositionApproach
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 
 MM = 1e-3
+SHAPE = shape_from_config(CylinderConfig())  # the paper's object
 
 
 def run_trial(hand, task, backend, seed, seconds):
     rng = np.random.default_rng(seed)
-    world = SimWorld(hand, task, backend, rng)
+    world = SimWorld(hand, SHAPE, task, backend, rng)
     policy_rng = np.random.default_rng([seed, 1])
     start = np.asarray(task.start_mm) * MM
-    target = contact_pose(hand, start, task.object_radius_mm * MM)
+    target = contact_pose(hand, start, SHAPE)
     t0 = time.perf_counter()
     obs = world.reset()
     approach = JointPositionApproach(hand, target)
@@ -55,7 +57,7 @@ def run_trial(hand, task, backend, seed, seconds):
 
 
 def time_parts(hand, task, backend, n=300):
-    world = SimWorld(hand, task, backend, np.random.default_rng(0))
+    world = SimWorld(hand, SHAPE, task, backend, np.random.default_rng(0))
     world.reset()
     t0 = time.perf_counter()
     for _ in range(n * world._substeps):
@@ -92,7 +94,7 @@ def main() -> None:
             f"object at {np.round(obs.true_xy / MM, 1).tolist()} mm"
         )
     physics, cone, line = time_parts(hand, task, backend)
-    fps = 1.0 / SimWorld(hand, task, backend, np.random.default_rng(0)).sensor_period
+    fps = 1.0 / SimWorld(hand, SHAPE, task, backend, np.random.default_rng(0)).sensor_period
     print(f"mean: {np.mean(walls) * 1e3:.1f} ms wall per simulated second")
     print(
         f"per 1/30 s sensor period: physics {physics * 1e3:.2f} ms "

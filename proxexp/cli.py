@@ -222,9 +222,17 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    from proxexp.config import MOVED_KEYS
     from proxexp.validation import ConfigError, validate
 
     compose_errors = (HydraException, OmegaConfBaseException, ValueError)
+    for override in overrides:
+        key = override.split("=", 1)[0].lstrip("+~")
+        if key in MOVED_KEYS:
+            raise BadOverride(
+                f"{key} moved to {MOVED_KEYS[key]} (the object group: object=cylinder or "
+                f"object=box); write {MOVED_KEYS[key]}={override.split('=', 1)[-1]}"
+            )
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:
             jobs = jobs_of(overrides, mode)
@@ -466,8 +474,15 @@ def emulate(
     import numpy as np
     from hydra import compose, initialize_config_dir
 
-    from proxexp.config import HandConfig, RealBackendConfig, SimBackendConfig, TaskConfig
+    from proxexp.config import (
+        HandConfig,
+        RealBackendConfig,
+        SimBackendConfig,
+        TaskConfig,
+        object_config_of,
+    )
     from proxexp.hand import HandDescription
+    from proxexp.objects import shape_from_config
     from proxexp.trial.build import to_dataclass
     from proxexp.world.emulated_bus import EmulatedBus, Fault
 
@@ -483,6 +498,7 @@ def emulate(
     bus = to_dataclass(cfg.backend, RealBackendConfig)
     emu = EmulatedBus(
         HandDescription.from_config(to_dataclass(cfg.hand, HandConfig)),
+        shape_from_config(object_config_of(cfg)),
         to_dataclass(cfg.task, TaskConfig),
         bus,
         SimBackendConfig(),

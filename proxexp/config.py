@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from hydra.core.config_store import ConfigStore
@@ -296,8 +296,6 @@ class TaskConfig:
     """The object, its start and goal, and what makes a trial succeed (SPEC §5)."""
 
     name: str = "paper"
-    object_radius_mm: float = 40.0
-    object_height_mm: float = 140.0
     object_mass_kg: float = 0.15
     start_mm: list[float] = field(default_factory=lambda: [-45.0, 45.0])
     # The goal; null mirrors the start across the plane that bisects the hand.
@@ -309,6 +307,53 @@ class TaskConfig:
     success_tol_mm: float = 1.0
     timeout_s: float = 60.0
     approach_timeout_s: float = 10.0
+
+
+@dataclass
+class ObjectConfig:
+    """The held object's shape and size (the ``object`` group; SPEC §5)."""
+
+    name: str = MISSING
+    # Along the support's normal; the paper's object is 140 mm tall.
+    height_mm: float = 140.0
+
+    # The config keys of the object's size in the hand's plane: validation names them when
+    # the object does not fit the hand.
+    size_keys: ClassVar[tuple[str, ...]] = ()
+
+
+@dataclass
+class CylinderConfig(ObjectConfig):
+    """An upright cylinder: the paper's object (radius 40 mm)."""
+
+    name: str = "cylinder"
+    radius_mm: float = 40.0
+    size_keys: ClassVar[tuple[str, ...]] = ("radius_mm",)
+
+
+@dataclass
+class BoxConfig(ObjectConfig):
+    """An upright box, the paper's motivating object with flat sides (its Fig. 2).
+
+    ``width_mm`` lies along the hand's x axis (across the hand) at orientation 0, ``depth_mm``
+    along y. The default is as deep as the paper's cylinder (at the paper's start it rests on
+    hand=paper's palm, as the cylinder does) and a little narrower.
+    """
+
+    name: str = "box"
+    width_mm: float = 70.0
+    depth_mm: float = 80.0
+    size_keys: ClassVar[tuple[str, ...]] = ("width_mm", "depth_mm")
+
+
+# The object group's options and their schemas (a run folder's saved config names its option).
+OBJECT_SCHEMAS: dict[str, type[ObjectConfig]] = {"cylinder": CylinderConfig, "box": BoxConfig}
+
+# Keys that moved: an override of the old name fails naming the new one (cli.precheck).
+MOVED_KEYS = {
+    "task.object_radius_mm": "object.radius_mm",
+    "task.object_height_mm": "object.height_mm",
+}
 
 
 def goal_of(task: TaskConfig) -> np.ndarray:
@@ -451,6 +496,7 @@ class ProxexpConfig:
             {"hand": "paper"},
             {"backend": "sim"},
             {"task": "paper"},
+            {"object": "cylinder"},
             {"modality": "proximity"},
             {"filter": "pf"},
             {"dynamics": "quasistatic"},
@@ -461,6 +507,7 @@ class ProxexpConfig:
     hand: HandConfig = MISSING
     backend: BackendConfig = MISSING
     task: TaskConfig = MISSING
+    object: ObjectConfig = MISSING
     modality: ModalityConfig = MISSING
     filter: FilterConfig = MISSING
     dynamics: DynamicsConfig = MISSING
@@ -493,3 +540,32 @@ def register_configs() -> None:
     cs.store(group="backend", name="real_schema", node=RealBackendConfig)
     cs.store(group="controller", name="mppi_schema", node=MPPIConfig)
     cs.store(group="controller", name="scripted_schema", node=ScriptedConfig)
+    for name, schema in OBJECT_SCHEMAS.items():
+        cs.store(group="object", name=f"{name}_schema", node=schema)
+
+
+def object_config_of(cfg: Any) -> ObjectConfig:
+    """A run's ``object`` group as its schema's dataclass (composed or reloaded config).
+
+    A run folder saved before the object group existed held the paper's cylinder in its task
+    (``task.object_radius_mm``, ``task.object_height_mm``): it reads as that cylinder.
+    """
+    from omegaconf import OmegaConf
+
+    node = cfg.get("object")
+    if node is None:
+        task = cfg.task
+        legacy = {
+            new.split(".")[1]: task[old.split(".")[1]]
+            for old, new in MOVED_KEYS.items()
+            if old.split(".")[1] in task
+        }
+        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(CylinderConfig), legacy))
+    schema = OBJECT_SCHEMAS[node.name]
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
+
+
+def task_node_of(cfg: Any) -> Any:
+    """A run's ``task`` node without the keys that moved to other groups (old run folders)."""
+    moved = {old.split(".")[1] for old in MOVED_KEYS if old.startswith("task.")}
+    return {k: v for k, v in cfg.task.items() if k not in moved}

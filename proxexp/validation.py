@@ -20,9 +20,11 @@ from proxexp.config import (
     RealBackendConfig,
     SimBackendConfig,
     TaskConfig,
+    object_config_of,
 )
 from proxexp.hand import N_FINGERS, HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.world.sim import MAX_RAYS_PER_BATCH
 
 MM = 1e-3
@@ -74,12 +76,11 @@ def validate(cfg: DictConfig) -> None:
     )
     hand = HandDescription.from_config(hand_cfg)
     task = to_dataclass(cfg.task, TaskConfig)
-    _require(
-        task.object_radius_mm > 0,
-        "task.object_radius_mm",
-        f"must be > 0, got {task.object_radius_mm}",
-    )
-    _require(task.object_height_mm > 0, "task.object_height_mm", "must be > 0")
+    obj = object_config_of(cfg)
+    for key in (*obj.size_keys, "height_mm"):
+        value = getattr(obj, key)
+        _require(value > 0, f"object.{key}", f"must be > 0, got {value}")
+    shape = shape_from_config(obj)
     _require(task.object_mass_kg > 0, "task.object_mass_kg", "must be > 0")
     _require(len(task.start_mm) == 2, "task.start_mm", "must be [x, y] in mm")
     _require(
@@ -91,18 +92,18 @@ def validate(cfg: DictConfig) -> None:
     _require(task.success_tol_mm > 0, "task.success_tol_mm", "must be > 0")
     _require(task.support_friction >= 0, "task.support_friction", "must be >= 0")
     _require(task.placement_sigma_mm >= 0, "task.placement_sigma_mm", "must be >= 0")
-    radius = task.object_radius_mm * MM
     poses = {"task.start_mm": np.asarray(task.start_mm) * MM, "task.goal_mm": goal_of(task)}
     failures = {}
     for key, xy in poses.items():
         try:
-            contact_pose(hand, xy, radius)
+            contact_pose(hand, xy, shape)
         except ValueError as err:
             failures[key] = err
     if failures:
         # No grasp at either end: the object's size is what does not fit; at one end only,
         # that end's position is.
-        key = "task.object_radius_mm" if len(failures) == len(poses) else next(iter(failures))
+        size = ", ".join(f"object.{k}" for k in obj.size_keys)
+        key = size if len(failures) == len(poses) else next(iter(failures))
         where, err = next(iter(failures.items()))
         raise ConfigError(key, f"the object does not fit the hand at {where}: {err}")
     # MPPI needs both fingertips on the object all the way across: a path through a place
@@ -111,7 +112,7 @@ def validate(cfg: DictConfig) -> None:
     # workspace is most likely to be left.
     middle = (poses["task.start_mm"] + poses["task.goal_mm"]) / 2
     try:
-        contact_pose(hand, middle, radius)
+        contact_pose(hand, middle, shape)
     except ValueError as err:
         raise ConfigError(
             "task.goal_mm",

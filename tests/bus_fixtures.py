@@ -7,8 +7,15 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from proxexp.config import HandConfig, RealBackendConfig, SimBackendConfig, TaskConfig
+from proxexp.config import (
+    CylinderConfig,
+    HandConfig,
+    RealBackendConfig,
+    SimBackendConfig,
+    TaskConfig,
+)
 from proxexp.hand import HandDescription
+from proxexp.objects import shape_from_config
 from proxexp.world.emulated_bus import EmulatedBus, Fault
 
 
@@ -25,6 +32,7 @@ def emulated_bus(*faults: str, bus: RealBackendConfig | None = None, seed: int =
     bus.fiducial.udp_port = free_udp_port()
     emu = EmulatedBus(
         HandDescription.from_config(HandConfig()),
+        shape_from_config(CylinderConfig()),
         TaskConfig(),
         bus,
         SimBackendConfig(),

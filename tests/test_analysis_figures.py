@@ -22,6 +22,8 @@ from proxexp.analysis.figures import (
 )
 from proxexp.analysis.loading import Problem, Trial, load_results
 from proxexp.analysis.stats import pairwise_tests
+from proxexp.config import CylinderConfig
+from proxexp.objects import shape_from_config
 
 N = 5
 
@@ -216,7 +218,8 @@ def test_proxexp_show_writes_pdfs_with_truetype_fonts(tmp_path):
     from proxexp.viz.show import Scene, render
 
     hand = HandDescription.from_config(HandConfig())
-    scene = Scene(np.zeros(6), np.array([-0.045, 0.045]), 0.04, None, None, title="a pose")
+    cylinder = shape_from_config(CylinderConfig())
+    scene = Scene(np.zeros(6), np.array([-0.045, 0.045]), cylinder, None, None, title="a pose")
     assert_truetype_fonts(render(scene, hand, tmp_path / "show.pdf"))
 
 

@@ -3,12 +3,15 @@
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig
+from proxexp.config import CylinderConfig, HandConfig, SimBackendConfig, TaskConfig
 from proxexp.control.approach import CLOSING, JointPositionApproach
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.world.base import Action, Observation
 from proxexp.world.sim import SimWorld
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 FAR = np.array([0.0, 1.0])
 
@@ -68,7 +71,7 @@ def test_targets_are_clipped_to_the_joint_limits(hand):
     "target_deg", [[15, 10, 25, 10, 10, 20], [5, 30, 40, 20, 0, 35], [0, 0, 0, 0, 0, 0]]
 )
 def test_approach_reaches_the_target_pose_in_the_world(hand, target_deg):
-    world = SimWorld(hand, TaskConfig(), SimBackendConfig(), np.random.default_rng(1))
+    world = SimWorld(hand, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(1))
     obs = world.reset()
     world.set_state(np.zeros(6), FAR)
     obs = world.step(Action(np.zeros(2), np.ones(6, dtype=bool)))
@@ -121,14 +124,14 @@ def test_guarded_close_stops_at_contact_and_gives_up_after_its_range(hand):
 def test_approach_to_the_contact_pose_touches_an_object_placed_a_little_off(hand):
     task = TaskConfig()
     start = np.asarray(task.start_mm) * 1e-3
-    radius = task.object_radius_mm * 1e-3
-    target = contact_pose(hand, start, radius)
+    radius = CYLINDER.radius
+    target = contact_pose(hand, start, CYLINDER)
     touched = []
     # one placement sigma (2 mm) off nominal in the directions that matter most; the nominal
     # start rests on the palm, so the object can only be placed off it upward
     assert start[1] == pytest.approx(hand.palm_surface_y + radius)
     for offset in ([0.0, 0.0], [-0.002, 0.0], [0.002, 0.0], [-0.002, 0.002]):
-        world = SimWorld(hand, task, SimBackendConfig(), np.random.default_rng(0))
+        world = SimWorld(hand, CYLINDER, task, SimBackendConfig(), np.random.default_rng(0))
         obs = world.reset()
         world.set_state(np.zeros(6), start + np.asarray(offset))
         ap = JointPositionApproach(hand, target)

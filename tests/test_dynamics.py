@@ -11,15 +11,18 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from proxexp.cli import CONF_DIR
-from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
 from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.objects import shape_from_config
 from proxexp.trial.build import Components
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 HAND = HandDescription.from_config(HandConfig())
 TASK = TaskConfig()
-R_OBJ = TASK.object_radius_mm * 1e-3
+R_OBJ = CYLINDER.radius
 ONLY_L0_FREE = np.array([False, True, True, True, True, True])
 DYNAMICS = DynamicsConfig()
 PERIOD = 1.0 / MPPIConfig().rate_hz  # one model step: the controller's, 0.2 s
@@ -27,7 +30,7 @@ PERIOD = 1.0 / MPPIConfig().rate_hz  # one model step: the controller's, 0.2 s
 
 @pytest.fixture(scope="module")
 def model():
-    return HandDynamics(HAND, TASK, DYNAMICS, dt=PERIOD)
+    return HandDynamics(HAND, CYLINDER, TASK, DYNAMICS, dt=PERIOD)
 
 
 def run(model, state, action, steps):
@@ -114,7 +117,7 @@ def test_pushing_fingertip_moves_object_its_way(model):
 
 def test_blocked_object_stops_the_finger():
     # Friction no finger can beat: the object stays and the finger stops at the contact.
-    model = HandDynamics(HAND, replace(TASK, support_friction=1e4), DYNAMICS, dt=PERIOD)
+    model = HandDynamics(HAND, CYLINDER, replace(TASK, support_friction=1e4), DYNAMICS, dt=PERIOD)
     start, _ = push_setup()
     x = run(model, start, make_action([1.5, 0.0], ONLY_L0_FREE), 5)
     np.testing.assert_allclose(x[0, OBJ_XY], start[OBJ_XY])
@@ -194,7 +197,7 @@ def _push_out_every_object(model, px, py, ox, oy):
         dx = (ox - (ax + t * ex)).reshape(6, -1)
         dy = (oy - (ay + t * ey)).reshape(6, -1)
         dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
-        pen = np.maximum(model.object_radius + model.link_radius - dist, 0.0)
+        pen = np.maximum(model.shape.radius + model.link_radius - dist, 0.0)
         k = np.argmax(pen, axis=0)
         cols = np.arange(pen.shape[1])
         ox = ox + pen[k, cols] / dist[k, cols] * dx[k, cols]
@@ -217,7 +220,7 @@ def test_link_push_out_revisits_only_what_it_pushed_and_agrees_with_every_object
     finally:
         del model._link_penetration
     assert calls[0] == 500 and 0 < calls[1] < 500  # the second pass saw only the pushed ones
-    palm_clear = np.minimum(want_y, got_y) > model.palm_surface + model.object_radius + 1e-3
+    palm_clear = np.minimum(want_y, got_y) > model.palm_surface + model.object_below + 1e-3
     assert palm_clear.sum() > 100
     np.testing.assert_allclose(got_x[palm_clear], want_x[palm_clear], rtol=0, atol=1e-15)
     np.testing.assert_allclose(got_y[palm_clear], want_y[palm_clear], rtol=0, atol=1e-15)
@@ -263,7 +266,7 @@ def test_palm_friction_resists_pushing_the_object_along_the_palm():
     moved = {}
     for mu in (0.0, 0.3, 1.0):
         model = HandDynamics(
-            HAND, TASK, replace(DYNAMICS, palm_friction=mu, tip_friction=0.0), dt=PERIOD
+            HAND, CYLINDER, TASK, replace(DYNAMICS, palm_friction=mu, tip_friction=0.0), dt=PERIOD
         )
         x = run(model, state, action, STEPS_TO_PULL)
         assert x[0, 13] >= R_OBJ - 1e-9  # never into the palm
@@ -281,14 +284,14 @@ def test_tip_friction_resists_the_object_sliding_across_the_fingertip():
     moved = {}
     for mu in (0.0, 0.3, HAND.config.fingertip_friction):
         model = HandDynamics(
-            HAND, TASK, replace(DYNAMICS, palm_friction=0.0, tip_friction=mu), dt=PERIOD
+            HAND, CYLINDER, TASK, replace(DYNAMICS, palm_friction=0.0, tip_friction=mu), dt=PERIOD
         )
         moved[mu] = run(model, state, action, STEPS_TO_PULL)[0, 12] - obj[0]
     assert HAND.config.fingertip_friction > 0.55
     assert moved[0.0] > moved[0.3] > 3e-3
     assert abs(moved[HAND.config.fingertip_friction]) < 0.1e-3
     # null: the hand's PDMS friction
-    pdms = HandDynamics(HAND, TASK, replace(DYNAMICS, tip_friction=None), dt=PERIOD)
+    pdms = HandDynamics(HAND, CYLINDER, TASK, replace(DYNAMICS, tip_friction=None), dt=PERIOD)
     assert pdms.tip_friction == HAND.config.fingertip_friction
 
 

@@ -5,10 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig
+from proxexp.config import CylinderConfig, HandConfig
 from proxexp.estimation import ExpectedRanges, expected_ranges, fan_offsets, robot_ranges
 from proxexp.estimation.expected_ranges import beam_rays
 from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.objects import shape_from_config
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 R = 0.04  # the task's cylinder
 
@@ -53,7 +56,7 @@ def test_reading_equals_closed_form_chord_distance(hand):
         for along, h in [(0.08, 0.0), (0.1, 0.025), (0.06, -0.039)]:
             normal = np.array([-dirs[j, 1], dirs[j, 0]])
             center = origins[j] + along * dirs[j] + h * normal
-            z = expected_ranges(hand, q, center[None], R)[0, j]
+            z = expected_ranges(hand, q, center[None], CYLINDER)[0, j]
             expected = min(along - np.sqrt(R**2 - h**2), robot_ranges(hand, q)[j, 0])
             assert z == pytest.approx(expected, abs=1e-9)
 
@@ -64,7 +67,7 @@ def test_beam_misses_object_beside_it(hand):
     j = 1
     normal = np.array([-dirs[j, 1], dirs[j, 0]])
     center = origins[j] + 0.1 * dirs[j] + (R + 1e-4) * normal
-    z = expected_ranges(hand, q, center[None], R)[0, j]
+    z = expected_ranges(hand, q, center[None], CYLINDER)[0, j]
     assert z == pytest.approx(robot_ranges(hand, q)[j, 0])
 
 
@@ -72,7 +75,7 @@ def test_object_behind_sensor_is_not_seen(hand):
     q = np.zeros(6)
     origins, dirs = hand.sensor_poses(q)
     center = origins[0] - 0.1 * dirs[0]
-    assert expected_ranges(hand, q, center[None], R)[0, 0] == pytest.approx(
+    assert expected_ranges(hand, q, center[None], CYLINDER)[0, 0] == pytest.approx(
         robot_ranges(hand, q)[0, 0]
     )
 
@@ -82,7 +85,9 @@ def test_near_returns_read_minimum_range(hand):
     q = np.zeros(6)
     origins, dirs = hand.sensor_poses(q)
     centers = np.stack([origins[2], origins[2] + (R + 0.004) * dirs[2]])
-    np.testing.assert_allclose(expected_ranges(hand, q, centers, R)[:, 2], hand.tof_min_range)
+    np.testing.assert_allclose(
+        expected_ranges(hand, q, centers, CYLINDER)[:, 2], hand.tof_min_range
+    )
 
 
 def test_free_beams_read_max_range_own_fingertip_invisible(hand):
@@ -90,7 +95,7 @@ def test_free_beams_read_max_range_own_fingertip_invisible(hand):
     # axis): nothing is there, and the fingertip disc it sits inside must not count.
     q = np.zeros(6)
     far = np.array([[5.0, 5.0]])
-    z = expected_ranges(hand, q, far, R)[0]
+    z = expected_ranges(hand, q, far, CYLINDER)[0]
     assert z[0] == pytest.approx(hand.tof_max_range)
     assert z[4] == pytest.approx(hand.tof_max_range)
     assert np.all(z <= hand.tof_max_range)
@@ -142,11 +147,11 @@ def test_robot_hits_do_not_depend_on_hypothesis_and_nearer_wins(hand):
     q = np.radians([10.0, 30.0, 40.0, 10.0, 30.0, 40.0])
     robot = robot_ranges(hand, q)[:, 0]
     far = np.array([[3.0, -3.0], [-4.0, 2.0]])
-    np.testing.assert_allclose(expected_ranges(hand, q, far, R), np.tile(robot, (2, 1)))
+    np.testing.assert_allclose(expected_ranges(hand, q, far, CYLINDER), np.tile(robot, (2, 1)))
     origins, dirs = hand.sensor_poses(q)
     j = int(np.argmax(robot))
     near = origins[j] + (R + 0.5 * robot[j]) * dirs[j]
-    assert expected_ranges(hand, q, near[None], R)[0, j] == pytest.approx(0.5 * robot[j])
+    assert expected_ranges(hand, q, near[None], CYLINDER)[0, j] == pytest.approx(0.5 * robot[j])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -154,7 +159,7 @@ def test_line_model_matches_marched_reference(hand, seed):
     rng = np.random.default_rng(seed)
     q = rng.uniform(0.0, np.radians(80.0), 6)
     center = np.array([0.0, 0.08]) + rng.uniform(-0.04, 0.04, 2)
-    z = expected_ranges(hand, q, center[None], R)[0]
+    z = expected_ranges(hand, q, center[None], CYLINDER)[0]
     origins, dirs = hand.sensor_poses(q)
     for j in range(8):
         ref = _marched_range(hand, q, origins[j], dirs[j], center)
@@ -173,7 +178,7 @@ def test_cone_is_nearest_return_of_its_rays(hand):
     half, rays = np.radians(3.0), 5
     rng = np.random.default_rng(3)
     centers = np.array([0.0, 0.07]) + rng.uniform(-0.03, 0.03, (50, 2))
-    cone = expected_ranges(hand, q, centers, R, "cone", half, rays)
+    cone = expected_ranges(hand, q, centers, CYLINDER, "cone", half, rays)
     origins, dirs = beam_rays(hand, q, fan_offsets("cone", half, rays))
     for i in range(0, 50, 17):
         for j in range(8):
@@ -191,8 +196,8 @@ def test_cone_sees_grazing_object_line_does_not(hand):
     j, along = 1, 0.1
     normal = np.array([-dirs[j, 1], dirs[j, 0]])
     center = origins[j] + along * dirs[j] + (R + 0.002) * normal
-    line = expected_ranges(hand, q, center[None], R)[0, j]
-    cone = expected_ranges(hand, q, center[None], R, "cone", np.radians(3.0), 5)[0, j]
+    line = expected_ranges(hand, q, center[None], CYLINDER)[0, j]
+    cone = expected_ranges(hand, q, center[None], CYLINDER, "cone", np.radians(3.0), 5)[0, j]
     assert line == pytest.approx(robot_ranges(hand, q)[j, 0])
     assert cone < along
 
@@ -200,17 +205,18 @@ def test_cone_sees_grazing_object_line_does_not(hand):
 def test_shapes_and_reuse(hand):
     q = np.radians([0.0, 20.0, 60.0, 0.0, 20.0, 60.0])
     centers = np.random.default_rng(0).normal([0.0, 0.07], 0.01, (1000, 2))
-    er = ExpectedRanges(hand, q, R)
+    er = ExpectedRanges(hand, q, CYLINDER)
     z = er(centers)
     assert z.shape == (1000, 8)
-    np.testing.assert_array_equal(z, expected_ranges(hand, q, centers, R))
+    np.testing.assert_array_equal(z, expected_ranges(hand, q, centers, CYLINDER))
     assert np.all((z >= hand.tof_min_range) & (z <= hand.tof_max_range))
-    assert expected_ranges(hand, q, centers[0], R).shape == (1, 8)
+    assert expected_ranges(hand, q, centers[0], CYLINDER).shape == (1, 8)
 
 
 def test_zero_width_cone_equals_line(hand):
     q = np.radians([0.0, 20.0, 60.0, 0.0, 20.0, 60.0])
     centers = np.random.default_rng(4).normal([0.0, 0.07], 0.02, (200, 2))
     np.testing.assert_allclose(
-        expected_ranges(hand, q, centers, R, "cone", 0.0, 5), expected_ranges(hand, q, centers, R)
+        expected_ranges(hand, q, centers, CYLINDER, "cone", 0.0, 5),
+        expected_ranges(hand, q, centers, CYLINDER),
     )

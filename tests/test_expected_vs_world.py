@@ -14,12 +14,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import CylinderConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.estimation import expected_ranges, fan_offsets
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.sensing import cone_angles
 from proxexp.world.sim import SimWorld
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 MM = 1e-3
 # Bullet's convex ray cast stops short of curved surfaces by at most this much, except on
@@ -31,7 +34,7 @@ BULLET_CONVEX_CAST_TOL = 2.5 * MM
 def setup():
     hand = HandDescription.from_config(HandConfig())
     task, backend = TaskConfig(), SimBackendConfig()
-    world = SimWorld(hand, task, backend, np.random.default_rng(0))
+    world = SimWorld(hand, CYLINDER, task, backend, np.random.default_rng(0))
     yield hand, task, backend, world
     world.close()
 
@@ -58,8 +61,8 @@ def _poses(hand, radius):
     start = np.array([-0.045, 0.045])
     midline = np.array([0.0, 0.06])
     poses = [
-        (contact_pose(hand, start, radius), start),
-        (contact_pose(hand, midline, radius), midline),
+        (contact_pose(hand, start, CYLINDER), start),
+        (contact_pose(hand, midline, CYLINDER), midline),
     ]
     rng = np.random.default_rng(5)
     while len(poses) < 6:
@@ -83,20 +86,19 @@ def test_cone_fan_matches_world(setup):
 @pytest.fixture(scope="module")
 def poses(setup):
     hand, task, _, _ = setup
-    return _poses(hand, task.object_radius_mm * MM)
+    return _poses(hand, CYLINDER.radius)
 
 
 @pytest.mark.parametrize("model", ["line", "cone"])
 def test_expected_readings_equal_world_noise_free(setup, poses, model):
     hand, task, backend, world = setup
-    radius = task.object_radius_mm * MM
     half, rays = hand.cone_half_angle, hand.cone_rays
     diffs = []
     for q, xy in poses:
         world.set_state(q, xy)
         np.testing.assert_allclose(world.joint_positions(), q, atol=1e-9)
         sim = world.noise_free_ranges(model)
-        ours = expected_ranges(hand, q, xy[None], radius, model, half, rays)[0]
+        ours = expected_ranges(hand, q, xy[None], CYLINDER, model, half, rays)[0]
         d = ours - sim
         assert np.all(d > -0.05 * MM), (q, xy, ours, sim)
         diffs.append(d)
@@ -115,7 +117,6 @@ def test_filter_locates_static_object_from_noisy_world_readings(setup, poses, tr
     from proxexp.sensing import ToFNoise
 
     hand, task, backend, world = setup
-    radius = task.object_radius_mm * MM
     q, nominal = poses[0]
     rng = np.random.default_rng(21)
     truth = nominal + np.array([1.5, -1.5]) * MM
@@ -123,7 +124,7 @@ def test_filter_locates_static_object_from_noisy_world_readings(setup, poses, tr
     clean = world.noise_free_ranges(hand.tof_model)
     noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
     cfg = FilterConfig(expected_model=ToFModel(model))
-    pf = ParticleFilter(hand, cfg, radius, rng, truncate)
+    pf = ParticleFilter(hand, cfg, CYLINDER, rng, truncate)
     pf.initialize(nominal)
     for _ in range(30):
         pf.predict(pf.particles)

@@ -1,16 +1,20 @@
 """The hand description: forward kinematics, sensor poses, and feasibility of the paper's task."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from proxexp.config import HandConfig, TaskConfig
+from proxexp.config import CylinderConfig, HandConfig, TaskConfig
 from proxexp.hand import (
     HandDescription,
-    offsets_from_segments,
     segment_point_distance,
     segment_segment_distance,
 )
 from proxexp.hand.poses import contact_pose, finger_clearance, finger_contacts
+from proxexp.objects import offsets_from_segments, shape_from_config
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 
 @pytest.fixture(scope="module")
@@ -69,8 +73,8 @@ def test_task_is_feasible_along_the_straight_path(hand, fraction):
     start = np.array(task.start_mm) * 1e-3
     goal = start * [-1, 1]
     xy = start + fraction * (goal - start)
-    radius = task.object_radius_mm * 1e-3
-    q = contact_pose(hand, xy, radius)
+    radius = CYLINDER.radius
+    q = contact_pose(hand, xy, CYLINDER)
     assert np.all((q >= hand.joint_min) & (q <= hand.joint_max))
     tips = hand.fingertip_centers(q)
     np.testing.assert_allclose(
@@ -128,24 +132,24 @@ def test_contact_pose_never_runs_one_finger_through_the_other():
         HandConfig(link_lengths_mm=[100.0, 80.0, 70.0], palm_surface_mm=-80.0)
     )
     xy = np.array([-0.045, 0.045])
-    left, right = (finger_contacts(long_fingers, f, xy, 0.04) for f in (0, 1))
+    left, right = (finger_contacts(long_fingers, f, xy, CYLINDER) for f in (0, 1))
     # The grasp each finger's own search ranks best (most opposed normals) crosses the fingers.
     score = -left.normal @ right.normal.T + 0.25 * (left.facing[:, None] + right.facing)
     i, j = np.unravel_index(np.argmax(score), score.shape)
     best = np.concatenate([left.q[i], right.q[j]])
     assert finger_clearance(long_fingers, best[None])[0] < -0.01
     with pytest.raises(ValueError, match="runs one finger through the other"):
-        contact_pose(long_fingers, xy, 0.04)
+        contact_pose(long_fingers, xy, CYLINDER)
 
 
 def test_object_too_big_for_the_hand_has_no_contact_pose(hand):
     with pytest.raises(ValueError, match="no pose"):
-        contact_pose(hand, np.array([-0.045, 0.045]), 0.12)
+        contact_pose(hand, np.array([-0.045, 0.045]), dataclasses.replace(CYLINDER, radius=0.12))
 
 
 def test_finger_contacts_report_normals_pointing_to_the_fingertip(hand):
     xy = np.array([-0.045, 0.045])
-    contacts = finger_contacts(hand, 1, xy, 0.04)
+    contacts = finger_contacts(hand, 1, xy, CYLINDER)
     assert len(contacts.q) > 0
     q = np.zeros((len(contacts.q), 6))
     q[:, 3:] = contacts.q  # the right finger's joints; the left one's do not matter
@@ -161,13 +165,13 @@ def test_finger_contacts_report_normals_pointing_to_the_fingertip(hand):
 
 def test_contact_pose_is_remembered_but_callers_get_their_own_copy(hand):
     xy = np.array([-0.045, 0.045])
-    first = contact_pose(hand, xy, 0.04)
+    first = contact_pose(hand, xy, CYLINDER)
     first[:] = 0.0  # a caller scribbling on its pose must not change the next caller's
-    again = contact_pose(hand, xy, 0.04)
+    again = contact_pose(hand, xy, CYLINDER)
     assert np.any(again > 0.0)
     other = HandDescription.from_config(HandConfig(base_half_spacing_mm=105.0))
-    assert not np.array_equal(contact_pose(other, xy, 0.04), again)  # keyed on the hand
+    assert not np.array_equal(contact_pose(other, xy, CYLINDER), again)  # keyed on the hand
     with pytest.raises(ValueError, match="no pose"):
-        contact_pose(hand, xy, 0.12)
+        contact_pose(hand, xy, dataclasses.replace(CYLINDER, radius=0.12))
     with pytest.raises(ValueError, match="no pose"):  # the remembered failure raises again
-        contact_pose(hand, xy, 0.12)
+        contact_pose(hand, xy, dataclasses.replace(CYLINDER, radius=0.12))

@@ -7,11 +7,14 @@ every stage (description, dynamics model, PyBullet world) must agree on the new 
 import numpy as np
 import pytest
 
-from proxexp.config import DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
+from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
 from proxexp.dynamics import HandDynamics, make_state
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.world.sim import SimWorld
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 PAPER = HandDescription.from_config(HandConfig())
 START = np.array([-0.045, 0.045])
@@ -42,14 +45,14 @@ PAPER_READINGS_BENT = [46.591738, 59.598069, 52.553375, 56.945196, 10.0, 39.9100
 
 @pytest.mark.parametrize("xy", list(PAPER_CONTACT_POSES))
 def test_default_family_parameters_keep_the_paper_hands_grasps_bit_for_bit(xy):
-    q = contact_pose(PAPER, np.array(xy), 0.04)
+    q = contact_pose(PAPER, np.array(xy), CYLINDER)
     assert [float(v).hex() for v in q] == PAPER_CONTACT_POSES[xy]
 
 
 def test_default_family_parameters_keep_the_paper_hands_readings():
-    world = SimWorld(PAPER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
+    world = SimWorld(PAPER, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
     try:
-        world.set_state(contact_pose(PAPER, START, 0.04), START)
+        world.set_state(contact_pose(PAPER, START, CYLINDER), START)
         got = world.noise_free_ranges("cone") * 1e3
         np.testing.assert_allclose(got, PAPER_READINGS_AT_GRASP, rtol=0, atol=1e-5)
         world.set_state(BENT_Q, np.array([-0.01, 0.07]))
@@ -85,7 +88,7 @@ FAMILY_HAND = HandDescription.from_config(
 
 
 def test_dynamics_model_kinematics_follow_mounts_and_offsets():
-    model = HandDynamics(FAMILY_HAND, TaskConfig(), DynamicsConfig(), dt=0.2)
+    model = HandDynamics(FAMILY_HAND, CYLINDER, TaskConfig(), DynamicsConfig(), dt=0.2)
     q = np.random.default_rng(0).uniform(0, np.pi / 2, size=(5, 6))
     px, py = model._points(model._joint_major(make_state(q, np.zeros((5, 2)), np.zeros((5, 2)))))
     expected = FAMILY_HAND.joint_points(q)
@@ -94,7 +97,9 @@ def test_dynamics_model_kinematics_follow_mounts_and_offsets():
 
 
 def test_world_builds_the_mounted_and_offset_fingers_where_the_description_says():
-    world = SimWorld(FAMILY_HAND, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
+    world = SimWorld(
+        FAMILY_HAND, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0)
+    )
     try:
         q = np.radians([20.0, 10.0, 40.0, 0.0, 60.0, 30.0])
         far = np.array([0.0, 1.0])  # the object out of the way

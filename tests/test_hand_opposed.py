@@ -5,15 +5,20 @@ and goal, for radii 30-50 mm, the contact normals are at least 150 deg apart and
 grasp nor the object touches the palm.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
 from proxexp.cli import CONF_DIR
-from proxexp.config import HandConfig, TaskConfig, goal_of
+from proxexp.config import CylinderConfig, HandConfig, TaskConfig, goal_of
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose, finger_clearance
+from proxexp.objects import shape_from_config
 from proxexp.trial.build import to_dataclass
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 MM = 1e-3
 
@@ -39,7 +44,7 @@ def normals_apart_deg(hand, q, xy):
 @pytest.mark.parametrize("place", list(PLACES))
 def test_opposed_hand_grasps_from_opposite_sides_off_the_palm(place, radius_mm):
     xy, radius = PLACES[place], radius_mm * MM
-    q = contact_pose(OPPOSED, xy, radius)
+    q = contact_pose(OPPOSED, xy, dataclasses.replace(CYLINDER, radius=radius))
     assert normals_apart_deg(OPPOSED, q, xy) >= 150.0
     # Off the palm: the object's edge and every shape of the grasp clear the palm's surface.
     assert xy[1] - radius > OPPOSED.palm_surface_y + 10 * MM
@@ -55,9 +60,9 @@ def test_paper_hand_cannot_oppose_its_contacts():
     and presses it onto the palm."""
     paper = _hand("paper")
     xy = PLACES["start"]
-    q = contact_pose(paper, xy, TASK.object_radius_mm * MM)
+    q = contact_pose(paper, xy, CYLINDER)
     assert normals_apart_deg(paper, q, xy) < 120.0
-    assert xy[1] - TASK.object_radius_mm * MM == pytest.approx(paper.palm_surface_y)
+    assert xy[1] - CYLINDER.radius == pytest.approx(paper.palm_surface_y)
 
 
 def test_opposed_hand_keeps_the_papers_joints_and_sensors():

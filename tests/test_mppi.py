@@ -4,7 +4,14 @@ and the hand controller's joint limits."""
 import numpy as np
 import pytest
 
-from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig, goal_of
+from proxexp.config import (
+    CylinderConfig,
+    DynamicsConfig,
+    HandConfig,
+    MPPIConfig,
+    TaskConfig,
+    goal_of,
+)
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import (
     HandMPPI,
@@ -16,6 +23,9 @@ from proxexp.control.mppi import (
 from proxexp.dynamics import CONTACT, NX, OBJ_XY, HandDynamics, Q, make_action, make_state
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 HAND = HandDescription.from_config(HandConfig())
 TASK = TaskConfig()
@@ -174,12 +184,12 @@ def test_goal_defaults_to_mirrored_start():
 
 def test_hand_commands_never_leave_joint_limits():
     cfg = MPPIConfig(rollouts=27, horizon=4)  # small: the limits do not depend on K or T
-    ctrl = HandMPPI(HAND, TASK, cfg, np.random.default_rng(0))
+    ctrl = HandMPPI(HAND, CYLINDER, TASK, cfg, np.random.default_rng(0))
     obj = np.array([-0.045, 0.045])
-    q = contact_pose(HAND, obj, TASK.object_radius_mm * 1e-3)
+    q = contact_pose(HAND, obj, CYLINDER)
     slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
     state = make_state(q, slack, obj, contacts=[1, 1])
-    plant = HandDynamics(HAND, TASK, DynamicsConfig(), dt=1.0 / cfg.rate_hz)
+    plant = HandDynamics(HAND, CYLINDER, TASK, DynamicsConfig(), dt=1.0 / cfg.rate_hz)
     ctrl.reset()
     for _ in range(15):
         cmd = ctrl.command(state)
@@ -199,7 +209,7 @@ def test_hand_commands_never_leave_joint_limits():
 
 def test_rollouts_must_split_evenly():
     with pytest.raises(ValueError, match="multiple of 9"):
-        HandMPPI(HAND, TASK, MPPIConfig(rollouts=100), np.random.default_rng(0))
+        HandMPPI(HAND, CYLINDER, TASK, MPPIConfig(rollouts=100), np.random.default_rng(0))
 
 
 def test_hand_mppi_pushes_the_object_toward_the_goal_in_its_own_model():
@@ -209,9 +219,9 @@ def test_hand_mppi_pushes_the_object_toward_the_goal_in_its_own_model():
     # (Checked to fail without the goal term; it does not separate the model's friction
     # beliefs, whose effect shows only against the world: see the commit that set them.)
     start = np.asarray(TASK.start_mm) * 1e-3
-    q = contact_pose(HAND, start, TASK.object_radius_mm * 1e-3)
+    q = contact_pose(HAND, start, CYLINDER)
     slack = (HAND.tendon_moment_arms * q.reshape(2, 3)).sum(-1) / HAND.motor_pulley_radius
-    ctrl = HandMPPI(HAND, TASK, MPPIConfig(), np.random.default_rng(0))
+    ctrl = HandMPPI(HAND, CYLINDER, TASK, MPPIConfig(), np.random.default_rng(0))
     x = make_state(q, slack + 0.05, [start[0], 0.040])
     x[CONTACT] = ctrl.model.contacts(x)[0]
     for _ in range(15):  # 3 s at 5 Hz

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from proxexp.config import (
+    CylinderConfig,
     FilterConfig,
     HandConfig,
     ModalityConfig,
@@ -18,6 +19,9 @@ from proxexp.config import (
 from proxexp.estimation import ParticleFilter, expected_ranges
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 R = 0.04
 # An object on the hand's midline: the contact pose there has both fingers' modules facing it.
@@ -31,19 +35,19 @@ def hand() -> HandDescription:
 
 @pytest.fixture(scope="module")
 def grasp(hand) -> np.ndarray:
-    return contact_pose(hand, MIDLINE_XY, R)
+    return contact_pose(hand, MIDLINE_XY, CYLINDER)
 
 
 def _filter(hand, seed=0, truncate=None, **overrides) -> ParticleFilter:
     """A filter with line beams, as ``expected_ranges`` casts them by default."""
     overrides.setdefault("expected_model", ToFModel.line)
     cfg = dataclasses.replace(FilterConfig(), **overrides)
-    return ParticleFilter(hand, cfg, R, np.random.default_rng(seed), truncate=truncate)
+    return ParticleFilter(hand, cfg, CYLINDER, np.random.default_rng(seed), truncate=truncate)
 
 
 def test_converges_to_static_object_from_exact_readings(hand, grasp):
     truth = MIDLINE_XY + np.array([0.002, -0.0015])
-    z = expected_ranges(hand, grasp, truth[None], R)[0]
+    z = expected_ranges(hand, grasp, truth[None], CYLINDER)[0]
     fingers = hand.sensor_finger()
     assert np.any(z[fingers == 0] < 0.05) and np.any(z[fingers == 1] < 0.05)
     pf = _filter(hand, seed=4)
@@ -61,7 +65,7 @@ def test_converges_to_static_object_from_exact_readings(hand, grasp):
 def test_tactile_truncates_real_readings(hand, grasp):
     pf = _filter(hand, truncate=0.018)
     pf.initialize(MIDLINE_XY, 0.01)
-    z = expected_ranges(hand, grasp, MIDLINE_XY[None], R)[0]
+    z = expected_ranges(hand, grasp, MIDLINE_XY[None], CYLINDER)[0]
     far = np.where(z > 0.018, hand.tof_max_range, z)  # anything past 18 mm reads the same
     np.testing.assert_array_equal(pf.log_likelihood(z, grasp), pf.log_likelihood(far, grasp))
     full = _filter(hand)
@@ -97,7 +101,7 @@ def test_likelihood_is_the_papers_mixture(hand):
     pf.initialize(MIDLINE_XY, 0.01)
     rng = np.random.default_rng(0)
     z = rng.uniform(0.0, hand.tof_max_range, 8)
-    zs = expected_ranges(hand, q, pf.particles, R)
+    zs = expected_ranges(hand, q, pf.particles, CYLINDER)
     s = 0.005
     p = 0.95 * np.exp(-0.5 * ((z - zs) / s) ** 2) / (s * np.sqrt(2 * np.pi)) + 0.05 / 0.255
     np.testing.assert_allclose(pf.log_likelihood(z, q), np.log(p).sum(axis=1), rtol=1e-12)
@@ -108,7 +112,7 @@ def test_log_space_survives_readings_no_particle_explains(hand, grasp):
     # weight underflows to 0 in linear space. The filter must still rank the particles.
     pf = _filter(hand, w_rand=0.0, resample_ess_fraction=0.0)
     pf.initialize(MIDLINE_XY, 0.01)
-    z = np.clip(expected_ranges(hand, grasp, MIDLINE_XY[None], R)[0] + 0.2, 0, 0.5)
+    z = np.clip(expected_ranges(hand, grasp, MIDLINE_XY[None], CYLINDER)[0] + 0.2, 0, 0.5)
     ll = pf.log_likelihood(z, grasp)
     assert np.all(np.exp(ll) == 0.0)
     pf.update(z, grasp)
@@ -119,7 +123,7 @@ def test_log_space_survives_readings_no_particle_explains(hand, grasp):
 
 
 def test_same_seed_same_particles_different_seed_differs(hand, grasp):
-    z = expected_ranges(hand, grasp, (MIDLINE_XY + 0.001)[None], R)[0]
+    z = expected_ranges(hand, grasp, (MIDLINE_XY + 0.001)[None], CYLINDER)[0]
 
     def run(seed):
         pf = _filter(hand, seed=seed)
@@ -136,7 +140,7 @@ def test_same_seed_same_particles_different_seed_differs(hand, grasp):
 
 
 def test_resamples_only_when_ess_drops(hand, grasp):
-    z = expected_ranges(hand, grasp, MIDLINE_XY[None], R)[0]
+    z = expected_ranges(hand, grasp, MIDLINE_XY[None], CYLINDER)[0]
     pf = _filter(hand)
     pf.initialize(MIDLINE_XY, 0.02)  # wide: the readings concentrate the weight -> resample
     pf.update(z, grasp)
@@ -272,9 +276,9 @@ def _hand_with_beam(**beam) -> HandDescription:
 def test_from_config_reads_modality_and_the_hands_cone(hand):
     tactile = ModalityConfig(name="tactile", truncate_mm=18.0)
     line_cfg = FilterConfig(expected_model=ToFModel.line)
-    pf = ParticleFilter.from_config(hand, line_cfg, tactile, TaskConfig(), np.random.default_rng(0))
+    pf = ParticleFilter.from_config(hand, line_cfg, tactile, CYLINDER, np.random.default_rng(0))
     assert pf.truncate == pytest.approx(0.018)
-    assert pf.object_radius == pytest.approx(0.04)
+    assert pf.shape is CYLINDER
     assert pf.z_max == pytest.approx(hand.tof_max_range)
     assert pf.model is ToFModel.line and pf.cone_rays == 1
     cone_cfg = FilterConfig()  # the default beam model is the sensor's cone
@@ -298,14 +302,14 @@ def test_from_config_reads_modality_and_the_hands_cone(hand):
 def test_the_cone_filter_expects_the_readings_of_the_hands_own_beam(hand):
     """A filter expects what its hand's beam reads: a wider cone, other expected readings."""
     start = np.array([-0.045, 0.045])
-    q = contact_pose(hand, start, R)
+    q = contact_pose(hand, start, CYLINDER)
     wide_hand = _hand_with_beam(cone_half_angle_deg=15.0, cone_rays=9)
-    z = expected_ranges(wide_hand, q, start[None], R, "cone", np.radians(15.0), 9)[0]
-    narrow_z = expected_ranges(hand, q, start[None], R, "cone", hand.cone_half_angle, 5)[0]
+    z = expected_ranges(wide_hand, q, start[None], CYLINDER, "cone", np.radians(15.0), 9)[0]
+    narrow_z = expected_ranges(hand, q, start[None], CYLINDER, "cone", hand.cone_half_angle, 5)[0]
     assert np.any(np.abs(z - narrow_z) > 1e-3), "the two cones must read differently here"
     cfg = dataclasses.replace(FilterConfig(), particles=1)
-    wide = ParticleFilter(wide_hand, cfg, R, np.random.default_rng(0))
-    narrow = ParticleFilter(hand, cfg, R, np.random.default_rng(0))
+    wide = ParticleFilter(wide_hand, cfg, CYLINDER, np.random.default_rng(0))
+    narrow = ParticleFilter(hand, cfg, CYLINDER, np.random.default_rng(0))
     for pf in (wide, narrow):
         pf.initialize(start, 0.0)
     # A particle at the truth: each filter prefers the readings of its own hand's beam.
@@ -330,9 +334,9 @@ def test_bad_input_is_rejected(hand, grasp):
 
 def test_recovery_redraws_particles_only_when_the_readings_stop_being_explained(hand, grasp):
     truth = MIDLINE_XY + np.array([0.002, -0.0015])
-    z = expected_ranges(hand, grasp, truth[None], R)[0]
+    z = expected_ranges(hand, grasp, truth[None], CYLINDER)[0]
     moved = truth + np.array([-0.025, 0.0])  # a jump the motion model knew nothing of
-    z_moved = expected_ranges(hand, grasp, moved[None], R)[0]
+    z_moved = expected_ranges(hand, grasp, moved[None], CYLINDER)[0]
     redrawn = {}
     for recovery in (True, False):
         pf = _filter(hand, seed=3, recovery=recovery)
@@ -387,8 +391,8 @@ def test_recovery_redraws_no_hypothesis_inside_the_hand(hand, grasp):
     moved = np.array([0.0, hand.palm_surface_y + R])
     for xy in (truth, moved):
         assert -0.001 < np.max(_deepest_overlap(hand, grasp, xy[None])) < 1e-9
-    z = expected_ranges(hand, grasp, truth[None], R)[0]
-    z_moved = expected_ranges(hand, grasp, moved[None], R)[0]
+    z = expected_ranges(hand, grasp, truth[None], CYLINDER)[0]
+    z_moved = expected_ranges(hand, grasp, moved[None], CYLINDER)[0]
     pf = _filter(hand, seed=5, recovery=True)
     pf.initialize(truth, 0.0005)
     assert _track_then_lose(pf, grasp, z, z_moved) > 0.1 * pf.n
@@ -408,7 +412,7 @@ def test_recovery_redraws_no_hypothesis_behind_a_finger(hand):
     q = np.zeros(6)
     wall_x = hand.base_xy[1, 0]  # the right finger's axis
     truth = np.array([wall_x - hand.link_radius - R - 0.002, 0.06])
-    z = expected_ranges(hand, q, truth[None], R)[0]
+    z = expected_ranges(hand, q, truth[None], CYLINDER)[0]
     z_lost = np.full_like(z, 0.02)  # every module suddenly sees something 20 mm away
     pf = _filter(hand, seed=7, recovery=True, recovery_spread_mm=80.0)
     pf.initialize(truth, 0.0005)
@@ -429,7 +433,7 @@ def test_recovery_from_an_estimate_inside_a_finger_redraws_outside_it(hand):
     pf = _filter(hand, seed=11, recovery=True)
     tolerance = pf.overlap_tolerance
     assert np.max(_deepest_overlap(hand, q, inside[None])) > tolerance + 0.004
-    z = expected_ranges(hand, q, inside[None], R)[0]
+    z = expected_ranges(hand, q, inside[None], CYLINDER)[0]
     pf.initialize(inside, 0.0005)
     _track_then_lose(pf, q, z, np.full_like(z, 0.02), 5, noise=0.0, until_recovery=True)
     assert pf.recovered > 0.05 * pf.n

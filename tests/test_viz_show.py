@@ -14,19 +14,22 @@ from matplotlib.image import imread
 from omegaconf import OmegaConf
 from typer.testing import CliRunner
 
-from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import CylinderConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.estimation.expected_ranges import expected_ranges, robot_ranges
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene, show_command
 from proxexp.viz.topdown import FINGERTIP_COLOR
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 HAND = HandDescription.from_config(HandConfig())
 START = np.array([-0.045, 0.045])
 RADIUS = 0.040
 # A grasp on this hand's geometry: both fingertip discs touch the object at its start (a
 # zero-penetration grasp: just touching, which show must not call an overlap).
-Q_CONTACT = contact_pose(HAND, START, RADIUS, penetration=0.0)
+Q_CONTACT = contact_pose(HAND, START, CYLINDER, penetration=0.0)
 Q_CONTACT_DEG = ",".join(f"{v:.6f}" for v in np.degrees(Q_CONTACT))
 
 app = typer.Typer()
@@ -78,9 +81,11 @@ def test_pose_readings_come_from_the_simulated_sensor_and_stop_at_the_object():
     from proxexp.world.sim import SimWorld
 
     task, backend = TaskConfig(), SimBackendConfig()
-    scene = pose_scene(Q_CONTACT_DEG, "-45,45", None, HandConfig(), task, backend, ToFModel.line)
+    scene = pose_scene(
+        Q_CONTACT_DEG, "-45,45", None, HandConfig(), CYLINDER, task, backend, ToFModel.line
+    )
     assert "SimWorld" in scene.title
-    world = SimWorld(HAND, task, backend, np.random.default_rng(1))
+    world = SimWorld(HAND, CYLINDER, task, backend, np.random.default_rng(1))
     try:
         world.set_state(scene.q, START)
         direct = world.noise_free_ranges(ToFModel.line)
@@ -116,12 +121,13 @@ def test_pose_falls_back_to_the_filters_caster_without_the_world(monkeypatch):
         "-45,45",
         "10,20",
         HandConfig(),
+        CYLINDER,
         TaskConfig(),
         SimBackendConfig(),
         ToFModel.line,
     )
     assert "expected_ranges" in scene.title
-    expected = expected_ranges(HAND, scene.q, START[None], RADIUS)[0]
+    expected = expected_ranges(HAND, scene.q, START[None], CYLINDER)[0]
     np.testing.assert_allclose(scene.ranges, expected)
     np.testing.assert_allclose(scene.goal_xy, [0.010, 0.020])
 
@@ -130,9 +136,16 @@ def test_contact_keyword_draws_the_approachs_grasp():
     from proxexp.hand.poses import contact_pose
 
     scene = pose_scene(
-        "contact", None, None, HandConfig(), TaskConfig(), SimBackendConfig(), ToFModel.line
+        "contact",
+        None,
+        None,
+        HandConfig(),
+        CYLINDER,
+        TaskConfig(),
+        SimBackendConfig(),
+        ToFModel.line,
     )
-    np.testing.assert_allclose(scene.q, contact_pose(HAND, START, RADIUS))
+    np.testing.assert_allclose(scene.q, contact_pose(HAND, START, CYLINDER))
     np.testing.assert_allclose(scene.object_xy, START)
 
 
@@ -142,11 +155,11 @@ def test_overlap_is_reported_not_hidden(tmp_path):
     xy = np.broadcast_to(START, caps.start.shape)
     gap = segment_point_distance(caps.start, caps.end, xy) - caps.radius - RADIUS
     assert np.all(np.abs(gap[caps.is_fingertip]) < 1e-3)
-    assert overlapping_parts(HAND, Q_CONTACT, START, RADIUS) == []
+    assert overlapping_parts(HAND, Q_CONTACT, START, CYLINDER) == []
     # The object 10 mm beside the middle of the straight left finger's first link.
     caps = HAND.capsules(np.zeros(6))
     on_link = (caps.start[0] + caps.end[0]) / 2 + np.array([0.010, 0.0])
-    parts = overlapping_parts(HAND, np.zeros(6), on_link, RADIUS)
+    parts = overlapping_parts(HAND, np.zeros(6), on_link, CYLINDER)
     assert "left link 0" in parts and "right link 0" not in parts
     object_mm = ",".join(f"{v:.3f}" for v in on_link * 1e3)
     res = _invoke("--object", object_mm, "--out", str(tmp_path / "o.png"))
@@ -287,7 +300,7 @@ def test_config_that_does_not_fit_the_hand_schema_is_named(tmp_path):
 def test_cone_model_reads_no_farther_than_the_line():
     # The fan includes the centre ray and the nearest return wins, so a cone never reads
     # longer than the line along the module's normal; at a grasp some beams read shorter.
-    args = (Q_CONTACT_DEG, "-45,45", None, HandConfig(), TaskConfig(), SimBackendConfig())
+    args = (Q_CONTACT_DEG, "-45,45", None, HandConfig(), CYLINDER, TaskConfig(), SimBackendConfig())
     line = pose_scene(*args, ToFModel.line).ranges
     cone = pose_scene(*args, ToFModel.cone).ranges
     assert np.all(cone <= line + 1e-9)

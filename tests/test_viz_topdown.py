@@ -6,17 +6,20 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from proxexp.config import HandConfig
+from proxexp.config import CylinderConfig, HandConfig
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import shape_from_config
 from proxexp.viz import capsule_outline, draw_scene
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 HAND = HandDescription.from_config(HandConfig())
 OBJECT = np.array([-0.045, 0.045])
 RADIUS = 0.040
 # A grasp of the paper's object at its start on this hand's geometry: both fingertip discs
 # touch the cylinder.
-Q_CONTACT = contact_pose(HAND, OBJECT, RADIUS, penetration=0.0)
+Q_CONTACT = contact_pose(HAND, OBJECT, CYLINDER, penetration=0.0)
 
 
 def _axes():
@@ -36,7 +39,7 @@ def test_draws_one_artist_per_part_of_the_scene():
         HAND,
         Q_CONTACT,
         OBJECT,
-        RADIUS,
+        CYLINDER,
         ranges=_ranges(),
         goal_xy=np.array([0.045, 0.045]),
         particles=particles,
@@ -56,7 +59,7 @@ def test_draws_one_artist_per_part_of_the_scene():
 
 
 def test_optional_parts_are_left_out():
-    art = draw_scene(_axes(), HAND, np.zeros(6), OBJECT, RADIUS, legend=False)
+    art = draw_scene(_axes(), HAND, np.zeros(6), OBJECT, CYLINDER, legend=False)
     assert art.beams == []
     assert art.goal is None
     assert art.particles is None
@@ -70,7 +73,7 @@ def test_object_colours_follow_the_paper():
         HAND,
         Q_CONTACT,
         OBJECT,
-        RADIUS,
+        CYLINDER,
         estimate_xy=OBJECT + 0.003,
         true_xy=OBJECT - 0.001,
     )
@@ -88,7 +91,7 @@ def test_object_colours_follow_the_paper():
 
 def test_beam_starts_at_its_sensor_and_is_as_long_as_its_reading():
     ranges = _ranges()
-    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, RADIUS, ranges=ranges)
+    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, CYLINDER, ranges=ranges)
     origins, directions = HAND.sensor_poses(Q_CONTACT)
     for j, line in enumerate(art.beams):
         start, end = np.asarray(line.get_xydata())
@@ -101,7 +104,7 @@ def test_beam_starts_at_its_sensor_and_is_as_long_as_its_reading():
 def test_no_return_beams_run_to_max_range_faint_and_dashed():
     ranges = _ranges()
     ranges[6] = 0.2554  # rounding noise around 255 mm still means nothing was seen
-    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, RADIUS, ranges=ranges)
+    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, CYLINDER, ranges=ranges)
     hit, miss = art.beams[0], art.beams[6]
     start, end = np.asarray(miss.get_xydata())
     assert np.linalg.norm(end - start) == pytest.approx(HAND.tof_max_range * 1e3)
@@ -110,7 +113,7 @@ def test_no_return_beams_run_to_max_range_faint_and_dashed():
 
 
 def test_fingertip_discs_and_links_come_from_the_hand_description():
-    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, RADIUS)
+    art = draw_scene(_axes(), HAND, Q_CONTACT, OBJECT, CYLINDER)
     tips = HAND.fingertip_centers(Q_CONTACT) * 1e3
     for disc, centre in zip(art.fingertips, tips, strict=True):
         assert disc.center == pytest.approx(tuple(centre))
@@ -127,7 +130,7 @@ def test_fingertip_discs_and_links_come_from_the_hand_description():
 
 def test_view_is_equal_aspect_in_mm_and_holds_the_hand():
     ax = _axes()
-    draw_scene(ax, HAND, Q_CONTACT, OBJECT, RADIUS, ranges=_ranges())
+    draw_scene(ax, HAND, Q_CONTACT, OBJECT, CYLINDER, ranges=_ranges())
     assert ax.get_aspect() == 1.0
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
@@ -141,9 +144,9 @@ def test_view_is_equal_aspect_in_mm_and_holds_the_hand():
 
 def test_bad_shapes_are_refused():
     with pytest.raises(ValueError, match="q must have shape"):
-        draw_scene(_axes(), HAND, np.zeros(5), OBJECT, RADIUS)
+        draw_scene(_axes(), HAND, np.zeros(5), OBJECT, CYLINDER)
     with pytest.raises(ValueError, match="ranges must have shape"):
-        draw_scene(_axes(), HAND, np.zeros(6), OBJECT, RADIUS, ranges=np.ones(7))
+        draw_scene(_axes(), HAND, np.zeros(6), OBJECT, CYLINDER, ranges=np.ones(7))
 
 
 def test_capsule_outline_of_a_disc_is_a_circle():

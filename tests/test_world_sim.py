@@ -7,6 +7,7 @@ import pytest
 from scipy.stats import chi2
 
 from proxexp.config import (
+    CylinderConfig,
     HandConfig,
     SimBackendConfig,
     TaskConfig,
@@ -15,8 +16,11 @@ from proxexp.config import (
     ToFNoiseConfig,
 )
 from proxexp.hand import HandDescription, segment_point_distance
+from proxexp.objects import shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 FAR = np.array([0.0, 1.0])  # the object out of every beam's reach
 ALL_BRAKED = np.ones(6, dtype=bool)
@@ -35,7 +39,7 @@ def quiet_backend(**tof) -> SimBackendConfig:
 
 @pytest.fixture()
 def world(hand):
-    w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    w = SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))
     w.reset()
     yield w
     w.close()
@@ -73,7 +77,7 @@ def test_reading_against_a_cylinder_in_front_of_a_sensor_is_the_analytic_distanc
 ):
     q = np.zeros(6)
     origins, dirs = hand.sensor_poses(q)
-    radius = world.task.object_radius_mm * 1e-3
+    radius = world.shape.radius
     d = distance_mm * 1e-3
     world.set_state(q, origins[sensor] + (d + radius) * dirs[sensor])
     line = world.noise_free_ranges("line")
@@ -197,7 +201,7 @@ def test_beams_see_the_other_finger_and_the_palm_but_not_their_own_fingertip(wor
     q = POSES[pose]()
     world.set_state(q, FAR)
     z = world.noise_free_ranges("line")
-    radius = world.task.object_radius_mm * 1e-3
+    radius = world.shape.radius
     # Within 1 mm of the true surfaces, measured along their normals: a beam grazing a
     # fingertip disc turns PyBullet's sub-millimetre shape tolerance into a longer error
     # along the beam.
@@ -242,7 +246,7 @@ def test_world_palm_surface_follows_the_hand_description(palm_surface_mm):
     hand = HandDescription.from_config(HandConfig(palm_surface_mm=palm_surface_mm))
     assert hand.palm_surface_y == pytest.approx(palm_surface_mm * 1e-3)
     q, s = palm_facing_pose(palm_surface_mm, 0)
-    w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    w = SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))
     try:
         w.reset()
         w.set_state(q, FAR)
@@ -261,13 +265,13 @@ def test_world_palm_surface_follows_the_hand_description(palm_surface_mm):
 
 def _grazing_ranges(hand) -> tuple[float, float, float]:
     """Line, cone and observed reading of a module whose line misses the object by 2 mm."""
-    w = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    w = SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))
     try:
         w.reset()
         q = np.zeros(6)
         origins, dirs = hand.sensor_poses(q)
         s = 1  # a left sensor that sees nothing else at zero angles
-        radius = w.task.object_radius_mm * 1e-3
+        radius = w.shape.radius
         along = 0.100
         side = np.array([-dirs[s, 1], dirs[s, 0]])
         # 2 mm clear of the line, but inside the 3 deg cone (5.2 mm wide at 100 mm)
@@ -380,7 +384,7 @@ def test_joint_limits_hold(world, hand):
 # ---------------------------------------------------------------- contact, object, reset
 def test_contact_flags_come_from_fingertip_object_contact(world, hand):
     q = np.zeros(6)
-    radius = world.task.object_radius_mm * 1e-3
+    radius = world.shape.radius
     center = hand.fingertip_centers(q)[0]
     # Object touching the left fingertip's disc on its inner side, slightly pressed in.
     world.set_state(q, center + np.array([hand.fingertip_radius + radius - 5e-4, 0.0]))
@@ -412,7 +416,7 @@ def test_object_at_rest_stays_put_and_support_friction_resists_a_push(world):
 
 def test_fingertip_contact_is_compliant_with_the_configured_stiffness(world, hand):
     q = np.zeros(6)
-    radius = world.task.object_radius_mm * 1e-3
+    radius = world.shape.radius
     center = hand.fingertip_centers(q)[0]
     world.set_state(q, center + np.array([hand.fingertip_radius + radius + 5e-4, 0.0]))
     world.set_object_push([-3.0, 0.0])  # press the object onto the left fingertip
@@ -429,7 +433,7 @@ def test_reset_draws_placement_and_friction_from_the_seed(hand):
     task = TaskConfig()
     starts, frictions = [], []
     for seed in range(20):
-        w = SimWorld(hand, task, quiet_backend(), np.random.default_rng(seed))
+        w = SimWorld(hand, CYLINDER, task, quiet_backend(), np.random.default_rng(seed))
         obs = w.reset()
         np.testing.assert_allclose(obs.true_xy, w.actual_start, atol=1e-6)
         starts.append(w.actual_start)
@@ -463,7 +467,7 @@ def sigma_ratio_interval(dof: int) -> tuple[float, float]:
 
 def test_placement_and_friction_spreads_are_the_configured_sigmas(hand):
     task = TaskConfig()
-    w = SimWorld(hand, task, quiet_backend(), np.random.default_rng(0))
+    w = SimWorld(hand, CYLINDER, task, quiet_backend(), np.random.default_rng(0))
     starts, frictions = [], []
     for _ in range(SPREAD_DRAWS):  # each reset draws a new trial's placement and friction
         w.reset()
@@ -485,7 +489,11 @@ def test_placement_and_friction_spreads_are_the_configured_sigmas(hand):
 
 def run_trace(hand, seed, steps=20):
     w = SimWorld(
-        hand, TaskConfig(), SimBackendConfig(encoder_noise_deg=0.2), np.random.default_rng(seed)
+        hand,
+        CYLINDER,
+        TaskConfig(),
+        SimBackendConfig(encoder_noise_deg=0.2),
+        np.random.default_rng(seed),
     )
     obs = [w.reset()]
     brakes = np.array([False, True, True, False, True, True])
@@ -527,8 +535,8 @@ def test_encoders_are_quantised_readings_of_the_true_angles(world, hand):
 
 
 def test_two_worlds_in_one_process_are_independent(hand):
-    a = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
-    b = SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    a = SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+    b = SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))
     a.reset()
     b.reset()
     a.set_state(np.radians([30, 0, 0, 0, 0, 0]), FAR)
@@ -542,4 +550,4 @@ def test_two_worlds_in_one_process_are_independent(hand):
 def test_too_many_cone_rays_for_one_ray_batch_is_refused():
     hand = HandDescription.from_config(HandConfig(tof=ToFBeamConfig(cone_rays=5000)))
     with pytest.raises(ValueError, match="hand.tof.cone_rays=5000"):
-        SimWorld(hand, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+        SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))

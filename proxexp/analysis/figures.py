@@ -27,8 +27,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from proxexp.analysis.loading import MM, Problem, Results, Trial, read_steps
 from proxexp.analysis.stats import METRICS, Metric, metric_values
-from proxexp.config import HandConfig, TaskConfig
+from proxexp.config import HandConfig, TaskConfig, object_config_of, task_node_of
 from proxexp.hand import HandDescription
+from proxexp.objects import ObjectShape, shape_from_config
 from proxexp.viz.export import save_figure_file
 
 # One colour per modality across every figure, so a reader matches them at a glance.
@@ -343,7 +344,12 @@ def hand_of(cfg: DictConfig) -> HandDescription:
 
 def task_of(cfg: DictConfig) -> TaskConfig:
     """The run's task, from its config.yaml's ``task`` group merged onto the schema."""
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TaskConfig), cfg.task))
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TaskConfig), task_node_of(cfg)))
+
+
+def shape_of(cfg: DictConfig) -> ObjectShape:
+    """The run's object, from its config.yaml's ``object`` group (or an older run's task)."""
+    return shape_from_config(object_config_of(cfg))
 
 
 def representative_trial(trials: list[Trial]) -> Trial | None:
@@ -441,7 +447,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     hand = hand_of(cfg)
     task = task_of(cfg)
     goal = goal_of(task)
-    radius = task.object_radius_mm * MM
+    shape = shape_of(cfg)
     has_estimate = "est_x_mm" in steps and steps["est_x_mm"].notna().any()
     particles = _load_particles(trial, problems) if has_estimate else None
     rows = strip_times(steps, None if particles is None else particles[0], later)
@@ -483,7 +489,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
             hand,
             q,
             true_xy,
-            radius,
+            shape,
             ranges=ranges,
             goal_xy=goal,
             particles=cloud,

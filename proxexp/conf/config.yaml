@@ -5,6 +5,7 @@ defaults:
   - hand: paper
   - backend: sim
   - task: paper
+  - object: cylinder
   - modality: proximity
   - filter: pf
   - dynamics: quasistatic

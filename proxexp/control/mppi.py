@@ -31,6 +31,7 @@ from proxexp.config import DynamicsConfig, MPPIConfig, TaskConfig, goal_of
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics.model import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q
 from proxexp.hand import HandDescription
+from proxexp.objects import ObjectShape
 from proxexp.world.base import Action
 
 MM = 1e-3
@@ -264,7 +265,7 @@ class HandMPPI:
 
     Usage by the trial runner, at the controller rate (``cfg.rate_hz``, 5 Hz)::
 
-        ctrl = HandMPPI(hand, task, cfg, rng)          # once per trial
+        ctrl = HandMPPI(hand, shape, task, cfg, rng)   # once per trial
         ctrl.reset()                                   # at first contact
         state = make_state(obs.joint_angles, obs.motor_positions, object_xy,
                            contacts=obs.contacts)      # object_xy: estimate or tracker
@@ -273,6 +274,7 @@ class HandMPPI:
 
     Args:
         hand: the hand description.
+        shape: the object's shape.
         task: object and goal; the goal is ``task.goal_mm`` or the start mirrored in x.
         cfg: rollouts (a multiple of 9), horizon, lambda, costs, threshold, rate, noise.
         rng: the generator for the perturbations.
@@ -285,6 +287,7 @@ class HandMPPI:
     def __init__(
         self,
         hand: HandDescription,
+        shape: ObjectShape,
         task: TaskConfig,
         cfg: MPPIConfig,
         rng: np.random.Generator,
@@ -298,7 +301,9 @@ class HandMPPI:
         self.hand = hand
         self.cfg = cfg
         self.period = 1.0 / cfg.rate_hz
-        self.model = model or HandDynamics(hand, task, dynamics or DynamicsConfig(), dt=self.period)
+        self.model = model or HandDynamics(
+            hand, shape, task, dynamics or DynamicsConfig(), dt=self.period
+        )
         if goal_xy is None:
             goal_xy = goal_of(task)
         self.goal_xy = np.asarray(goal_xy, dtype=float)

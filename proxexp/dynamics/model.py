@@ -1,4 +1,4 @@
-"""A fast, batched, quasi-static planar model of the hand pushing the cylinder (SPEC §4, §10).
+"""A fast, batched, quasi-static planar model of the hand pushing the object (SPEC §4, §10).
 
 It serves the MPPI rollouts (batch 297) and the particle filter's motion model (batch 1000),
 so everything is vectorised over a leading batch axis and reads its numbers from the one hand
@@ -18,14 +18,16 @@ to what matters at 5 Hz:
   (``mu * m * g``) plus the fingertips' friction (``mu_tip * N``) against the object sliding
   across them, so a finger pressing on an object it cannot move (squeezed against the other
   fingertip) stops;
-- links and palm are rigid: the object is projected out of them; an object resting on the
+- links and palm are rigid: the object is pushed out of them; an object resting on the
   palm and pushed into it slides along it only with the part of the push that beats the
   palm's Coulomb friction on the pressing force (hand=paper's fingertips reach only the
   object's upper half, so every push across the hand presses it onto the palm; an object
   held off the palm, as hand=opposed holds it, meets only the support's friction).
 
+Every contact's depth and direction comes from the object's shape (:mod:`proxexp.objects`).
 Not modelled: fingertip friction dragging the object along with a fingertip's tangential
-motion, finger-finger contact, object rotation.
+motion, finger-finger contact, object rotation (the object keeps orientation
+:data:`proxexp.objects.ALIGNED`).
 """
 
 from __future__ import annotations
@@ -38,8 +40,8 @@ from proxexp.hand import (
     N_FINGERS,
     N_JOINTS,
     HandDescription,
-    offsets_from_segments,
 )
+from proxexp.objects import ALIGNED, ObjectShape
 
 MM = 1e-3
 GRAVITY = 9.81
@@ -123,7 +125,8 @@ class HandDynamics:
             ``fingertip_contact_stiffness_n_per_m``; a finger pushing a sliding object
             advances each sub-step by about its torque over this stiffness times the squared
             lever).
-        task: object radius and mass, the support's nominal Coulomb coefficient.
+        shape: the object's shape.
+        task: the object's mass, the support's nominal Coulomb coefficient.
         cfg: the ``dynamics`` group: the longest internal sub-step (a step is split into
             equal sub-steps no longer than it), the contact tolerance (a fingertip within it
             of the object counts as touching), and the model's beliefs of the palm's
@@ -135,13 +138,20 @@ class HandDynamics:
     """
 
     def __init__(
-        self, hand: HandDescription, task: TaskConfig, cfg: DynamicsConfig, dt: float
+        self,
+        hand: HandDescription,
+        shape: ObjectShape,
+        task: TaskConfig,
+        cfg: DynamicsConfig,
+        dt: float,
     ) -> None:
         hand_cfg = hand.config
         self.hand = hand
         self.dt = float(dt)
         self.substep = float(cfg.substep_s)
-        self.object_radius = task.object_radius_mm * MM
+        self.shape = shape
+        # How far the object reaches below its centre: resting on the palm within this.
+        self.object_below = float(shape.support(0.0, -1.0, ALIGNED))
         # [N], what a push must beat
         self.support_force = task.support_friction * task.object_mass_kg * GRAVITY
         self.contact_tolerance = cfg.contact_tolerance_mm * MM
@@ -165,7 +175,7 @@ class HandDynamics:
         caps = hand.capsules(np.zeros(N_JOINTS))
         palm = np.flatnonzero(caps.finger == -1)[0]
         self.palm_a = caps.start[palm]
-        self.palm_b = caps.end[palm]
+        self.palm_e = caps.end[palm] - caps.start[palm]
         self.palm_radius = float(caps.radius[palm])
         self.link_radius = hand.link_radius
         self.palm_surface = hand.palm_surface_y
@@ -212,18 +222,14 @@ class HandDynamics:
 
     def _tip_contact(self, px, py, ox, oy):
         """Penetration ``(2, B)`` and unit normal (tip -> object) of both fingertips."""
-        dx = ox - px[3]
-        dy = oy - py[3]
-        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
-        pen = self.object_radius + self.tip_radius - dist
-        return pen, dx / dist, dy / dist
+        pen = self.shape.disc_penetration(px[3], py[3], self.tip_radius, ox, oy, ALIGNED)
+        return pen.depth, pen.dx / pen.norm, pen.dy / pen.norm
 
     def _push_out_of_rigid(self, px, py, ox, oy):
         """Project the object ``(B,)`` out of the six links and the palm (rigid shapes)."""
         ax, ay = px[:3], py[:3]
         ex, ey = px[1:] - ax, py[1:] - ay
-        inv_len2 = 1.0 / (ex * ex + ey * ey)
-        shapes = (ax, ay, ex, ey, inv_len2)
+        shapes = (ax, ay, ex, ey)
         ox, oy = ox.copy(), oy.copy()
         idx = np.arange(len(ox))
         for p in range(2):  # links meet at joints; two passes settle a corner
@@ -244,22 +250,23 @@ class HandDynamics:
             ox[idx] += scale * dx[k, hit]
             oy[idx] += scale * dy[k, hit]
         # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
-        t = np.clip((ox - self.palm_a[0]) / (self.palm_b[0] - self.palm_a[0]), 0.0, 1.0)
-        dx = ox - (self.palm_a[0] + t * (self.palm_b[0] - self.palm_a[0]))
-        dy = oy - self.palm_a[1]
-        dist = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
-        pen = np.maximum(self.object_radius + self.palm_radius - dist, 0.0)
-        return ox + pen * dx / dist, oy + pen * dy / dist
+        # The palm's axis is horizontal: its point nearest the object's centre lies below it
+        # (or at an end), and the palm's disc there is as deep in the object as the palm is,
+        # for a disc and for an aligned box above the palm (a box turned by theta would need
+        # capsule_penetration, which rounds the resting cylinder's push differently by an ulp:
+        # the logs must stay bit-identical).
+        a, e = self.palm_a, self.palm_e
+        t = np.clip((ox - a[0]) / e[0], 0.0, 1.0)
+        palm = self.shape.disc_penetration(a[0] + t * e[0], a[1], self.palm_radius, ox, oy, ALIGNED)
+        pen = np.maximum(palm.depth, 0.0)
+        return ox + pen * palm.dx / palm.norm, oy + pen * palm.dy / palm.norm
 
-    def _link_penetration(self, ax, ay, ex, ey, inv_len2, ox, oy):
-        """Depth ``(6, n)`` of objects ``(n,)`` in each link, with distance and offset from it."""
-        dx, dy = offsets_from_segments(ox - ax, oy - ay, ex, ey, inv_len2)
-        dx, dy = dx.reshape(6, -1), dy.reshape(6, -1)
-        dist = np.sqrt(dx * dx + dy * dy)
-        np.maximum(dist, 1e-9, out=dist)
-        pen = np.subtract(self.object_radius + self.link_radius, dist)
-        np.maximum(pen, 0.0, out=pen)
-        return pen, dist, dx, dy
+    def _link_penetration(self, ax, ay, ex, ey, ox, oy):
+        """Depth ``(6, n)`` of objects ``(n,)`` in each link, and the push-out direction."""
+        pen = self.shape.capsule_penetration(ax, ay, ex, ey, self.link_radius, ox, oy, ALIGNED)
+        depth = pen.depth.reshape(6, -1)
+        np.maximum(depth, 0.0, out=depth)
+        return depth, pen.norm.reshape(6, -1), pen.dx.reshape(6, -1), pen.dy.reshape(6, -1)
 
     # ------------------------------------------------------------------ dynamics
     def _substep(self, q, motor, ox, oy, target, braked, h):
@@ -298,7 +305,7 @@ class HandDynamics:
         fy = force[0] * ny[0] + force[1] * ny[1]
         # An object resting on the palm and pushed into it: the palm carries the push's normal
         # part, and its Coulomb friction resists the object sliding along it.
-        on_palm = oy - self.palm_surface <= self.object_radius + self.palm_tolerance
+        on_palm = oy - self.palm_surface <= self.object_below + self.palm_tolerance
         palm_load = np.where(on_palm, np.maximum(-fy, 0.0), 0.0)
         fy = fy + palm_load
         fmag = np.maximum(np.sqrt(fx * fx + fy * fy), 1e-12)

@@ -1,9 +1,9 @@
-"""Expected ToF readings z* for many object hypotheses: ray-circle and ray-capsule casts in numpy.
+"""Expected ToF readings z* for many object hypotheses: ray casts in numpy.
 
 The filter's sensor model (SPEC §3, paper eq. 2) compares each real reading with the reading
 the beam would return if the object stood at a hypothesis. A beam returns the nearest of
 
-* the object hypothesis (a circle in the hand's plane),
+* the object hypothesis (its shape answers, :meth:`proxexp.objects.ObjectShape.beam_caster`),
 * the hand's own shapes at the encoder angles (:meth:`HandDescription.capsules`): every link,
   the *other* finger's fingertip disc and the palm. A beam never sees its own fingertip's
   disc: the module sits inside that transparent PDMS,
@@ -12,9 +12,9 @@ measured from the module's position and clipped to ``[hand.tof_min_range,
 hand.tof_max_range]`` (nearer returns read as the minimum range; max range is "no return"),
 as the device and the simulated world report them.
 The hand's hits do not depend on the hypothesis, so they are cast once per pose (every ray
-of the fan) and shared by all ``P`` hypotheses. For the object only one ray per beam and
-hypothesis matters, the one closest in angle to the object's centre (see
-:class:`ExpectedRanges`), so the per-hypothesis work is ``P x 8`` whatever the fan's size.
+of the fan) and shared by all ``P`` hypotheses. The cylinder needs only one ray per beam and
+hypothesis (the one closest in angle to its centre), so its per-hypothesis work is ``P x 8``
+whatever the fan's size; a box casts every ray.
 
 Two beam models, matching the simulated world's ray casts (the hand's ``hand.tof``):
 
@@ -32,6 +32,7 @@ import numpy as np
 
 from proxexp.config import ToFModel
 from proxexp.hand import Capsules, HandDescription
+from proxexp.objects import ALIGNED, BeamFans, ObjectShape
 from proxexp.sensing import beam_fan
 
 # Guards the unit axis of a zero-length capsule (a disc).
@@ -237,7 +238,7 @@ class ExpectedRanges:
     Args:
         hand: the hand description.
         q: ``(6,)`` joint angles [rad].
-        object_radius: [m].
+        shape: the object's shape.
         model: ``line`` or ``cone``.
         cone_half_angle: half opening of the cone [rad] (cone only).
         cone_rays: rays per beam (cone only).
@@ -247,72 +248,46 @@ class ExpectedRanges:
         self,
         hand: HandDescription,
         q: np.ndarray,
-        object_radius: float,
+        shape: ObjectShape,
         model: ToFModel | str = ToFModel.line,
         cone_half_angle: float = 0.0,
         cone_rays: int = 1,
     ) -> None:
         self.hand = hand
-        self.object_radius = float(object_radius)
-        offsets, self._offsets, self._cos_off, self._sin_off = _fan_constants(
+        self.shape = shape
+        offsets, selectable, cos_off, sin_off = _fan_constants(
             ToFModel(model), float(cone_half_angle), int(cone_rays)
         )
         beam_origins, centre_dirs, self.capsules = hand.pose_geometry(np.asarray(q, dtype=float))
         origins, dirs = _fan(beam_origins, centre_dirs, offsets)
         self.n_beams, self.n_rays = origins.shape[:2]
         self.robot = _robot_hits(hand, self.capsules, origins, dirs)  # (8, R)
-        # For the object: every ray of a beam starts at the module, and along a fan from one
-        # point the nearest return from a circle comes from the ray closest in angle to the
-        # direction of its centre (the hit distance D cos(phi) - sqrt(R^2 - D^2 sin^2(phi))
-        # grows with |phi| when D > R). So one ray per beam and hypothesis is enough, and the
-        # nearest return over the fan is min(object's nearest, hand's nearest).
-        self._beam_dir = centre_dirs  # (8, 2)
-        self._beam_normal = np.stack([-centre_dirs[:, 1], centre_dirs[:, 0]], axis=-1)
-        # Each module's own position in its frame, (8, 1) to broadcast over hypotheses.
-        self._origin_along = np.sum(beam_origins * centre_dirs, axis=-1)[:, None]
-        self._origin_across = np.sum(beam_origins * self._beam_normal, axis=-1)[:, None]
+        # The nearest return over a fan is min(object's nearest, hand's nearest).
         self._robot_beam = self.robot.min(axis=1)  # (8,)
+        self._object = shape.beam_caster(
+            BeamFans(beam_origins, centre_dirs, selectable, cos_off, sin_off, dirs)
+        )
 
-    def __call__(self, object_xy: np.ndarray) -> np.ndarray:
+    def __call__(self, object_xy: np.ndarray, theta: np.ndarray | float = ALIGNED) -> np.ndarray:
         """Expected readings for a batch of hypotheses.
 
         Args:
             object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
+            theta: the object's orientation [rad], ``(P,)`` or one for all.
 
         Returns:
             ``(P, 8)`` expected readings [m] in ``[hand.tof_min_range, hand.tof_max_range]``.
         """
-        return self.beam_major(object_xy).T
+        return self.beam_major(object_xy, theta).T
 
-    def beam_major(self, object_xy: np.ndarray) -> np.ndarray:
+    def beam_major(self, object_xy: np.ndarray, theta: np.ndarray | float = ALIGNED) -> np.ndarray:
         """Like calling this object, but laid out ``(8, P)``: one contiguous row per beam.
 
         The filter reduces over the beams; over the leading axis of this layout numpy's
         reductions are about ten times faster than over the short trailing axis of
         ``(P, 8)``.
         """
-        c = np.asarray(object_xy, dtype=float)
-        # Centre of each hypothesis in each beam's frame: along the normal and across it.
-        along = self._beam_dir @ c.T - self._origin_along  # (8, P)
-        across = self._beam_normal @ c.T - self._origin_across
-        if len(self._offsets) > 1:
-            # The fan's ray nearest in angle to the centre (evenly spaced, clipped to the fan).
-            angle = np.arctan2(across, along)
-            lo, step = self._offsets[0], self._offsets[1] - self._offsets[0]
-            last = len(self._offsets) - 1
-            k = np.clip(np.rint((angle - lo) / step), 0, last).astype(np.intp)
-            cos_k, sin_k = self._cos_off[k], self._sin_off[k]
-            along, across = along * cos_k + across * sin_k, across * cos_k - along * sin_k
-        elif self._offsets[0] != 0.0:
-            along, across = (
-                along * self._cos_off[0] + across * self._sin_off[0],
-                across * self._cos_off[0] - along * self._sin_off[0],
-            )
-        half_chord2 = self.object_radius**2 - across * across
-        root = np.sqrt(np.maximum(half_chord2, 0.0))
-        # The ray crosses the circle where it leaves it ahead of the module (along + root >= 0);
-        # a module inside it gets along - root <= 0, which the minimum range below reports.
-        t = np.where((half_chord2 >= 0.0) & (along + root >= 0.0), along - root, np.inf)
+        t = self._object(np.asarray(object_xy, dtype=float), theta)
         t = np.minimum(t, self._robot_beam[:, None])  # the hand's part is capped at max range
         # The module reports nearer returns as its minimum range (as the world does).
         return np.maximum(t, self.hand.tof_min_range)
@@ -322,10 +297,11 @@ def expected_ranges(
     hand: HandDescription,
     q: np.ndarray,
     object_xy: np.ndarray,
-    object_radius: float,
+    shape: ObjectShape,
     model: ToFModel | str = ToFModel.line,
     cone_half_angle: float = 0.0,
     cone_rays: int = 1,
+    theta: np.ndarray | float = ALIGNED,
 ) -> np.ndarray:
     """Expected readings z* of all eight beams for ``P`` object hypotheses.
 
@@ -333,15 +309,16 @@ def expected_ranges(
         hand: the hand description.
         q: ``(6,)`` joint angles [rad] (encoder readings).
         object_xy: ``(P, 2)`` hypotheses of the object's centre [m].
-        object_radius: [m].
+        shape: the object's shape.
         model: ``line`` (one ray per beam) or ``cone`` (a fan, nearest return).
         cone_half_angle: half opening of the cone [rad] (cone only).
         cone_rays: rays per beam (cone only).
+        theta: the object's orientation [rad], ``(P,)`` or one for all.
 
     Returns:
         ``(P, 8)`` expected readings [m] from each module's position, clipped to
         ``[hand.tof_min_range, hand.tof_max_range]``.
     """
-    return ExpectedRanges(hand, q, object_radius, model, cone_half_angle, cone_rays)(
-        np.atleast_2d(object_xy)
+    return ExpectedRanges(hand, q, shape, model, cone_half_angle, cone_rays)(
+        np.atleast_2d(object_xy), theta
     )

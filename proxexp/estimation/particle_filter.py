@@ -31,10 +31,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from proxexp.config import FilterConfig, ModalityConfig, TaskConfig, ToFModel
+from proxexp.config import FilterConfig, ModalityConfig, ToFModel
 from proxexp.estimation.expected_ranges import ExpectedRanges
 from proxexp.estimation.resampling import systematic_resample
-from proxexp.hand import Capsules, HandDescription, offsets_from_segments
+from proxexp.hand import Capsules, HandDescription
+from proxexp.objects import ALIGNED, ObjectShape
 
 MM = 1e-3
 # Where along the straight path from the estimate to a recovery candidate the object is checked
@@ -64,7 +65,8 @@ class ParticleFilter:
             fan, ``hand.tof``, as the sim world does, or one ray where the hand's beams are
             lines).
         cfg: filter parameters (N, sigma, w1, w2, resampling, noise levels; mm in the config).
-        object_radius: radius of the cylinder [m].
+        shape: the object's shape (the filter's hypotheses are its position, at orientation
+            :data:`proxexp.objects.ALIGNED`).
         rng: the trial's generator; every random draw of the filter comes from it.
         truncate: tactile truncation range d_tact_max [m], or None for full range.
 
@@ -82,7 +84,7 @@ class ParticleFilter:
         self,
         hand: HandDescription,
         cfg: FilterConfig,
-        object_radius: float,
+        shape: ObjectShape,
         rng: np.random.Generator,
         truncate: float | None = None,
     ) -> None:
@@ -99,7 +101,7 @@ class ParticleFilter:
             raise ValueError(f"truncate must be positive or None, got {truncate}")
         self.hand = hand
         self.cfg = cfg
-        self.object_radius = float(object_radius)
+        self.shape = shape
         self.rng = rng
         self.truncate = None if truncate is None else float(truncate)
         self.model = ToFModel(cfg.expected_model)
@@ -141,7 +143,7 @@ class ParticleFilter:
         hand: HandDescription,
         cfg: FilterConfig,
         modality: ModalityConfig,
-        task: TaskConfig,
+        shape: ObjectShape,
         rng: np.random.Generator,
     ) -> ParticleFilter:
         """Build the filter a run's configs describe, converting mm and degrees once.
@@ -150,11 +152,11 @@ class ParticleFilter:
             hand: the hand description.
             cfg: the ``filter`` group.
             modality: the ``modality`` group (``truncate_mm``: tactile truncation or null).
-            task: the ``task`` group (object radius).
+            shape: the object's shape.
             rng: the trial's generator for the filter.
         """
         truncate = None if modality.truncate_mm is None else modality.truncate_mm * MM
-        return cls(hand, cfg, task.object_radius_mm * MM, rng, truncate)
+        return cls(hand, cfg, shape, rng, truncate)
 
     # -- state --------------------------------------------------------------------------
 
@@ -277,28 +279,19 @@ class ParticleFilter:
         # over their leading axis, keep this cheap.
         ax, ay = caps.start[:, 0, None], caps.start[:, 1, None]  # (S, 1)
         abx, aby = caps.end[:, 0, None] - ax, caps.end[:, 1, None] - ay
-        inv_len2 = 1.0 / np.maximum(abx * abx + aby * aby, 1e-18)
-        px = points[:, 0] - ax  # (S, P)
-        py = points[:, 1] - ay
-        reach = caps.radius[:, None] + self.object_radius  # (S, 1)
+        x, y = points[:, 0], points[:, 1]
         # The palm is a wall, not a bar: between the bases, a centre behind its axis is deeper
         # inside the further behind it is (a cloud the model moved through the palm must not
-        # look plausible again on the far side).
-        walls = [
-            (
-                k,
-                (px[k] >= min(0.0, abx[k, 0])) & (px[k] <= max(0.0, abx[k, 0])) & (py[k] < 0.0),
-                reach[k] - py[k],
-            )
-            for k in np.flatnonzero(caps.finger == -1)
-        ]
-        # In place from here: px, py become the offsets from each segment's nearest point.
-        offsets_from_segments(px, py, abx, aby, inv_len2)
-        px *= px
-        py *= py
-        px += py
-        depth = np.sqrt(px, out=px)
-        np.subtract(reach, depth, out=depth)  # (S, P)
+        # look plausible again on the far side). The object reaches below its centre by its
+        # support along -y.
+        below = self.shape.support(0.0, -1.0, ALIGNED)
+        walls = []
+        for k in np.flatnonzero(caps.finger == -1):
+            px, py = x - ax[k], y - ay[k]
+            inside = (px >= min(0.0, abx[k, 0])) & (px <= max(0.0, abx[k, 0])) & (py < 0.0)
+            walls.append((k, inside, (caps.radius[k] + below) - py))
+        radius = caps.radius[:, None]  # (S, 1)
+        depth = self.shape.capsule_depth(ax, ay, abx, aby, radius, x, y, ALIGNED)  # (S, P)
         for k, wall, deeper in walls:
             depth[k] = np.where(wall, deeper, depth[k])
         return np.max(depth, axis=0)
@@ -410,7 +403,7 @@ class ParticleFilter:
 
     def _expected(self, q: np.ndarray) -> ExpectedRanges:
         return ExpectedRanges(
-            self.hand, q, self.object_radius, self.model, self.cone_half_angle, self.cone_rays
+            self.hand, q, self.shape, self.model, self.cone_half_angle, self.cone_rays
         )
 
     def _check_ranges(self, ranges: np.ndarray) -> np.ndarray:

@@ -6,7 +6,6 @@ from proxexp.hand.description import (
     N_JOINTS,
     Capsules,
     HandDescription,
-    offsets_from_segments,
     segment_point_distance,
     segment_segment_distance,
 )
@@ -17,7 +16,6 @@ __all__ = [
     "N_JOINTS",
     "Capsules",
     "HandDescription",
-    "offsets_from_segments",
     "segment_point_distance",
     "segment_segment_distance",
 ]

@@ -246,32 +246,6 @@ def segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.nd
     return np.linalg.norm(a + t[..., None] * ab - p, axis=-1)
 
 
-def offsets_from_segments(
-    rx: np.ndarray, ry: np.ndarray, ex: np.ndarray, ey: np.ndarray, inv_len2: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Offsets of points from each segment's nearest point, computed in place.
-
-    For the batched hot paths (the model's push-out, the filter's overlap), with x and y
-    apart and no temporaries of the full shape beyond one.
-
-    Args:
-        rx, ry: offsets of the points from the segments' start points, already of the full
-            broadcast shape; overwritten with the result.
-        ex, ey: the segments' vectors (end - start).
-        inv_len2: ``1 / (ex^2 + ey^2)``, guarded against zero-length segments by the caller.
-
-    Returns:
-        ``(rx, ry)``, now the offsets from the nearest points.
-    """
-    t = rx * ex
-    t += ry * ey
-    t *= inv_len2
-    np.clip(t, 0.0, 1.0, out=t)
-    rx -= t * ex
-    ry -= t * ey
-    return rx, ry
-
-
 def segment_segment_distance(
     a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
 ) -> np.ndarray:

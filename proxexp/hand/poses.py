@@ -17,9 +17,9 @@ from proxexp.hand.description import (
     JOINTS_PER_FINGER,
     N_FINGERS,
     HandDescription,
-    segment_point_distance,
     segment_segment_distance,
 )
+from proxexp.objects import ALIGNED, ObjectShape
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class FingerContacts:
 
     Attributes:
         q: ``(C, 3)`` joint angles [rad] of the finger.
-        normal: ``(C, 2)`` unit vector from the object's centre to the fingertip centre.
+        normal: ``(C, 2)`` unit contact normal, from the object toward the fingertip centre.
         clearance: ``(C,)`` smallest gap between the finger's links and the object [m].
         facing: ``(C,)`` cosine between the sensor array's centre normal and the direction
             to the object's centre (1 when the sensors look straight at it).
@@ -51,7 +51,7 @@ def finger_contacts(
     hand: HandDescription,
     finger: int,
     object_xy: np.ndarray,
-    object_radius: float,
+    shape: ObjectShape,
     penetration: float = 1e-3,
     tolerance: float = 0.75e-3,
     step_deg: float = 2.0,
@@ -63,7 +63,7 @@ def finger_contacts(
         hand: the hand description.
         finger: 0 (left) or 1 (right).
         object_xy: ``(2,)`` object centre [m].
-        object_radius: [m].
+        shape: the object's shape (at orientation :data:`proxexp.objects.ALIGNED`).
         penetration: how far the PDMS surface should press into the object [m].
         tolerance: accepted deviation from that penetration [m].
         step_deg: grid resolution.
@@ -76,22 +76,18 @@ def finger_contacts(
     capsules = hand.capsules(q)
     center = np.asarray(object_xy, dtype=float)
     tip = hand.fingertip_centers(q)[:, finger, :]
-    offset = tip - center
-    dist = np.linalg.norm(offset, axis=-1)
-    touching = np.abs(hand.fingertip_radius + object_radius - penetration - dist) <= tolerance
+    press = shape.disc_penetration(
+        tip[:, 0], tip[:, 1], hand.fingertip_radius, center[0], center[1], ALIGNED
+    )
+    towards = np.stack([press.dx, press.dy], axis=-1) / press.norm[:, None]  # tip -> object
+    touching = np.abs(press.depth - penetration) <= tolerance
     links = np.flatnonzero((capsules.finger == finger) & ~capsules.is_fingertip)
-    gaps = [
-        segment_point_distance(capsules.start[:, k], capsules.end[:, k], center)
-        - capsules.radius[k]
-        - object_radius
-        for k in links
-    ]
-    clearance = np.min(gaps, axis=0)
+    clearance = np.min([-_depth(shape, capsules, k, center) for k in links], axis=0)
     origins, directions = hand.sensor_poses(q)
     sensors = hand.sensor_finger() == finger
     mean_dir = directions[:, sensors].mean(axis=1)
     mean_dir /= np.linalg.norm(mean_dir, axis=-1, keepdims=True)
-    facing = np.sum(mean_dir * (-offset / np.maximum(dist[:, None], 1e-12)), axis=-1)
+    facing = np.sum(mean_dir * towards, axis=-1)
     # Nothing of the finger may dip into the palm.
     points = hand.joint_points(q)[:, finger]
     floor = hand.palm_surface_y
@@ -99,12 +95,10 @@ def finger_contacts(
         tip[:, 1] >= floor + hand.fingertip_radius
     )
     keep = touching & (clearance >= 0.0) & above_palm
-    keep[keep] = (
-        approach_clearance(hand, finger, grid[keep], center, object_radius) >= approach_margin
-    )
+    keep[keep] = approach_clearance(hand, finger, grid[keep], center, shape) >= approach_margin
     return FingerContacts(
         q=grid[keep],
-        normal=offset[keep] / dist[keep, None],
+        normal=-towards[keep],
         clearance=clearance[keep],
         facing=facing[keep],
     )
@@ -115,7 +109,7 @@ def approach_clearance(
     finger: int,
     targets: np.ndarray,
     object_xy: np.ndarray,
-    object_radius: float,
+    shape: ObjectShape,
     samples: int = 10,
     final_fraction: float = 0.8,
 ) -> np.ndarray:
@@ -149,22 +143,23 @@ def approach_clearance(
     q_full[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = q_path
     capsules = hand.capsules(q_full)
     own = np.flatnonzero(capsules.finger == finger)
-    gaps = np.min(
-        [
-            segment_point_distance(capsules.start[:, k], capsules.end[:, k], object_xy)
-            - capsules.radius[k]
-            - object_radius
-            for k in own
-        ],
-        axis=0,
-    )
+    center = np.asarray(object_xy, dtype=float)
+    gaps = np.min([-_depth(shape, capsules, k, center) for k in own], axis=0)
     return gaps.reshape(-1, c).min(axis=0)
+
+
+def _depth(shape: ObjectShape, caps, k: int, center: np.ndarray) -> np.ndarray:
+    """``(C,)`` how deep capsule ``k`` of every pose in ``caps`` is in the object at ``center``."""
+    a, e = caps.start[:, k], caps.end[:, k] - caps.start[:, k]
+    return shape.capsule_depth(
+        a[:, 0], a[:, 1], e[:, 0], e[:, 1], caps.radius[k], center[0], center[1], ALIGNED
+    )
 
 
 def contact_pose(
     hand: HandDescription,
     object_xy: np.ndarray,
-    object_radius: float,
+    shape: ObjectShape,
     penetration: float = 1e-3,
     step_deg: float = 2.0,
 ) -> np.ndarray:
@@ -179,7 +174,7 @@ def contact_pose(
     Args:
         hand: the hand description.
         object_xy: ``(2,)`` the object's centre [m].
-        object_radius: [m].
+        shape: the object's shape.
         penetration: how far each PDMS surface presses into the object [m].
         step_deg: grid resolution.
 
@@ -195,14 +190,12 @@ def contact_pose(
     key = (
         _hashable(dataclasses.asdict(hand.config)),
         *np.round(object_xy, 9),
-        object_radius,
+        shape,
         penetration,
         step_deg,
     )
     if key not in _CONTACT_POSES:
-        _CONTACT_POSES[key] = _search_contact_pose(
-            hand, object_xy, object_radius, penetration, step_deg
-        )
+        _CONTACT_POSES[key] = _search_contact_pose(hand, object_xy, shape, penetration, step_deg)
     pose = _CONTACT_POSES[key]
     if isinstance(pose, str):
         raise ValueError(pose)
@@ -224,19 +217,19 @@ def _hashable(value):
 def _search_contact_pose(
     hand: HandDescription,
     object_xy: np.ndarray,
-    object_radius: float,
+    shape: ObjectShape,
     penetration: float,
     step_deg: float,
 ) -> np.ndarray | str:
     left, right = (
-        finger_contacts(hand, f, object_xy, object_radius, penetration, step_deg=step_deg)
+        finger_contacts(hand, f, object_xy, shape, penetration, step_deg=step_deg)
         for f in range(N_FINGERS)
     )
     if len(left.q) == 0 or len(right.q) == 0:
         which = "left" if len(left.q) == 0 else "right"
         return (
-            f"no pose within the joint limits lets the {which} fingertip touch an object of "
-            f"radius {object_radius * 1e3:.1f} mm at ({object_xy[0] * 1e3:.1f}, "
+            f"no pose within the joint limits lets the {which} fingertip touch "
+            f"{shape.describe()} at ({object_xy[0] * 1e3:.1f}, "
             f"{object_xy[1] * 1e3:.1f}) mm without a link inside it"
         )
     opposition = -left.normal @ right.normal.T  # (L, R): 1 when the normals are opposed
@@ -251,8 +244,8 @@ def _search_contact_pose(
         if clear.size:
             return q[clear[0]]
     return (
-        f"every pose that lets both fingertips touch an object of radius "
-        f"{object_radius * 1e3:.1f} mm at ({object_xy[0] * 1e3:.1f}, "
+        f"every pose that lets both fingertips touch "
+        f"{shape.describe()} at ({object_xy[0] * 1e3:.1f}, "
         f"{object_xy[1] * 1e3:.1f}) mm runs one finger through the other"
     )
 

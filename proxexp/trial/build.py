@@ -27,9 +27,11 @@ from proxexp.config import (
     TaskConfig,
     TrackerConfig,
     goal_of,
+    object_config_of,
 )
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
+from proxexp.objects import ObjectShape, shape_from_config
 from proxexp.world import Action, Observation, World
 
 MM = 1e-3
@@ -76,6 +78,7 @@ class Components:
         cfg: the run's composed config.
         hand: the hand description.
         task: the task config as a dataclass.
+        shape: the object's shape.
         nominal_start: ``(2,)`` [m]; goal_xy: ``(2,)`` [m].
         contact_q: ``(6,)`` the preset pose of the approach [rad].
         dynamics: the model config shared by MPPI and the filter's motion model.
@@ -84,6 +87,7 @@ class Components:
     cfg: DictConfig
     hand: HandDescription
     task: TaskConfig
+    shape: ObjectShape
     nominal_start: np.ndarray
     goal_xy: np.ndarray
     contact_q: np.ndarray
@@ -94,11 +98,12 @@ class Components:
     def from_config(cls, cfg: DictConfig) -> Components:
         hand = HandDescription.from_config(to_dataclass(cfg.hand, HandConfig))
         task = to_dataclass(cfg.task, TaskConfig)
+        shape = shape_from_config(object_config_of(cfg))
         start = np.asarray(task.start_mm, dtype=float) * MM
         goal = goal_of(task)
-        q = contact_pose(hand, start, task.object_radius_mm * MM)
+        q = contact_pose(hand, start, shape)
         dynamics = to_dataclass(cfg.dynamics, DynamicsConfig)
-        return cls(cfg, hand, task, start, goal, q, dynamics)
+        return cls(cfg, hand, task, shape, start, goal, q, dynamics)
 
     def make_world(self, rng: np.random.Generator) -> World:
         return WORLDS[self.cfg.backend.name](self, rng)
@@ -120,7 +125,11 @@ class Components:
             from proxexp.dynamics.model import HandDynamics
 
             self._motion_model = HandDynamics(
-                self.hand, self.task, self.dynamics, dt=1.0 / self.hand.config.tof_rate_hz
+                self.hand,
+                self.shape,
+                self.task,
+                self.dynamics,
+                dt=1.0 / self.hand.config.tof_rate_hz,
             )
         return self._motion_model
 
@@ -129,7 +138,7 @@ def _sim_world(parts: Components, rng: np.random.Generator) -> World:
     from proxexp.world.sim import SimWorld
 
     backend = to_dataclass(parts.cfg.backend, SimBackendConfig)
-    return SimWorld(parts.hand, parts.task, backend, rng)
+    return SimWorld(parts.hand, parts.shape, parts.task, backend, rng)
 
 
 class FiducialTracking:
@@ -189,7 +198,7 @@ class FilterTracking:
             parts.hand,
             to_dataclass(cfg.filter, FilterConfig),
             to_dataclass(cfg.modality, ModalityConfig),
-            parts.task,
+            parts.shape,
             rng,
         )
         self._model = parts.motion_model()
@@ -232,7 +241,13 @@ class MPPIControl:
 
         cfg = to_dataclass(parts.cfg.controller, MPPIConfig)
         self._mppi = HandMPPI(
-            parts.hand, parts.task, cfg, rng, goal_xy=parts.goal_xy, dynamics=parts.dynamics
+            parts.hand,
+            parts.shape,
+            parts.task,
+            cfg,
+            rng,
+            goal_xy=parts.goal_xy,
+            dynamics=parts.dynamics,
         )
         self.rate_hz = cfg.rate_hz
 

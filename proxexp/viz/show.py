@@ -43,13 +43,17 @@ from omegaconf.errors import OmegaConfBaseException
 from PIL import Image
 
 from proxexp.config import (
+    CylinderConfig,
     HandConfig,
     SimBackendConfig,
     TaskConfig,
     ToFModel,
     goal_of,  # the runner's rule, so the picture agrees
+    object_config_of,
+    task_node_of,
 )
-from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription, segment_point_distance
+from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription
+from proxexp.objects import ALIGNED, ObjectShape, shape_from_config
 from proxexp.viz import topdown
 from proxexp.viz.export import save_figure_file
 from proxexp.viz.topdown import draw_scene
@@ -64,7 +68,7 @@ class Scene:
 
     q: np.ndarray
     object_xy: np.ndarray | None
-    object_radius: float
+    shape: ObjectShape
     ranges: np.ndarray | None
     goal_xy: np.ndarray | None
     particles: np.ndarray | None = None
@@ -136,6 +140,7 @@ def _joint_name(i: int) -> str:
 
 def ray_cast_ranges(
     hand: HandDescription,
+    shape: ObjectShape,
     task: TaskConfig,
     backend: SimBackendConfig,
     q: np.ndarray,
@@ -150,7 +155,8 @@ def ray_cast_ranges(
 
     Args:
         hand: the hand description.
-        task: the task (object size) the world is built for.
+        shape: the object's shape.
+        task: the task the world is built for.
         backend: the simulation settings (the cone's shape is the hand's, ``hand.tof``).
         q: ``(6,)`` joint angles [rad].
         object_xy: ``(2,)`` object centre [m].
@@ -168,7 +174,7 @@ def ray_cast_ranges(
     if SimWorld is not None:
         # No random draws are used: readings are noise-free. The generator is required by
         # the world's constructor, so give it a fixed one.
-        world = SimWorld(hand, task, backend, np.random.default_rng(0))
+        world = SimWorld(hand, shape, task, backend, np.random.default_rng(0))
         try:
             world.set_state(q, object_xy)
             ranges = np.asarray(world.noise_free_ranges(model), dtype=float)
@@ -181,7 +187,7 @@ def ray_cast_ranges(
         hand,
         q,
         np.asarray(object_xy, dtype=float)[None, :],
-        task.object_radius_mm * MM,
+        shape,
         model=model,
         cone_half_angle=hand.cone_half_angle,
         cone_rays=hand.cone_rays,
@@ -196,7 +202,7 @@ def draw_scene_of(ax: Axes, hand: HandDescription, scene: Scene, title: str) -> 
         hand,
         scene.q,
         scene.object_xy,
-        scene.object_radius,
+        scene.shape,
         ranges=scene.ranges,
         goal_xy=scene.goal_xy,
         particles=scene.particles,
@@ -223,6 +229,7 @@ def pose_scene(
     object_text: str | None,
     goal_text: str | None,
     hand_cfg: HandConfig,
+    shape: ObjectShape,
     task: TaskConfig,
     backend: SimBackendConfig,
     model: ToFModel,
@@ -234,7 +241,6 @@ def pose_scene(
     ``object_text`` None puts the object at the task's start, ``goal_text`` None at its goal.
     """
     hand = HandDescription.from_config(hand_cfg)
-    radius = task.object_radius_mm * MM
     if object_text is None:
         object_xy = np.asarray(task.start_mm, dtype=float) * MM
     else:
@@ -246,24 +252,24 @@ def pose_scene(
         from proxexp.hand.poses import contact_pose
 
         try:
-            q = contact_pose(hand, object_xy, radius)
+            q = contact_pose(hand, object_xy, shape)
         except ValueError as err:
             raise typer.BadParameter(str(err), param_hint="--q") from None
     else:
         q = parse_joint_angles_deg(q_text, hand)
-    ranges, caster = ray_cast_ranges(hand, task, backend, q, object_xy, model)
+    ranges, caster = ray_cast_ranges(hand, shape, task, backend, q, object_xy, model)
     q_deg = ", ".join(f"{v:.0f}" for v in np.degrees(q))
     title = (
         f"q = [{q_deg}] deg, object ({object_xy[0] / MM:.1f}, {object_xy[1] / MM:.1f}) mm\n"
         f"readings: {caster}, {model.value} model"
     )
-    overlap = overlapping_parts(hand, q, object_xy, radius)
+    overlap = overlapping_parts(hand, q, object_xy, shape)
     if overlap:
         # Still drawn (seeing the clash is the point), but the readings of a beam that
         # starts inside the object are not physical, so say so where the person looks.
         typer.echo(f"warning: the object overlaps the {', '.join(overlap)}", err=True)
         title += f"\nobject overlaps the {', '.join(overlap)}"
-    return Scene(q, object_xy, radius, ranges, goal_xy, title=title)
+    return Scene(q, object_xy, shape, ranges, goal_xy, title=title)
 
 
 PDMS_CONTACT_DEPTH = 3e-3
@@ -271,16 +277,19 @@ RIGID_CONTACT_DEPTH = 0.5e-3
 
 
 def overlapping_parts(
-    hand: HandDescription, q: np.ndarray, object_xy: np.ndarray, object_radius: float
+    hand: HandDescription, q: np.ndarray, object_xy: np.ndarray, shape: ObjectShape
 ) -> list[str]:
-    """Names of the hand's shapes that the object (a disc) penetrates in pose ``q``.
+    """Names of the hand's shapes that the object penetrates in pose ``q``.
 
     Pressing up to 3 mm into a fingertip's compliant PDMS is contact, not overlap (the preset
     grasp presses about 1 mm in); the links and the palm are rigid (0.5 mm).
     """
     caps = hand.capsules(q)
-    xy = np.broadcast_to(np.asarray(object_xy, dtype=float), caps.start.shape)
-    gap = segment_point_distance(caps.start, caps.end, xy) - caps.radius - object_radius
+    xy = np.asarray(object_xy, dtype=float)
+    a, e = caps.start, caps.end - caps.start
+    gap = -shape.capsule_depth(
+        a[:, 0], a[:, 1], e[:, 0], e[:, 1], caps.radius, xy[0], xy[1], ALIGNED
+    )
     names = []
     tolerance = np.where(caps.is_fingertip, PDMS_CONTACT_DEPTH, RIGID_CONTACT_DEPTH)
     for i in np.flatnonzero(gap < -tolerance):
@@ -332,7 +341,15 @@ def logged_scene(run: Path, trial: int, step: int) -> tuple[Scene, HandDescripti
     except Exception as err:  # a YAML parser error has no common base class we can name
         raise typer.BadParameter(f"cannot read {config_path}: {err}", param_hint="--run") from None
     hand_cfg: HandConfig = _structured(cfg.get("hand"), HandConfig, "hand", config_path)
-    task: TaskConfig = _structured(cfg.get("task"), TaskConfig, "task", config_path)
+    task: TaskConfig = _structured(
+        task_node_of(cfg) if "task" in cfg else None, TaskConfig, "task", config_path
+    )
+    try:
+        shape = shape_from_config(object_config_of(cfg))
+    except (OmegaConfBaseException, KeyError) as err:
+        raise typer.BadParameter(
+            f"{config_path}: 'object' does not describe a shape: {err}", param_hint="--run"
+        ) from None
     hand = HandDescription.from_config(hand_cfg)
 
     trial_dir = run / "trials" / f"trial_{trial:04d}"
@@ -373,7 +390,7 @@ def logged_scene(run: Path, trial: int, step: int) -> tuple[Scene, HandDescripti
     scene = Scene(
         q,
         object_xy,
-        task.object_radius_mm * MM,
+        shape,
         ranges,
         goal_of(task),
         particles=particles,
@@ -544,7 +561,7 @@ def _row_scene(
     return Scene(
         q,
         _finite_xy(r, "true_x_mm", "true_y_mm"),
-        first.object_radius,
+        first.shape,
         ranges,
         first.goal_xy,
         particles=particles,
@@ -565,7 +582,8 @@ def _fixed_limits(
     for centre in (finite, first.goal_xy):
         if centre is not None and np.size(centre):
             c = np.reshape(centre, (-1, 2))
-            pts += [c - first.object_radius, c + first.object_radius]
+            reach = first.shape.extent(ALIGNED)
+            pts += [c - reach, c + reach]
     allp = np.concatenate([np.reshape(p, (-1, 2)) for p in pts]) / MM
     margin = 15.0
     lo, hi = allp.min(axis=0) - margin, allp.max(axis=0) + margin
@@ -630,7 +648,8 @@ def show_command(
         scene, hand = logged_scene(run, trial, step)
     else:
         hand_cfg, task, backend = HandConfig(), TaskConfig(), SimBackendConfig()
-        scene = pose_scene(q, object_mm, goal_mm, hand_cfg, task, backend, tof_model)
+        shape = shape_from_config(CylinderConfig())
+        scene = pose_scene(q, object_mm, goal_mm, hand_cfg, shape, task, backend, tof_model)
         hand = HandDescription.from_config(hand_cfg)
     render(scene, hand, out)
     typer.echo(f"wrote {out}")

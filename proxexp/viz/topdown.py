@@ -21,6 +21,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon
 
 from proxexp.hand import HandDescription
+from proxexp.objects import ALIGNED, ObjectShape
 
 M_TO_MM = 1e3
 
@@ -64,7 +65,7 @@ class SceneArtists:
     beams: list[Line2D] = field(default_factory=list)
     beam_hits: list[bool] = field(default_factory=list)
     objects: list[Circle] = field(default_factory=list)
-    goal: Circle | None = None
+    goal: Patch | None = None
     particles: PathCollection | None = None
     legend: object | None = None
 
@@ -98,7 +99,7 @@ def draw_scene(
     hand: HandDescription,
     q: np.ndarray,
     object_xy: np.ndarray | None,
-    object_radius: float,
+    shape: ObjectShape,
     ranges: np.ndarray | None = None,
     goal_xy: np.ndarray | None = None,
     particles: np.ndarray | None = None,
@@ -114,8 +115,9 @@ def draw_scene(
         hand: the hand description (geometry, FK, sensor poses).
         q: ``(6,)`` joint angles [rad], left j0-j2 then right j0-j2.
         object_xy: ``(2,)`` centre of the object the readings were taken against [m], drawn
-            as the ground-truth cylinder (green, paper Fig. 4); None draws no object.
-        object_radius: the cylinder's radius [m] (also used for the goal and estimate).
+            as the ground-truth object (green, paper Fig. 4); None draws no object.
+        shape: the object's shape (also drawn for the goal and estimate), at orientation
+            :data:`proxexp.objects.ALIGNED`.
         ranges: ``(8,)`` ToF readings [m] in sensor order; each is drawn from its sensor
             along its direction for that length (red). A reading at or above
             ``hand.tof_max_range`` ("no return") is drawn faint and dashed to max range.
@@ -231,11 +233,11 @@ def draw_scene(
                 )
             )
 
-    r_mm = object_radius * mm
     if object_xy is not None:
-        truth = Circle(
-            tuple(np.asarray(object_xy) * mm),
-            r_mm,
+        truth = shape.patch(
+            object_xy,
+            ALIGNED,
+            mm,
             facecolor=TRUTH_COLOR,
             edgecolor="darkgreen",
             alpha=0.45,
@@ -248,9 +250,10 @@ def draw_scene(
         legend_handles.append(truth)
     if true_xy is not None:
         true_mm = np.asarray(true_xy) * mm
-        outline = Circle(
-            tuple(true_mm),
-            r_mm,
+        outline = shape.patch(
+            true_xy,
+            ALIGNED,
+            mm,
             fill=False,
             edgecolor=TRUTH_COLOR,
             linewidth=1.2,
@@ -263,9 +266,10 @@ def draw_scene(
         legend_handles.append(outline)
     if estimate_xy is not None:
         est_mm = np.asarray(estimate_xy) * mm
-        est = Circle(
-            tuple(est_mm),
-            r_mm,
+        est = shape.patch(
+            estimate_xy,
+            ALIGNED,
+            mm,
             facecolor=ESTIMATE_COLOR,
             edgecolor=ESTIMATE_COLOR,
             alpha=0.3,
@@ -278,9 +282,10 @@ def draw_scene(
         art.objects.append(est)
         legend_handles.append(est)
     if goal_xy is not None:
-        art.goal = Circle(
-            tuple(np.asarray(goal_xy) * mm),
-            r_mm,
+        art.goal = shape.patch(
+            goal_xy,
+            ALIGNED,
+            mm,
             fill=False,
             edgecolor=GOAL_COLOR,
             linewidth=1.5,
@@ -313,7 +318,7 @@ def draw_scene(
             )
         )
 
-    _frame(ax, hand, q, art, ranges, object_xy, true_xy, estimate_xy, goal_xy, object_radius)
+    _frame(ax, hand, q, art, ranges, object_xy, true_xy, estimate_xy, goal_xy, shape)
     ax.set_xlabel("x across the hand [mm]")
     ax.set_ylabel("y along the fingers [mm]")
     if title:
@@ -340,7 +345,7 @@ def _frame(
     true_xy: np.ndarray | None,
     estimate_xy: np.ndarray | None,
     goal_xy: np.ndarray | None,
-    object_radius: float,
+    shape: ObjectShape,
 ) -> None:
     """Fit the view to the hand, the objects and the beams that hit something.
 
@@ -353,7 +358,8 @@ def _frame(
     for xy in (object_xy, true_xy, estimate_xy, goal_xy):
         if xy is not None:
             c = np.asarray(xy, dtype=float)
-            pts.append(np.stack([c - object_radius, c + object_radius]))
+            reach = shape.extent(ALIGNED)
+            pts.append(np.stack([c - reach, c + reach]))
     for line, hit in zip(art.beams, art.beam_hits, strict=True):
         if hit:
             pts.append(np.asarray(line.get_xydata()) / M_TO_MM)

@@ -55,6 +55,7 @@ from proxexp.bus.tables import (
 )
 from proxexp.config import RealBackendConfig, SimBackendConfig, TaskConfig
 from proxexp.hand import HandDescription
+from proxexp.objects import ObjectShape
 from proxexp.world.base import Action
 
 M_TO_MM = 1e3
@@ -184,6 +185,7 @@ class EmulatedBus:
     def __init__(
         self,
         hand: HandDescription,
+        shape: ObjectShape,
         task: TaskConfig,
         bus: RealBackendConfig,
         plant: SimBackendConfig,
@@ -210,7 +212,7 @@ class EmulatedBus:
         }
         for d in self.devices.values():
             d.set("return_delay_time", 250)  # factory value; the runner sets its own
-        self.world = SimWorld(hand, task, plant, rng_plant)
+        self.world = SimWorld(hand, shape, task, plant, rng_plant)
         self.events: list[dict] = []
         self._journal = journal.open("a") if journal is not None else None
         self._master, self._slave = os.openpty()

@@ -31,6 +31,7 @@ import pybullet as p
 
 from proxexp.config import SimBackendConfig, TaskConfig, ToFModel
 from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
+from proxexp.objects import ALIGNED, ObjectShape
 from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, beam_fan, cone_angles
 from proxexp.world.base import Action, Observation
 
@@ -157,7 +158,8 @@ class SimWorld:
 
     Args:
         hand: the hand description (geometry, actuation, sensors).
-        task: the object, its nominal start and the per-trial variation.
+        shape: the object's shape (its collision shape here).
+        task: the object's mass, its nominal start and the per-trial variation.
         backend: time step, solver and sensor noise.
         rng: the trial's generator; the placement error, the friction and every sensor's noise
             come from child generators spawned from it at construction, so a seed fixes the
@@ -172,11 +174,13 @@ class SimWorld:
     def __init__(
         self,
         hand: HandDescription,
+        shape: ObjectShape,
         task: TaskConfig,
         backend: SimBackendConfig,
         rng: np.random.Generator,
     ) -> None:
         self.hand = hand
+        self.shape = shape
         self.task = task
         self.backend = backend
         # Independent streams, so adding a draw to one sensor does not shift the others.
@@ -292,12 +296,8 @@ class SimWorld:
                 physicsClientId=c,
             )
 
-        radius = task.object_radius_mm * MM
-        height = task.object_height_mm * MM
-        shape = p.createCollisionShape(
-            p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=c
-        )
-        self._object_z = height / 2
+        shape = self.shape.collision_shape(c)
+        self._object_z = self.shape.height / 2
         self._object_id = p.createMultiBody(
             task.object_mass_kg,
             shape,
@@ -340,7 +340,7 @@ class SimWorld:
         error = rng.normal(0.0, task.placement_sigma_mm, 2) * MM
         self.actual_start = self.nominal_start() + error
         # Nobody places the object inside the palm: an error toward it leaves it resting on it.
-        floor = self.hand.palm_surface_y + self.task.object_radius_mm * MM
+        floor = self.hand.palm_surface_y + self.shape.support(0.0, -1.0, ALIGNED)
         self.actual_start[1] = max(self.actual_start[1], floor)
         rel = rng.normal(0.0, task.friction_rel_sigma)
         self.support_friction = float(task.support_friction * max(1.0 + rel, 0.05))

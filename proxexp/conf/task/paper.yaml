@@ -1,4 +1,4 @@
-# The paper's task: a 40 mm cylinder moved from 45 mm left of the midline to its mirror image.
+# The paper's task: the object (conf/object/) moved from 45 mm left of the midline to its mirror image.
 defaults:
   - task_schema
   - _self_

@@ -1,0 +1,441 @@
+"""The held object's shape: what every stage asks of it, batched over poses in numpy.
+
+A shape stands on the support with its pose ``(x, y, theta)`` in the hand's plane and answers
+
+* its distance along the ToF beams (:meth:`ObjectShape.beam_caster`; the expected readings),
+* its penetration by the hand's capsules (links, palm) and discs (fingertips): depth and the
+  direction that pushes it out (the filter's overlap, the model's contact and push-out, the
+  grasp search),
+* how far it reaches from its centre in a direction (:meth:`ObjectShape.support`; the palm as
+  a floor, the drawings' bounds),
+* its PyBullet collision shape, and its outline for the drawings.
+
+No stage asks which shape it holds. Arrays come with x and y apart and broadcast together
+(``(S, 1)`` hand parts against ``(P,)`` poses give ``(S, P)``), the layout the hot paths use.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pybullet as p
+
+from proxexp.config import BoxConfig, CylinderConfig, ObjectConfig
+
+MM = 1e-3
+
+# The orientation the stages give the object while theta is not part of their state (the
+# filter and the dynamics model track (x, y) only): its frame aligned with the hand's.
+ALIGNED = 0.0
+
+# Guards the direction of an object whose centre lies on a hand part's axis.
+_MIN_NORM = 1e-9
+
+
+class Penetration(NamedTuple):
+    """How deep a hand part is in the object, and which way pushes the object out.
+
+    Attributes:
+        depth: overlap [m]; negative is the gap between them.
+        dx, dy: the direction from the part toward the object, not normalised: the unit
+            direction is ``(dx, dy) / norm``. (The cylinder's is its centre's offset from the
+            part, so callers keep their own arithmetic on it; a box's is already unit.)
+        norm: the length of ``(dx, dy)``, at least 1e-9.
+    """
+
+    depth: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    norm: np.ndarray
+
+
+@dataclass(frozen=True)
+class BeamFans:
+    """The rays of the ToF beams at one hand pose, as the expected readings cast them.
+
+    Attributes:
+        origins: ``(B, 2)`` each module's position [m].
+        directions: ``(B, 2)`` each module's unit normal (the fan's centre).
+        offsets: ``(K,)`` the distinct, evenly spaced angular offsets of the fan [rad]
+            (``[0]`` for a line beam).
+        cos_offsets, sin_offsets: ``(K,)`` their cosines and sines.
+        ray_directions: ``(B, R, 2)`` every ray's unit direction, as the world casts it.
+    """
+
+    origins: np.ndarray
+    directions: np.ndarray
+    offsets: np.ndarray
+    cos_offsets: np.ndarray
+    sin_offsets: np.ndarray
+    ray_directions: np.ndarray
+
+
+# Distance along each beam's nearest ray to the object at poses ``xy (P, 2)``, ``theta``
+# (``(P,)`` or a float): ``(B, P)`` [m], inf where every ray misses, <= 0 from inside it.
+BeamCaster = Callable[[np.ndarray, "np.ndarray | float"], np.ndarray]
+
+
+class ObjectShape(ABC):
+    """A convex prism standing on the support, seen from above. SI units.
+
+    Attributes:
+        height: [m], along the support's normal.
+    """
+
+    height: float
+
+    @abstractmethod
+    def describe(self) -> str:
+        """The shape and its size in words, for messages (``a cylinder of radius 40 mm``)."""
+
+    @abstractmethod
+    def beam_caster(self, fans: BeamFans) -> BeamCaster:
+        """Prepare casting ``fans`` (one hand pose) against many poses of the object."""
+
+    @abstractmethod
+    def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        """Penetration by capsules: segments from ``(ax, ay)`` along ``(ex, ey)``, ``radius``.
+
+        All arguments broadcast together; the object's pose is ``(x, y, theta)`` [m, rad].
+        """
+
+    def capsule_depth(self, ax, ay, ex, ey, radius, x, y, theta) -> np.ndarray:
+        """Only the depth of :meth:`capsule_penetration` (shapes may answer it faster)."""
+        return self.capsule_penetration(ax, ay, ex, ey, radius, x, y, theta).depth
+
+    def disc_penetration(self, cx, cy, radius, x, y, theta) -> Penetration:
+        """Penetration by discs at ``(cx, cy)`` of ``radius`` (a capsule of no length)."""
+        zero = np.zeros(np.shape(cx))
+        return self.capsule_penetration(cx, cy, zero, zero, radius, x, y, theta)
+
+    @abstractmethod
+    def support(self, nx, ny, theta) -> np.ndarray:
+        """How far the shape reaches from its centre along the unit direction ``(nx, ny)``."""
+
+    def extent(self, theta) -> np.ndarray:
+        """``(2,)`` half extents of the shape's bounding box along x and y [m]."""
+        return np.array([self.support(1.0, 0.0, theta), self.support(0.0, 1.0, theta)], float)
+
+    @abstractmethod
+    def collision_shape(self, client: int) -> int:
+        """Create the shape in PyBullet client ``client`` (centred, axis along z); its id."""
+
+    @abstractmethod
+    def outline(self, xy: np.ndarray, theta: float) -> np.ndarray:
+        """``(K, 2)`` the boundary at pose ``(xy, theta)`` as a closed polygon [m]."""
+
+    def patch(self, xy: np.ndarray, theta: float, scale: float = 1.0, **style):
+        """A matplotlib patch of the shape at ``(xy, theta)``, coordinates times ``scale``."""
+        from matplotlib.patches import Polygon
+
+        return Polygon(self.outline(xy, theta) * scale, closed=True, **style)
+
+
+@dataclass(frozen=True)
+class Cylinder(ObjectShape):
+    """An upright cylinder: a disc seen from above, so theta changes nothing.
+
+    Attributes:
+        radius: [m].
+        height: [m].
+    """
+
+    radius: float
+    height: float
+
+    def describe(self) -> str:
+        return f"a cylinder of radius {self.radius * 1e3:.1f} mm"
+
+    def beam_caster(self, fans: BeamFans) -> BeamCaster:
+        # Every ray of a beam starts at the module, and along a fan from one point the nearest
+        # return from a circle comes from the ray closest in angle to the direction of its
+        # centre (the hit distance D cos(phi) - sqrt(R^2 - D^2 sin^2(phi)) grows with |phi|
+        # when D > R). So one ray per beam and pose is enough: P x B work whatever the fan.
+        beam_dir = fans.directions  # (B, 2)
+        beam_normal = np.stack([-beam_dir[:, 1], beam_dir[:, 0]], axis=-1)
+        # Each module's own position in its frame, (B, 1) to broadcast over poses.
+        origin_along = np.sum(fans.origins * beam_dir, axis=-1)[:, None]
+        origin_across = np.sum(fans.origins * beam_normal, axis=-1)[:, None]
+        offsets, cos_off, sin_off = fans.offsets, fans.cos_offsets, fans.sin_offsets
+        radius2 = self.radius**2
+
+        def cast(xy: np.ndarray, theta) -> np.ndarray:
+            # Centre of each pose in each beam's frame: along the normal and across it.
+            along = beam_dir @ xy.T - origin_along  # (B, P)
+            across = beam_normal @ xy.T - origin_across
+            if len(offsets) > 1:
+                # The fan's ray nearest in angle to the centre (evenly spaced, clipped to it).
+                angle = np.arctan2(across, along)
+                lo, step = offsets[0], offsets[1] - offsets[0]
+                k = np.clip(np.rint((angle - lo) / step), 0, len(offsets) - 1).astype(np.intp)
+                cos_k, sin_k = cos_off[k], sin_off[k]
+                along, across = along * cos_k + across * sin_k, across * cos_k - along * sin_k
+            elif offsets[0] != 0.0:
+                along, across = (
+                    along * cos_off[0] + across * sin_off[0],
+                    across * cos_off[0] - along * sin_off[0],
+                )
+            half_chord2 = radius2 - across * across
+            root = np.sqrt(np.maximum(half_chord2, 0.0))
+            # The ray crosses the circle where it leaves it ahead of the module
+            # (along + root >= 0); a module inside it gets along - root <= 0.
+            return np.where((half_chord2 >= 0.0) & (along + root >= 0.0), along - root, np.inf)
+
+        return cast
+
+    def _centre_offsets(self, ax, ay, ex, ey, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """The centre's offset from each segment's nearest point (in place, x and y apart)."""
+        inv_len2 = 1.0 / np.maximum(ex * ex + ey * ey, 1e-18)
+        rx, ry = np.subtract(x, ax), np.subtract(y, ay)
+        full = np.broadcast_shapes(np.shape(rx), np.shape(ex), np.shape(ey))
+        if np.shape(rx) == full and full:
+            return offsets_from_segments(rx, ry, ex, ey, inv_len2)  # the hot paths
+        # A pose against many parts, or one against one: computed in place at full shape.
+        rx = np.array(np.broadcast_to(rx, full), ndmin=1)
+        ry = np.array(np.broadcast_to(ry, full), ndmin=1)
+        dx, dy = offsets_from_segments(rx, ry, ex, ey, inv_len2)
+        return dx.reshape(full), dy.reshape(full)
+
+    def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        dx, dy = self._centre_offsets(ax, ay, ex, ey, x, y)
+        dist = np.maximum(np.sqrt(dx * dx + dy * dy), _MIN_NORM)
+        return Penetration(np.subtract(self.radius + radius, dist), dx, dy, dist)
+
+    def capsule_depth(self, ax, ay, ex, ey, radius, x, y, theta) -> np.ndarray:
+        # The filter's overlap runs this on (S, 1000) arrays several times per update: in
+        # place, no temporaries of that shape beyond the one.
+        px, py = self._centre_offsets(ax, ay, ex, ey, x, y)
+        px *= px
+        py *= py
+        px += py
+        depth = np.sqrt(px, out=px)
+        return np.subtract(radius + self.radius, depth, out=depth)
+
+    def disc_penetration(self, cx, cy, radius, x, y, theta) -> Penetration:
+        dx = x - cx
+        dy = y - cy
+        dist = np.maximum(np.sqrt(dx * dx + dy * dy), _MIN_NORM)
+        return Penetration(self.radius + radius - dist, dx, dy, dist)
+
+    def support(self, nx, ny, theta) -> np.ndarray:
+        return np.full(
+            np.broadcast_shapes(np.shape(nx), np.shape(ny), np.shape(theta)), self.radius
+        )
+
+    def extent(self, theta) -> np.ndarray:
+        return np.array([self.radius, self.radius])
+
+    def collision_shape(self, client: int) -> int:
+        return p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=self.radius, height=self.height, physicsClientId=client
+        )
+
+    def outline(self, xy: np.ndarray, theta: float, n: int = 96) -> np.ndarray:
+        t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+        return np.asarray(xy, float) + self.radius * np.stack([np.cos(t), np.sin(t)], axis=-1)
+
+    def patch(self, xy: np.ndarray, theta: float, scale: float = 1.0, **style):
+        from matplotlib.patches import Circle
+
+        return Circle(tuple(np.asarray(xy) * scale), self.radius * scale, **style)
+
+
+@dataclass(frozen=True)
+class Box(ObjectShape):
+    """An upright box: a rectangle seen from above, turned by theta about its centre.
+
+    Attributes:
+        width: [m], along the box's own x axis (the hand's x at theta = 0).
+        depth: [m], along its own y axis.
+        height: [m].
+    """
+
+    width: float
+    depth: float
+    height: float
+
+    @property
+    def half(self) -> tuple[float, float]:
+        return self.width / 2.0, self.depth / 2.0
+
+    def describe(self) -> str:
+        return f"a box of {self.width * 1e3:.1f} x {self.depth * 1e3:.1f} mm"
+
+    def beam_caster(self, fans: BeamFans) -> BeamCaster:
+        # No fan trick for flat sides: every ray of the fan is cast, the nearest return kept.
+        ox = fans.origins[:, None, 0, None]  # (B, 1, 1)
+        oy = fans.origins[:, None, 1, None]
+        dx = fans.ray_directions[..., 0, None]  # (B, R, 1)
+        dy = fans.ray_directions[..., 1, None]
+        hx, hy = self.half
+
+        def cast(xy: np.ndarray, theta) -> np.ndarray:
+            c, s = np.cos(theta), np.sin(theta)
+            rx, ry = ox - xy[:, 0], oy - xy[:, 1]  # (B, 1, P): the origin relative to the centre
+            # Origins and directions in the box's frame (rotated by -theta).
+            lx, ly = c * rx + s * ry, c * ry - s * rx
+            ldx, ldy = c * dx + s * dy, c * dy - s * dx  # (B, R, P)
+            near_x, far_x = _slab(lx, ldx, hx)
+            near_y, far_y = _slab(ly, ldy, hy)
+            near = np.maximum(near_x, near_y)
+            far = np.minimum(far_x, far_y)
+            t = np.where((far >= near) & (far >= 0.0), np.maximum(near, 0.0), np.inf)
+            return t.min(axis=1)
+
+        return cast
+
+    def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        ax, ay, ex, ey, radius, x, y, theta = np.broadcast_arrays(
+            *(np.asarray(v, float) for v in (ax, ay, ex, ey, radius, x, y, theta))
+        )
+        shape = ax.shape
+        c, s = np.cos(theta), np.sin(theta)
+        # The segment in the box's frame.
+        rx, ry = np.subtract(ax, x), np.subtract(ay, y)
+        a = np.stack([c * rx + s * ry, c * ry - s * rx], axis=-1)
+        e = np.stack([c * ex + s * ey, c * ey - s * ex], axis=-1)
+        h = np.array(self.half)
+        dist, away = _segment_box_distance(a, e, h)  # away: box -> segment, unit
+        depth_in, push_in = _segment_box_overlap(a, e, h)  # push: moves the box out
+        inside = depth_in > 0.0
+        signed = np.where(inside, -depth_in, dist)
+        # Push-out direction in the box's frame, then turned back to the hand's.
+        ux = np.where(inside, push_in[..., 0], -away[..., 0])
+        uy = np.where(inside, push_in[..., 1], -away[..., 1])
+        return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(shape))
+
+    def support(self, nx, ny, theta) -> np.ndarray:
+        c, s = np.cos(theta), np.sin(theta)
+        hx, hy = self.half
+        return hx * np.abs(c * nx + s * ny) + hy * np.abs(c * ny - s * nx)
+
+    def collision_shape(self, client: int) -> int:
+        hx, hy = self.half
+        return p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=[hx, hy, self.height / 2.0], physicsClientId=client
+        )
+
+    def outline(self, xy: np.ndarray, theta: float) -> np.ndarray:
+        hx, hy = self.half
+        corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        c, s = np.cos(theta), np.sin(theta)
+        return np.asarray(xy, float) + corners @ np.array([[c, s], [-s, c]])
+
+
+def _slab(o: np.ndarray, d: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Entry and exit distances of rays ``o + t d`` through the slab ``|coordinate| <= half``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t1 = (-half - o) * inv
+        t2 = (half - o) * inv
+    # A ray parallel to the slab is inside it for every t, or for none.
+    parallel = d == 0.0
+    inside = np.abs(o) <= half
+    near = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    far = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    return near, far
+
+
+def _segment_box_distance(a: np.ndarray, e: np.ndarray, h: np.ndarray):
+    """Distance ``(...,)`` from segments ``a + t e`` ``(..., 2)`` to the box ``|p| <= h``.
+
+    Returns the distance and the unit direction from the box's nearest point to the
+    segment's (0 and an arbitrary unit vector where they meet). Between two convex sets that
+    do not meet, the nearest pair has a vertex of one of them: a segment end to the box, or a
+    box corner to the segment.
+    """
+    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) * h
+    ends = np.stack([a, a + e], axis=-2)  # (..., 2, 2)
+    on_box = np.clip(ends, -h, h)
+    gaps = [ends - on_box]  # box -> segment end
+    len2 = np.maximum(np.sum(e * e, axis=-1, keepdims=True), 1e-30)[..., None, :]
+    rel = corners - a[..., None, :]  # (..., 4, 2)
+    t = np.clip(np.sum(rel * e[..., None, :], axis=-1, keepdims=True) / len2, 0.0, 1.0)
+    gaps.append(a[..., None, :] + t * e[..., None, :] - corners)  # corner -> segment
+    gap = np.concatenate(gaps, axis=-2)  # (..., 6, 2)
+    d = np.sqrt(np.sum(gap * gap, axis=-1))
+    k = np.argmin(d, axis=-1)
+    dist = np.take_along_axis(d, k[..., None], axis=-1)[..., 0]
+    vec = np.take_along_axis(gap, k[..., None, None], axis=-2)[..., 0, :]
+    unit = vec / np.maximum(dist, 1e-30)[..., None]
+    unit = np.where(dist[..., None] > 0.0, unit, [1.0, 0.0])
+    return dist, unit
+
+
+def _segment_box_overlap(a: np.ndarray, e: np.ndarray, h: np.ndarray):
+    """How far the box ``|p| <= h`` must move to clear segments ``a + t e``, and which way.
+
+    Separating-axis test over the box's two axes and the segment's normal (for convex
+    polygons the minimum translation lies along an edge normal of one of them). Returns the
+    depth ``(...,)`` (<= 0 where some axis separates them) and the unit direction ``(..., 2)``
+    the box moves in.
+    """
+    length = np.sqrt(np.sum(e * e, axis=-1, keepdims=True))
+    turned = np.stack([-e[..., 1], e[..., 0]], axis=-1) / np.maximum(length, 1e-30)
+    normal = np.where(length > 0.0, turned, [1.0, 0.0])
+    axes = np.stack(
+        np.broadcast_arrays(np.array([1.0, 0.0]), np.array([0.0, 1.0]), normal), axis=-2
+    )  # (..., 3, 2)
+    box_half = np.abs(axes) @ h  # (..., 3)
+    pa = np.sum(axes * a[..., None, :], axis=-1)
+    pb = pa + np.sum(axes * e[..., None, :], axis=-1)
+    lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+    # Moving the box along +axis clears it by hi + box_half, along -axis by box_half - lo.
+    plus, minus = hi + box_half, box_half - lo
+    move = np.minimum(plus, minus)
+    sign = np.where(plus <= minus, 1.0, -1.0)
+    k = np.argmin(move, axis=-1)
+    depth = np.take_along_axis(move, k[..., None], axis=-1)[..., 0]
+    direction = np.take_along_axis(sign[..., None] * axes, k[..., None, None], axis=-2)[..., 0, :]
+    return depth, direction
+
+
+def offsets_from_segments(
+    rx: np.ndarray, ry: np.ndarray, ex: np.ndarray, ey: np.ndarray, inv_len2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets of points from each segment's nearest point, computed in place.
+
+    For the batched hot paths (the model's push-out, the filter's overlap), with x and y
+    apart and no temporaries of the full shape beyond one.
+
+    Args:
+        rx, ry: offsets of the points from the segments' start points, already of the full
+            broadcast shape; overwritten with the result.
+        ex, ey: the segments' vectors (end - start).
+        inv_len2: ``1 / (ex^2 + ey^2)``, guarded against zero-length segments by the caller.
+
+    Returns:
+        ``(rx, ry)``, now the offsets from the nearest points.
+    """
+    t = rx * ex
+    t += ry * ey
+    t *= inv_len2
+    np.clip(t, 0.0, 1.0, out=t)
+    rx -= t * ex
+    ry -= t * ey
+    return rx, ry
+
+
+def _cylinder(cfg: CylinderConfig) -> Cylinder:
+    return Cylinder(radius=cfg.radius_mm * MM, height=cfg.height_mm * MM)
+
+
+def _box(cfg: BoxConfig) -> Box:
+    return Box(width=cfg.width_mm * MM, depth=cfg.depth_mm * MM, height=cfg.height_mm * MM)
+
+
+# Each shape's schema and how it is built from it, mm converted once here.
+_BUILDERS: dict[type, Callable[..., ObjectShape]] = {CylinderConfig: _cylinder, BoxConfig: _box}
+
+
+def shape_from_config(cfg: ObjectConfig) -> ObjectShape:
+    """The shape an ``object`` config group describes (its schema says which)."""
+    try:
+        build = _BUILDERS[type(cfg)]
+    except KeyError:
+        raise TypeError(f"no object shape is built from {type(cfg).__name__}") from None
+    return build(cfg)
