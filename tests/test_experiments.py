@@ -59,7 +59,7 @@ def test_every_job_of_the_experiment_composes_and_validates(name, hydra_on_conf)
         ["+experiment=table1"],
         ["+experiment=table1", "modality=tactile"],
         ["+experiment=table1", "modality=tactile,fiducial", "seed=3"],
-        ["+experiment=object_radius", "task.object_radius_mm=40"],
+        ["+experiment=object_radius", "object.radius_mm=40"],
     ],
 )
 def test_jobs_are_those_hydras_basic_sweeper_launches(command_line, hydra_on_conf):

@@ -217,3 +217,17 @@ def test_shapes_are_built_from_their_config_in_si_units():
     assert BOX == Box(width=BoxConfig().width_mm * MM, depth=BoxConfig().depth_mm * MM, height=0.14)
     assert "radius 40.0 mm" in CYLINDER.describe()
     assert "box of 70.0 x 80.0 mm" in BOX.describe()
+
+
+def test_a_run_saved_before_the_object_group_reads_as_its_cylinder():
+    from omegaconf import OmegaConf
+
+    from proxexp.config import object_config_of, task_node_of
+
+    old = OmegaConf.create(
+        {"task": {"name": "paper", "object_radius_mm": 32.0, "start_mm": [0, 1]}}
+    )
+    assert object_config_of(old) == CylinderConfig(radius_mm=32.0)
+    assert "object_radius_mm" not in task_node_of(old)
+    new = OmegaConf.create({"task": {"name": "paper"}, "object": {"name": "box", "width_mm": 50}})
+    assert object_config_of(new) == BoxConfig(width_mm=50.0)

@@ -26,8 +26,9 @@ REFUSALS = [
     (["first_trial=-2"], "first_trial", "must be a whole number >= 0, got -2"),
     (["hand.link_lengths_mm=[60,30]"], "hand.link_lengths_mm", THREE_LENGTHS),
     (["hand.link_lengths_mm=[60,0,30]"], "hand.link_lengths_mm", THREE_LENGTHS),
-    (["task.object_radius_mm=0"], "task.object_radius_mm", "must be > 0, got 0.0"),
-    (["task.object_height_mm=0"], "task.object_height_mm", "must be > 0"),
+    (["object.radius_mm=0"], "object.radius_mm", "must be > 0, got 0.0"),
+    (["object.height_mm=0"], "object.height_mm", "must be > 0, got 0.0"),
+    (["object=box", "object.depth_mm=-5"], "object.depth_mm", "must be > 0, got -5.0"),
     (["task.object_mass_kg=0"], "task.object_mass_kg", "must be > 0"),
     (["task.start_mm=[-45]"], "task.start_mm", "must be [x, y] in mm"),
     (
@@ -105,9 +106,9 @@ def test_refusal_names_the_key_and_what_is_allowed(overrides, key, message):
     ("overrides", "key", "where"),
     [
         # Too small: at the paper's start no fingertip pose touches it without a link inside it.
-        (["task.object_radius_mm=30"], "task.object_radius_mm", "task.start_mm"),
+        (["object.radius_mm=30"], "object.radius_mm", "task.start_mm"),
         # Too large for the fingers to reach round it.
-        (["task.object_radius_mm=50"], "task.object_radius_mm", "task.start_mm"),
+        (["object.radius_mm=50"], "object.radius_mm", "task.start_mm"),
         # A goal the fingertips cannot reach, from a start they can.
         (["task.goal_mm=[0,200]"], "task.goal_mm", "task.goal_mm"),
     ],

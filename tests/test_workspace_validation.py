@@ -29,9 +29,9 @@ def _cfg(*overrides):
         (["task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
         (["hand=opposed", "task.goal_mm=[100,45]"], "task.goal_mm", "does not fit"),
         # Too big at both ends: the radius is what does not fit.
-        (["task.object_radius_mm=90", "task.start_mm=[-45,95]"], "task.object_radius_mm",
+        (["object.radius_mm=90", "task.start_mm=[-45,95]"], "object.radius_mm",
          "does not fit"),
-        (["hand=opposed", "task.object_radius_mm=70"], "task.object_radius_mm", "does not fit"),
+        (["hand=opposed", "object.radius_mm=70"], "object.radius_mm", "does not fit"),
         (["hand.finger_mount_deg=[10]"], "hand.finger_mount_deg", "[left, right]"),
         (["hand.joint_zero_offsets_deg=[0,0]"], "hand.joint_zero_offsets_deg", "[j0, j1, j2]"),
     ],
@@ -92,7 +92,7 @@ def test_workspace_sweep_spans_nine_pairs_not_only_mirrors_and_radii_30_to_50(ha
     xy = [(json.loads(s), json.loads(g)) for s, g in pairs]
     not_mirrored = [(s, g) for s, g in xy if s != [-g[0], g[1]]]
     assert len(not_mirrored) >= 6
-    assert {float(v["task.object_radius_mm"]) for v in values} == {30.0, 40.0, 50.0}
+    assert {float(v["object.radius_mm"]) for v in values} == {30.0, 40.0, 50.0}
 
 
 @pytest.mark.parametrize("hand", ["paper", "opposed"])
@@ -100,5 +100,5 @@ def test_every_condition_of_the_workspace_sweep_is_feasible_for_its_hand(hand):
     # The largest object is the hardest: if it fits at every pair, so do the smaller ones
     # (checked once when the sweeps were chosen; the sweep's precheck checks them all).
     for job in _sweep_jobs(f"workspace_{hand}"):
-        if "task.object_radius_mm=50" in job and "modality=fiducial" in job:
+        if "object.radius_mm=50" in job and "modality=fiducial" in job:
             validate(_cfg(f"hand={hand}", *(o for o in job if not o.startswith("modality"))))

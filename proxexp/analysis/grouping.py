@@ -24,7 +24,7 @@ IGNORED_KEYS = ("trials", "first_trial", "seed", "modality")
 
 
 def flatten(cfg: DictConfig) -> dict[str, Any]:
-    """A run's config as ``{"task.object_radius_mm": 40.0, ...}`` (lists kept whole)."""
+    """A run's config as ``{"object.radius_mm": 40.0, ...}`` (lists kept whole)."""
     try:
         tree = OmegaConf.to_container(cfg, resolve=True)
     except Exception:  # noqa: BLE001 - an unresolvable interpolation: compare as written
@@ -58,7 +58,7 @@ def varying_keys(runs: list[Run]) -> list[str]:
 
 
 def _short_names(keys: list[str]) -> dict[str, str]:
-    """Leaf names where they are unambiguous (``object_radius_mm``), else the full key."""
+    """Leaf names where they are unambiguous (``radius_mm``), else the full key."""
     leaves = [k.rsplit(".", 1)[-1] for k in keys]
     return {
         k: (leaf if leaves.count(leaf) == 1 else k) for k, leaf in zip(keys, leaves, strict=True)

@@ -198,7 +198,7 @@ def table1_markdown(table: pd.DataFrame) -> str:
 
 
 # LaTeX's special characters and how each is written as text. A condition sweep's labels
-# carry config keys (``sigma_mm``, ``object_radius_mm``), whose ``_`` alone stops pdflatex.
+# carry config keys (``sigma_mm``, ``radius_mm``), whose ``_`` alone stops pdflatex.
 LATEX_SPECIALS = {
     "\\": r"\textbackslash{}",
     "_": r"\_",

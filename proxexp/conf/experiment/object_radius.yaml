@@ -10,8 +10,8 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: results/sweeps/object_radius_${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${modality.name}_r${task.object_radius_mm}
+    subdir: ${hydra.job.num}_${modality.name}_r${object.radius_mm}
   sweeper:
     params:
       modality: proximity,tactile,fiducial
-      task.object_radius_mm: 32,36,40,44
+      object.radius_mm: 32,36,40,44

@@ -12,10 +12,10 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: results/sweeps/workspace_opposed_${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${modality.name}_r${task.object_radius_mm}
+    subdir: ${hydra.job.num}_${modality.name}_r${object.radius_mm}
   sweeper:
     params:
       modality: fiducial,proximity,tactile
       task.start_mm: "[-45,45],[-30,55],[-15,40]"
       task.goal_mm: "[45,45],[30,55],[15,40]"
-      task.object_radius_mm: 30,40,50
+      object.radius_mm: 30,40,50

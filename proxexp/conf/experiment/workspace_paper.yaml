@@ -14,10 +14,10 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: results/sweeps/workspace_paper_${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${modality.name}_r${task.object_radius_mm}
+    subdir: ${hydra.job.num}_${modality.name}_r${object.radius_mm}
   sweeper:
     params:
       modality: fiducial,proximity,tactile
       task.start_mm: "[-25,55],[-20,60],[-10,55]"
       task.goal_mm: "[25,55],[20,60],[10,55]"
-      task.object_radius_mm: 30,40,50
+      object.radius_mm: 30,40,50
