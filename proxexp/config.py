@@ -336,13 +336,14 @@ class BoxConfig(ObjectConfig):
     """An upright box, the paper's motivating object with flat sides (its Fig. 2).
 
     ``width_mm`` lies along the hand's x axis (across the hand) at orientation 0, ``depth_mm``
-    along y. The default is as deep as the paper's cylinder (at the paper's start it rests on
-    hand=paper's palm, as the cylinder does) and a little narrower.
+    along y. The default is as wide as the paper's cylinder and shallower, so hand=paper's
+    preset grasp reaches its top (face or corners, the paper's Fig. 2) at the paper's start,
+    half-way and at the goal; 80 mm deep, or 70 mm wide, it reaches it at neither end.
     """
 
     name: str = "box"
-    width_mm: float = 70.0
-    depth_mm: float = 80.0
+    width_mm: float = 80.0
+    depth_mm: float = 60.0
     size_keys: ClassVar[tuple[str, ...]] = ("width_mm", "depth_mm")
 
 

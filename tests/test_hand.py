@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from proxexp.config import CylinderConfig, HandConfig, TaskConfig
+from proxexp.config import BoxConfig, CylinderConfig, HandConfig, TaskConfig
 from proxexp.hand import (
     HandDescription,
     segment_point_distance,
@@ -175,3 +175,29 @@ def test_contact_pose_is_remembered_but_callers_get_their_own_copy(hand):
         contact_pose(hand, xy, dataclasses.replace(CYLINDER, radius=0.12))
     with pytest.raises(ValueError, match="no pose"):  # the remembered failure raises again
         contact_pose(hand, xy, dataclasses.replace(CYLINDER, radius=0.12))
+
+
+@pytest.mark.parametrize("xy_mm", [(-45.0, 45.0), (0.0, 45.0), (45.0, 45.0)])
+def test_grasp_search_finds_the_preset_grasp_for_the_box(hand, xy_mm):
+    # The paper's Fig. 2: both fingertips on the box's top (its face or corners), from either
+    # side. Checked against dense samples of the box's outline, not the shape's own answers.
+    box = shape_from_config(BoxConfig())
+    xy = np.array(xy_mm) * 1e-3
+    q = contact_pose(hand, xy, box)
+    outline = box.outline(xy, 0.0)
+    t = np.linspace(0.0, 1.0, 400, endpoint=False)[:, None]
+    edge = np.concatenate(
+        [a + t * (b - a) for a, b in zip(outline, np.roll(outline, -1, 0), strict=True)]
+    )
+    tips = hand.fingertip_centers(q)
+    for tip in tips:
+        pressed = hand.fingertip_radius - np.min(np.linalg.norm(edge - tip, axis=1))
+        assert pressed == pytest.approx(1e-3, abs=0.8e-3)
+    assert tips[0, 0] < xy[0] < tips[1, 0]  # one on each side
+    caps = hand.capsules(q)
+    links = np.flatnonzero(~caps.is_fingertip & (caps.finger >= 0))
+    gaps = [
+        segment_point_distance(caps.start[k], caps.end[k], edge).min() - caps.radius[k]
+        for k in links
+    ]
+    assert min(gaps) > 0.0

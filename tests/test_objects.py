@@ -49,15 +49,14 @@ def _yaw(theta: float) -> list[float]:
 def test_box_ray_distances_equal_pybullet_ray_test_batch(name):
     # As for the cylinder in test_expected_vs_world: Bullet's ray-vs-convex cast
     # (btSubsimplexConvexCast) stops short of the surface, within a millimetre or so on a
-    # box's face (more where a ray grazes a corner), and never reads longer than the exact
-    # geometry; most rays agree to numerical precision.
+    # box's face (more where a ray grazes a corner); most rays agree to numerical precision.
     shape = SHAPES[name]
     client = p.connect(p.DIRECT)
     try:
         body = p.createMultiBody(0.0, shape.collision_shape(client), physicsClientId=client)
         rng = np.random.default_rng(3)
         z, length = shape.height / 2, 0.3
-        diffs, misses = [], 0
+        diffs, misses, corner = [], 0, []
         for _ in range(20):
             xy, theta = rng.uniform(-0.05, 0.05, 2), rng.uniform(-np.pi, np.pi)
             p.resetBasePositionAndOrientation(body, [*xy, z], _yaw(theta), physicsClientId=client)
@@ -73,10 +72,19 @@ def test_box_ray_distances_equal_pybullet_ray_test_batch(name):
             misses += int(np.sum(np.isinf(ours) & np.isfinite(bullet)))
             both = np.isfinite(ours)
             diffs.append(ours[both] - bullet[both])
+            # Where Bullet reads longer, how far our hit lies from the nearest corner.
+            longer = both & (ours - bullet < -0.05 * MM)
+            hit = origins[longer] + ours[longer, None] * dirs[longer] - xy
+            c, s = np.cos(theta), np.sin(theta)
+            local = np.abs(hit @ np.array([[c, -s], [s, c]]))
+            corner.append(np.linalg.norm(local - np.array(shape.half), axis=-1))
         d = np.concatenate(diffs)
         assert len(d) > 300  # most rays aim at the box: the comparison is not of misses
         assert misses <= 0.02 * len(d)
-        assert np.all(d > -0.2 * MM)  # Bullet reads no longer than the exact box (but a hair)
+        # Bullet's box is rounded at its corners by its collision margin: there, and only
+        # there, it reads a little longer than the exact box.
+        assert np.all(d > -0.5 * MM)
+        assert np.all(np.concatenate(corner) < 1 * MM)
         assert np.mean(np.abs(d) < 1e-6) > 0.8  # most rays agree to numerical precision
         assert np.mean(d >= 2.5 * MM) <= 0.02
     finally:
@@ -216,7 +224,7 @@ def test_shapes_are_built_from_their_config_in_si_units():
     assert CYLINDER == Cylinder(radius=0.04, height=0.14)
     assert BOX == Box(width=BoxConfig().width_mm * MM, depth=BoxConfig().depth_mm * MM, height=0.14)
     assert "radius 40.0 mm" in CYLINDER.describe()
-    assert "box of 70.0 x 80.0 mm" in BOX.describe()
+    assert "box of 80.0 x 60.0 mm" in BOX.describe()
 
 
 def test_a_run_saved_before_the_object_group_reads_as_its_cylinder():

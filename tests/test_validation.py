@@ -111,6 +111,8 @@ def test_refusal_names_the_key_and_what_is_allowed(overrides, key, message):
         (["object.radius_mm=50"], "object.radius_mm", "task.start_mm"),
         # A goal the fingertips cannot reach, from a start they can.
         (["task.goal_mm=[0,200]"], "task.goal_mm", "task.goal_mm"),
+        # A box too deep for hand=paper's fingertips to reach its top corners: both sizes named.
+        (["object=box", "object.depth_mm=80"], "object.width_mm, object.depth_mm", "task.start_mm"),
     ],
 )
 def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrides, key, where):
@@ -119,9 +121,10 @@ def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrid
     assert str(err).startswith(f"{key}: {NOT_FIT.format(where)}")
 
 
-def test_the_shipped_defaults_pass():
+@pytest.mark.parametrize("overrides", [[], ["object=box"], ["object=box", "hand=opposed"]])
+def test_the_shipped_defaults_pass(overrides):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        validate(compose(config_name="config"))
+        validate(compose(config_name="config", overrides=overrides))
 
 
 # ---------------------------------------------------------------- what a modality needs
