@@ -220,3 +220,24 @@ def test_a_shard_of_trials_reproduces_the_same_trials_of_a_whole_run(tmp_path):
         pd.read_csv(shard / "trials" / "trial_0003" / "steps.csv"),
         pd.read_csv(alone / "trials" / "trial_0000" / "steps.csv"),
     )
+
+
+def test_a_box_trial_runs_end_to_end_and_its_run_folder_reloads_the_box(tmp_path):
+    # The world builds the box, the grasp search finds its preset grasp, the filter tracks its
+    # position (at orientation 0) under MPPI for 2 s; the run folder names the object.
+    from omegaconf import OmegaConf
+
+    from proxexp.analysis.figures import shape_of
+    from proxexp.objects import Box
+
+    run_dir = tmp_path / "box"
+    result = proxexp(
+        "run", "object=box", "task.timeout_s=2", "trials=1", f"hydra.run.dir={run_dir}"
+    )
+    assert result.returncode == 0, result.stderr
+    table = pd.read_csv(run_dir / "trials.csv")
+    assert table["status"].tolist() == ["ok"]
+    assert table["avg_pose_err_mm"].iloc[0] < 10.0
+    steps = pd.read_csv(run_dir / "trials" / "trial_0000" / "steps.csv")
+    assert set(steps["phase"]) == {"approach", "control"}  # the fingertips reached the box
+    assert isinstance(shape_of(OmegaConf.load(run_dir / "config.yaml")), Box)
