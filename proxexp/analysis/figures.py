@@ -26,10 +26,11 @@ from matplotlib.lines import Line2D
 from omegaconf import DictConfig
 
 from proxexp.analysis.dataset import Problem, Results, Trial
-from proxexp.analysis.loading import MM, read_steps
+from proxexp.analysis.loading import read_steps
 from proxexp.analysis.stats import METRICS, Metric, metric_values
-from proxexp.config import HandConfig, TaskConfig, to_dataclass
+from proxexp.config import HandConfig, TaskConfig, object_config_of, task_node_of, to_dataclass
 from proxexp.hand import HandDescription
+from proxexp.objects import ObjectShape, shape_from_config
 from proxexp.trial.log import ParticleSnapshots, logged_step, read_particles
 from proxexp.viz.export import save_figure_file
 
@@ -344,7 +345,12 @@ def hand_of(cfg: DictConfig) -> HandDescription:
 
 def task_of(cfg: DictConfig) -> TaskConfig:
     """The run's task, from its config.yaml's ``task`` group merged onto the schema."""
-    return to_dataclass(cfg.task, TaskConfig)
+    return to_dataclass(task_node_of(cfg), TaskConfig)
+
+
+def shape_of(cfg: DictConfig) -> ObjectShape:
+    """The run's object, from its config.yaml's ``object`` group (or an older run's task)."""
+    return shape_from_config(object_config_of(cfg))
 
 
 def representative_trial(trials: list[Trial]) -> Trial | None:
@@ -438,7 +444,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     hand = hand_of(cfg)
     task = task_of(cfg)
     goal = goal_of(task)
-    radius = task.object_radius_mm * MM
+    shape = shape_of(cfg)
     has_estimate = "est_x_mm" in steps and steps["est_x_mm"].notna().any()
     particles = _load_particles(trial, problems) if has_estimate else None
     rows = strip_times(steps, None if particles is None else particles.t, later)
@@ -470,7 +476,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
             hand,
             logged.q,
             logged.object_xy,
-            radius,
+            shape,
             ranges=logged.ranges,
             goal_xy=goal,
             particles=logged.particles,

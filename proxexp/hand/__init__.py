@@ -9,7 +9,6 @@ from proxexp.hand.description import (
     HandDescription,
     joint_first,
     joint_order,
-    offsets_from_segments,
     segment_point_distance,
     segment_segment_distance,
 )
@@ -23,7 +22,6 @@ __all__ = [
     "HandDescription",
     "joint_first",
     "joint_order",
-    "offsets_from_segments",
     "segment_point_distance",
     "segment_segment_distance",
 ]
