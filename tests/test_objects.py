@@ -73,7 +73,9 @@ def test_box_ray_distances_equal_pybullet_ray_test_batch(name):
             both = np.isfinite(ours)
             diffs.append(ours[both] - bullet[both])
             # Where Bullet reads longer, how far our hit lies from the nearest corner.
-            longer = both & (ours - bullet < -0.05 * MM)
+            gap = np.zeros(len(ours))
+            gap[both] = ours[both] - bullet[both]
+            longer = gap < -0.05 * MM
             hit = origins[longer] + ours[longer, None] * dirs[longer] - xy
             c, s = np.cos(theta), np.sin(theta)
             local = np.abs(hit @ np.array([[c, -s], [s, c]]))

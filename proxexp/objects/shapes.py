@@ -289,23 +289,63 @@ class Box(ObjectShape):
         return cast
 
     def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
-        ax, ay, ex, ey, radius, x, y, theta = np.broadcast_arrays(
-            *(np.asarray(v, float) for v in (ax, ay, ex, ey, radius, x, y, theta))
-        )
-        shape = ax.shape
+        # x and y apart, candidates kept by np.where: no stacked (..., k, 2) temporaries, so
+        # the model's (6, 1000) batches stay a few numpy calls each.
         c, s = np.cos(theta), np.sin(theta)
+        hx, hy = self.half
         # The segment in the box's frame.
         rx, ry = np.subtract(ax, x), np.subtract(ay, y)
-        a = np.stack([c * rx + s * ry, c * ry - s * rx], axis=-1)
-        e = np.stack([c * ex + s * ey, c * ey - s * ex], axis=-1)
-        h = np.array(self.half)
-        dist, away = _segment_box_distance(a, e, h)  # away: box -> segment, unit
-        depth_in, push_in = _segment_box_overlap(a, e, h)  # push: moves the box out
-        inside = depth_in > 0.0
-        signed = np.where(inside, -depth_in, dist)
-        # Push-out direction in the box's frame, then turned back to the hand's.
-        ux = np.where(inside, push_in[..., 0], -away[..., 0])
-        uy = np.where(inside, push_in[..., 1], -away[..., 1])
+        px, py = c * rx + s * ry, c * ry - s * rx
+        qx, qy = c * ex + s * ey, c * ey - s * ex
+        shape = np.broadcast_shapes(np.shape(px), np.shape(qx), np.shape(radius))
+        # Apart: the nearest pair has a vertex of one of them (a segment end to the box, or a
+        # box corner to the segment). Tracked as the offset box -> segment and its length.
+        best = np.full(shape, np.inf)
+        gx, gy = np.zeros(shape), np.zeros(shape)
+
+        def keep(vx, vy):
+            d2 = vx * vx + vy * vy
+            closer = d2 < best
+            np.copyto(best, d2, where=closer)
+            np.copyto(gx, np.broadcast_to(vx, shape), where=closer)
+            np.copyto(gy, np.broadcast_to(vy, shape), where=closer)
+
+        for ux, uy in ((px, py), (px + qx, py + qy)):
+            keep(ux - np.clip(ux, -hx, hx), uy - np.clip(uy, -hy, hy))
+        inv_len2 = 1.0 / np.maximum(qx * qx + qy * qy, 1e-30)
+        for kx, ky in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
+            t = np.clip(((kx - px) * qx + (ky - py) * qy) * inv_len2, 0.0, 1.0)
+            keep(px + t * qx - kx, py + t * qy - ky)
+        dist = np.sqrt(best)
+        # Overlapping: the separating-axis test over the box's axes and the segment's normal
+        # (for convex polygons the minimum translation lies along an edge normal of one).
+        length = np.sqrt(qx * qx + qy * qy)
+        flat = length > 0.0
+        inv = 1.0 / np.maximum(length, 1e-30)
+        nx, ny = np.where(flat, -qy * inv, 1.0), np.where(flat, qx * inv, 0.0)
+        move = np.full(shape, np.inf)
+        mx, my = np.zeros(shape), np.zeros(shape)
+        for ux, uy, half in (
+            (1.0, 0.0, hx),
+            (0.0, 1.0, hy),
+            (nx, ny, hx * np.abs(nx) + hy * np.abs(ny)),
+        ):
+            pa = px * ux + py * uy
+            pb = pa + qx * ux + qy * uy
+            for amount, sign in (
+                (np.maximum(pa, pb) + half, 1.0),
+                (half - np.minimum(pa, pb), -1.0),
+            ):
+                smaller = amount < move
+                np.copyto(move, np.broadcast_to(amount, shape), where=smaller)
+                np.copyto(mx, np.broadcast_to(sign * ux, shape), where=smaller)
+                np.copyto(my, np.broadcast_to(sign * uy, shape), where=smaller)
+        inside = move > 0.0
+        signed = np.where(inside, -move, dist)
+        # Push-out direction in the box's frame (from the segment toward the box), turned back.
+        norm = np.maximum(dist, 1e-30)
+        ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
+        uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
         return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(shape))
 
     def support(self, nx, ny, theta) -> np.ndarray:
@@ -338,60 +378,6 @@ def _slab(o: np.ndarray, d: np.ndarray, half: float) -> tuple[np.ndarray, np.nda
     near = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
     far = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
     return near, far
-
-
-def _segment_box_distance(a: np.ndarray, e: np.ndarray, h: np.ndarray):
-    """Distance ``(...,)`` from segments ``a + t e`` ``(..., 2)`` to the box ``|p| <= h``.
-
-    Returns the distance and the unit direction from the box's nearest point to the
-    segment's (0 and an arbitrary unit vector where they meet). Between two convex sets that
-    do not meet, the nearest pair has a vertex of one of them: a segment end to the box, or a
-    box corner to the segment.
-    """
-    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) * h
-    ends = np.stack([a, a + e], axis=-2)  # (..., 2, 2)
-    on_box = np.clip(ends, -h, h)
-    gaps = [ends - on_box]  # box -> segment end
-    len2 = np.maximum(np.sum(e * e, axis=-1, keepdims=True), 1e-30)[..., None, :]
-    rel = corners - a[..., None, :]  # (..., 4, 2)
-    t = np.clip(np.sum(rel * e[..., None, :], axis=-1, keepdims=True) / len2, 0.0, 1.0)
-    gaps.append(a[..., None, :] + t * e[..., None, :] - corners)  # corner -> segment
-    gap = np.concatenate(gaps, axis=-2)  # (..., 6, 2)
-    d = np.sqrt(np.sum(gap * gap, axis=-1))
-    k = np.argmin(d, axis=-1)
-    dist = np.take_along_axis(d, k[..., None], axis=-1)[..., 0]
-    vec = np.take_along_axis(gap, k[..., None, None], axis=-2)[..., 0, :]
-    unit = vec / np.maximum(dist, 1e-30)[..., None]
-    unit = np.where(dist[..., None] > 0.0, unit, [1.0, 0.0])
-    return dist, unit
-
-
-def _segment_box_overlap(a: np.ndarray, e: np.ndarray, h: np.ndarray):
-    """How far the box ``|p| <= h`` must move to clear segments ``a + t e``, and which way.
-
-    Separating-axis test over the box's two axes and the segment's normal (for convex
-    polygons the minimum translation lies along an edge normal of one of them). Returns the
-    depth ``(...,)`` (<= 0 where some axis separates them) and the unit direction ``(..., 2)``
-    the box moves in.
-    """
-    length = np.sqrt(np.sum(e * e, axis=-1, keepdims=True))
-    turned = np.stack([-e[..., 1], e[..., 0]], axis=-1) / np.maximum(length, 1e-30)
-    normal = np.where(length > 0.0, turned, [1.0, 0.0])
-    axes = np.stack(
-        np.broadcast_arrays(np.array([1.0, 0.0]), np.array([0.0, 1.0]), normal), axis=-2
-    )  # (..., 3, 2)
-    box_half = np.abs(axes) @ h  # (..., 3)
-    pa = np.sum(axes * a[..., None, :], axis=-1)
-    pb = pa + np.sum(axes * e[..., None, :], axis=-1)
-    lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
-    # Moving the box along +axis clears it by hi + box_half, along -axis by box_half - lo.
-    plus, minus = hi + box_half, box_half - lo
-    move = np.minimum(plus, minus)
-    sign = np.where(plus <= minus, 1.0, -1.0)
-    k = np.argmin(move, axis=-1)
-    depth = np.take_along_axis(move, k[..., None], axis=-1)[..., 0]
-    direction = np.take_along_axis(sign[..., None] * axes, k[..., None, None], axis=-2)[..., 0, :]
-    return depth, direction
 
 
 def offsets_from_segments(
