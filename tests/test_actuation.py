@@ -5,12 +5,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from proxexp.config import DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
+from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
 from proxexp.control.approach import JointPositionApproach
 from proxexp.dynamics import MOTOR, HandDynamics, Q, make_action, make_state
 from proxexp.hand import Actuation, HandDescription, joint_first, joint_order
+from proxexp.objects import shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
+
+CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
 CFG = HandConfig()
 ACT = Actuation.from_config(CFG)
@@ -127,7 +130,7 @@ def test_batched_arrays_give_the_scalar_path_per_finger():
 
 # ---------------------------------------------------------------- the stages share it
 def world_torques(hand, q, motor):
-    world = SimWorld(hand, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
+    world = SimWorld(hand, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
     try:
         world.set_motor_positions(motor)
         return world.tendon_tensions(q), world.joint_torques(q, np.zeros(6))
@@ -137,7 +140,7 @@ def world_torques(hand, q, motor):
 
 def settle_model(hand, theta, steps=25):
     """Joint angles after ``steps`` model steps with only left joint 0 free at ``theta``."""
-    model = HandDynamics(hand, TaskConfig(), DynamicsConfig(), dt=0.2)
+    model = HandDynamics(hand, CYLINDER, TaskConfig(), DynamicsConfig(), dt=0.2)
     x = make_state(np.zeros(6), np.zeros(2), FAR)
     action = make_action([theta, 0.0], ONLY_L0_FREE)
     for _ in range(steps):
@@ -146,7 +149,7 @@ def settle_model(hand, theta, steps=25):
 
 
 def settle_world(hand, theta, steps=90):
-    world = SimWorld(hand, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
+    world = SimWorld(hand, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
     try:
         world.reset()
         world.set_state(np.zeros(6), FAR)
@@ -202,7 +205,7 @@ def test_the_stages_read_the_actuation_not_the_raw_config():
     assert q_world[0] == pytest.approx(target[0], abs=np.radians(1.0))
     # The model's motor limits move with it too: the soft tendon's upper limit is higher.
     limits = [
-        HandDynamics(h, TaskConfig(), DynamicsConfig(), dt=0.2).motor_limits(
+        HandDynamics(h, CYLINDER, TaskConfig(), DynamicsConfig(), dt=0.2).motor_limits(
             np.zeros(6), ONLY_L0_FREE
         )
         for h in (hand, soft)
