@@ -68,3 +68,24 @@ def test_opposed_hand_keeps_the_papers_joints_and_sensors():
         assert getattr(OPPOSED, key) == getattr(paper, key)
     np.testing.assert_allclose(np.diff(OPPOSED.sensor_angles), np.diff(paper.sensor_angles))
     assert len(OPPOSED.link_lengths) == 3
+
+
+@pytest.mark.parametrize(
+    ("overrides", "sigma"),
+    [
+        (["hand=paper"], 0.3),
+        (["hand=opposed"], 0.7),
+        (["+experiment=workspace_opposed"], 0.7),
+        (["hand=opposed", "controller.motor_noise_sigma_rad=0.2"], 0.2),
+    ],
+)
+def test_mppi_noise_follows_the_hand_unless_the_command_line_sets_it(overrides, sigma):
+    # hand_controller/opposed_mppi.yaml: the opposed hand's tuned sampling noise (docs/tuning.md)
+    cfg = compose_config(*overrides)
+    assert cfg.controller.motor_noise_sigma_rad == sigma
+
+
+def test_a_controller_without_a_hand_specific_file_composes_on_the_opposed_hand():
+    cfg = compose_config("hand=opposed", "controller=scripted")
+    assert cfg.controller.name == "scripted"
+    assert "motor_noise_sigma_rad" not in cfg.controller

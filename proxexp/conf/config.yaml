@@ -10,6 +10,10 @@ defaults:
   - filter: pf
   - dynamics: quasistatic
   - controller: mppi
+  # A controller's settings that depend on the hand it drives: hand_controller/HAND_CONTROLLER
+  # when that file exists (Hydra's "specializing configuration" pattern); the command line
+  # still overrides them.
+  - optional hand_controller: ${hand}_${controller}
   # Sweeps use every core of this machine; see hydra/launcher/ for a Slurm cluster.
   - override hydra/launcher: joblib
   # The terminal and the run folder's log file show the same lines (proxexp/logs.py).
