@@ -17,6 +17,5 @@ sensor_center_angle_deg: 20.0
 # grasp of the scan's places needs a finger below it.
 palm_surface_mm: -40.0
 # Slower than hand=paper's 1 rad/s: the opposed fingertips fling the object across the hand
-# when a released tendon lets one finger go. Tuned on seeds 100-119 (fiducial, 20 trials):
-# 11/20 successes at 1.0 rad/s, 14/20 at 0.5.
+# when a released tendon lets one finger go (measurements: docs/tuning.md).
 motor_max_speed_rad_s: 0.5
