@@ -164,6 +164,9 @@ class FiducialConfig(TrackerConfig):
 
     latency_s: float = 0.05
     rate_hz: float = 30.0
+    # The tag's orientation noise, for objects whose orientation matters (a box): a tag of a
+    # few centimetres seen at the paper's distance, about a degree.
+    theta_sigma_deg: float = 1.0
 
 
 @dataclass
@@ -309,6 +312,8 @@ class TaskConfig:
     support_friction: float = 0.3
     # Trial-to-trial variation (ours): placement error and friction drawn around nominal.
     placement_sigma_mm: float = 2.0
+    # The placement's orientation error, drawn only for an object whose orientation matters.
+    placement_theta_sigma_deg: float = 2.0
     friction_rel_sigma: float = 0.1
     success_tol_mm: float = 1.0
     timeout_s: float = 60.0
@@ -430,6 +435,12 @@ class FilterConfig:
     recovery_alpha_slow: float = 0.01
     recovery_alpha_fast: float = 0.3
     recovery_spread_mm: float = 30.0
+    # The orientation's counterparts of the spreads above, for a shape whose orientation
+    # matters (the filter then estimates (x, y, theta)); unused for the cylinder.
+    init_spread_deg: float = 3.0
+    motion_noise_deg: float = 0.3
+    roughening_deg: float = 0.3
+    recovery_spread_deg: float = 10.0
 
 
 @dataclass

@@ -14,7 +14,7 @@ from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, MPPIConfi
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
 from proxexp.hand import HandDescription, joint_first, segment_point_distance
-from proxexp.objects import shape_from_config
+from proxexp.objects import ALIGNED, shape_from_config
 from proxexp.trial.build import Components
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
@@ -213,13 +213,13 @@ def test_link_push_out_revisits_only_what_it_pushed_and_agrees_with_every_object
     # The palm's projection comes after the links in the model: compare the links' part.
     calls = []
     real = model._link_penetration
-    model._link_penetration = lambda *a: calls.append(len(a[-1])) or real(*a)
+    model._link_penetration = lambda *a: calls.append(len(a[4])) or real(*a)  # a[4]: x
     try:
-        got_x, got_y = model._push_out_of_rigid(px, py, ox, oy)
+        got_x, got_y = model._push_out_of_rigid(px, py, ox, oy, ALIGNED)
     finally:
         del model._link_penetration
     assert calls[0] == 500 and 0 < calls[1] < 500  # the second pass saw only the pushed ones
-    palm_clear = np.minimum(want_y, got_y) > model.palm_surface + model.object_below + 1e-3
+    palm_clear = np.minimum(want_y, got_y) > model.palm_surface + model.shape.radius + 1e-3
     assert palm_clear.sum() > 100
     np.testing.assert_allclose(got_x[palm_clear], want_x[palm_clear], rtol=0, atol=1e-15)
     np.testing.assert_allclose(got_y[palm_clear], want_y[palm_clear], rtol=0, atol=1e-15)

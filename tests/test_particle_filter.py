@@ -12,7 +12,6 @@ from proxexp.config import (
     FilterConfig,
     HandConfig,
     ModalityConfig,
-    TaskConfig,
     ToFBeamConfig,
     ToFModel,
 )
@@ -281,16 +280,12 @@ def test_from_config_reads_modality_and_the_hands_cone(hand):
     proximity = ModalityConfig(name="proximity")
     # The cone is the sensor's, from the hand description: no backend config is asked.
     wide = _hand_with_beam(cone_half_angle_deg=4.0, cone_rays=7)
-    pf = ParticleFilter.from_config(
-        wide, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0)
-    )
+    pf = ParticleFilter.from_config(wide, cone_cfg, proximity, CYLINDER, np.random.default_rng(0))
     assert pf.truncate is None
     assert pf.cone_half_angle == pytest.approx(np.radians(4.0)) and pf.cone_rays == 7
     # Where the hand models its beams as lines, the cone model casts one ray too.
     lines = _hand_with_beam(model=ToFModel.line, cone_half_angle_deg=4.0, cone_rays=7)
-    pf = ParticleFilter.from_config(
-        lines, cone_cfg, proximity, TaskConfig(), np.random.default_rng(0)
-    )
+    pf = ParticleFilter.from_config(lines, cone_cfg, proximity, CYLINDER, np.random.default_rng(0))
     assert pf.cone_half_angle == 0.0 and pf.cone_rays == 1
 
 

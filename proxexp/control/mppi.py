@@ -338,7 +338,7 @@ class HandMPPI:
         """One controller step.
 
         Args:
-            state: ``(20,)`` model state (:func:`proxexp.dynamics.make_state`): encoder joint
+            state: ``(21,)`` model state (:func:`proxexp.dynamics.make_state`): encoder joint
                 angles, motor positions, the object's estimated position, contact flags.
 
         Returns:

@@ -22,6 +22,8 @@ class ControlState:
         motors: ``(2,)`` present motor positions [rad].
         object_xy: ``(2,)`` the modality's estimate of the object's position [m].
         object_vel: ``(2,)`` its velocity [m/s].
+        object_theta: the estimate of its orientation [rad] (0 for a shape whose orientation
+            does not matter).
     """
 
     t: float
@@ -30,3 +32,4 @@ class ControlState:
     motors: np.ndarray
     object_xy: np.ndarray
     object_vel: np.ndarray
+    object_theta: float = 0.0

@@ -25,10 +25,17 @@ reduced to what matters at 5 Hz:
   object's upper half, so every push across the hand presses it onto the palm; an object
   held off the palm, as hand=opposed holds it, meets only the support's friction).
 
+- an object whose orientation matters (a box) also turns: the fingertips' contact forces
+  act at their contact points, and the object turns by the part of their torque about its
+  centre that exceeds the support's friction torque (``mu * m * g`` times the footprint's
+  mean radius), over the contacts' rotational stiffness (``k_c`` times the squared lever of
+  each contact's normal). A cylinder's contact normals pass through its centre: it never turns,
+  and the model leaves its orientation out.
+
 Every contact's depth and direction comes from the object's shape (:mod:`proxexp.objects`).
 Not modelled: fingertip friction dragging the object along with a fingertip's tangential
-motion, finger-finger contact, object rotation (the object keeps orientation
-:data:`proxexp.objects.ALIGNED`).
+motion, finger-finger contact, the palm and links resisting a turn (they only push the
+object out).
 """
 
 from __future__ import annotations
@@ -48,17 +55,20 @@ from proxexp.objects import ALIGNED, ObjectShape
 MM = 1e-3
 GRAVITY = 9.81
 
-# State layout (nx = 20): every row of a batched state is
-#   [q (6) | qdot (6) | object xy (2) | object velocity (2) | motor positions (2) | contacts (2)]
+# State layout (nx = 21): every row of a batched state is
+#   [q (6) | qdot (6) | object xy (2) | object velocity (2) | motor positions (2) | contacts (2)
+#    | object orientation (1)]
 # in SI units; contacts are 0/1 flags of the left and right fingertip touching the object,
-# reported by the last step (the cost's indicator I reads them).
+# reported by the last step (the cost's indicator I reads them). The orientation stays 0 for a
+# shape whose orientation does not matter.
 Q = slice(0, 6)
 QDOT = slice(6, 12)
 OBJ_XY = slice(12, 14)
 OBJ_VEL = slice(14, 16)
 MOTOR = slice(16, 18)
 CONTACT = slice(18, 20)
-NX = 20
+OBJ_THETA = 20
+NX = 21
 
 # Action layout (nu = 8): [motor targets (2) [rad] | brakes (6), 1.0 where engaged].
 A_MOTOR = slice(0, 2)
@@ -73,6 +83,7 @@ def make_state(
     contacts: np.ndarray | None = None,
     joint_velocities: np.ndarray | None = None,
     object_velocity: np.ndarray | None = None,
+    object_theta: np.ndarray | float | None = None,
 ) -> np.ndarray:
     """Assemble a state vector (or batch) in the layout above.
 
@@ -83,9 +94,10 @@ def make_state(
         contacts: ``(..., 2)`` bool; zeros if not given.
         joint_velocities: ``(..., 6)`` [rad/s]; zeros if not given.
         object_velocity: ``(..., 2)`` [m/s]; zeros if not given.
+        object_theta: ``(...)`` the object's orientation [rad]; zero if not given.
 
     Returns:
-        ``(..., 20)`` state.
+        ``(..., 21)`` state.
     """
     q = np.asarray(joint_angles, dtype=float)
     batch = np.broadcast_shapes(
@@ -101,6 +113,8 @@ def make_state(
         state[..., QDOT] = joint_velocities
     if object_velocity is not None:
         state[..., OBJ_VEL] = object_velocity
+    if object_theta is not None:
+        state[..., OBJ_THETA] = object_theta
     return state
 
 
@@ -116,7 +130,7 @@ def make_action(motor_targets: np.ndarray, brakes: np.ndarray) -> np.ndarray:
 
 
 class HandDynamics:
-    """Batched quasi-static model: ``step(state (B, 20), action (B, 8)) -> (B, 20)``.
+    """Batched quasi-static model: ``step(state (B, 21), action (B, 8)) -> (B, 21)``.
 
     Built from the run's configs only, so tests exercise the model the runs use; a test that
     needs other physics says so with a changed config (``dataclasses.replace``).
@@ -152,10 +166,11 @@ class HandDynamics:
         self.dt = float(dt)
         self.substep = float(cfg.substep_s)
         self.shape = shape
-        # How far the object reaches below its centre: resting on the palm within this.
-        self.object_below = float(shape.support(0.0, -1.0, ALIGNED))
+        self.turns = shape.oriented
         # [N], what a push must beat
         self.support_force = task.support_friction * task.object_mass_kg * GRAVITY
+        # [N m], what a turn must beat
+        self.support_torque = self.support_force * shape.friction_radius() if self.turns else 0.0
         self.contact_tolerance = cfg.contact_tolerance_mm * MM
         self.actuation = hand.actuation
         self.k_contact = hand_cfg.fingertip_contact_stiffness_n_per_m
@@ -212,13 +227,13 @@ class HandDynamics:
             np.add(py[k], dy[k], out=py[k + 1])
         return px, py
 
-    def _tip_contact(self, px, py, ox, oy):
+    def _tip_contact(self, px, py, ox, oy, ot):
         """Penetration ``(2, B)`` and unit normal (tip -> object) of both fingertips."""
-        pen = self.shape.disc_penetration(px[3], py[3], self.tip_radius, ox, oy, ALIGNED)
+        pen = self.shape.disc_penetration(px[3], py[3], self.tip_radius, ox, oy, ot)
         return pen.depth, pen.dx / pen.norm, pen.dy / pen.norm
 
-    def _push_out_of_rigid(self, px, py, ox, oy):
-        """Project the object ``(B,)`` out of the six links and the palm (rigid shapes)."""
+    def _push_out_of_rigid(self, px, py, ox, oy, ot):
+        """Project the object ``(B,)`` (orientations ``ot``) out of the six links and the palm."""
         ax, ay = px[:3], py[:3]
         ex, ey = px[1:] - ax, py[1:] - ay
         shapes = (ax, ay, ex, ey)
@@ -227,10 +242,13 @@ class HandDynamics:
         for p in range(2):  # links meet at joints; two passes settle a corner
             # The second pass looks only at the objects the first pushed: the rest are clear.
             if p == 0:
-                pen, dist, dx, dy = self._link_penetration(*shapes, ox, oy)
+                pen, dist, dx, dy = self._link_penetration(*shapes, ox, oy, ot)
             else:
                 pen, dist, dx, dy = self._link_penetration(
-                    *(a[..., idx] if a.shape[-1] > 1 else a for a in shapes), ox[idx], oy[idx]
+                    *(a[..., idx] if a.shape[-1] > 1 else a for a in shapes),
+                    ox[idx],
+                    oy[idx],
+                    ot[idx] if np.ndim(ot) else ot,
                 )
             # Push out of the deepest link only: pushes from two links would add up.
             hit = np.flatnonzero(pen.max(axis=0) > 0.0)
@@ -242,32 +260,30 @@ class HandDynamics:
             ox[idx] += scale * dx[k, hit]
             oy[idx] += scale * dy[k, hit]
         # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
-        # The palm's axis is horizontal: its point nearest the object's centre lies below it
-        # (or at an end), and the palm's disc there is as deep in the object as the palm is,
-        # for a disc and for an aligned box above the palm (a box turned by theta would need
-        # capsule_penetration, which rounds the resting cylinder's push differently by an ulp:
-        # the logs must stay bit-identical).
         a, e = self.palm_a, self.palm_e
-        t = np.clip((ox - a[0]) / e[0], 0.0, 1.0)
-        palm = self.shape.disc_penetration(a[0] + t * e[0], a[1], self.palm_radius, ox, oy, ALIGNED)
+        palm = self.shape.floor_penetration(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
         pen = np.maximum(palm.depth, 0.0)
         return ox + pen * palm.dx / palm.norm, oy + pen * palm.dy / palm.norm
 
-    def _link_penetration(self, ax, ay, ex, ey, ox, oy):
+    def _link_penetration(self, ax, ay, ex, ey, ox, oy, ot):
         """Depth ``(6, n)`` of objects ``(n,)`` in each link, and the push-out direction."""
-        pen = self.shape.capsule_penetration(ax, ay, ex, ey, self.link_radius, ox, oy, ALIGNED)
+        pen = self.shape.capsule_penetration(ax, ay, ex, ey, self.link_radius, ox, oy, ot)
         depth = pen.depth.reshape(6, -1)
         np.maximum(depth, 0.0, out=depth)
         return depth, pen.norm.reshape(6, -1), pen.dx.reshape(6, -1), pen.dy.reshape(6, -1)
 
     # ------------------------------------------------------------------ dynamics
-    def _substep(self, q, motor, ox, oy, target, braked, h):
-        """Advance joints ``(3, 2, B)``, motors ``(2, B)`` and object ``(B,)`` by ``h`` seconds."""
+    def _substep(self, q, motor, ox, oy, ot, target, braked, h):
+        """Advance joints ``(3, 2, B)``, motors ``(2, B)`` and object pose ``(B,)`` by ``h`` s.
+
+        ``ot`` is the objects' orientations ``(B,)``, or :data:`ALIGNED` for a shape that does
+        not turn.
+        """
         actuation = self.actuation
         motor = actuation.motor_step(motor, target, h)
 
         px, py = self._points(q)
-        pen, nx, ny = self._tip_contact(px, py, ox, oy)
+        pen, nx, ny = self._tip_contact(px, py, ox, oy, ot)
         touching = pen > 0.0
         force = self.k_contact * np.maximum(pen, 0.0)  # (2, B) on the object, along n
         # Contact point on the PDMS surface; the force on the finger is -force * n.
@@ -287,13 +303,16 @@ class HandDynamics:
 
         # The fingers have moved: push the object by the force in excess of support friction.
         px, py = self._points(q)
-        pen, nx, ny = self._tip_contact(px, py, ox, oy)
+        pen, nx, ny = self._tip_contact(px, py, ox, oy, ot)
         force = self.k_contact * np.maximum(pen, 0.0)
+        if self.turns:
+            ot = ot + self._turn(px, py, ox, oy, pen, nx, ny, force)
         fx = force[0] * nx[0] + force[1] * nx[1]
         fy = force[0] * ny[0] + force[1] * ny[1]
         # An object resting on the palm and pushed into it: the palm carries the push's normal
         # part, and its Coulomb friction resists the object sliding along it.
-        on_palm = oy - self.palm_surface <= self.object_below + self.palm_tolerance
+        below = self.shape.support(0.0, -1.0, ot)  # how far the object reaches below its centre
+        on_palm = oy - self.palm_surface <= below + self.palm_tolerance
         palm_load = np.where(on_palm, np.maximum(-fy, 0.0), 0.0)
         fy = fy + palm_load
         fmag = np.maximum(np.sqrt(fx * fx + fy * fy), 1e-12)
@@ -313,33 +332,52 @@ class HandDynamics:
         move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
         ox = ox + move * ux
         oy = oy + move * uy
-        ox, oy = self._push_out_of_rigid(px, py, ox, oy)
-        return q, motor, ox, oy, px, py
+        ox, oy = self._push_out_of_rigid(px, py, ox, oy, ot)
+        return q, motor, ox, oy, ot, px, py
+
+    def _turn(self, px, py, ox, oy, pen, nx, ny, force):
+        """``(B,)`` the turn [rad] the fingertips' torque about the centre gives the object.
+
+        The contact forces act where the fingertips' PDMS meets the object; the part of their
+        torque beyond the support's friction torque turns the object until the contacts'
+        torque falls to it (their stiffness to a turn is ``k_c`` times each normal's squared
+        lever).
+        """
+        touching = pen > 0.0
+        # Contact points, relative to the object's centre.
+        rx = px[3] + self.tip_radius * nx - ox
+        ry = py[3] + self.tip_radius * ny - oy
+        lever = rx * ny - ry * nx  # (2, B): torque per unit force along n
+        torque = np.sum(force * lever, axis=0)
+        k_turn = self.k_contact * np.sum(touching * lever * lever, axis=0)
+        excess = np.maximum(np.abs(torque) - self.support_torque, 0.0)
+        return np.sign(torque) * excess / np.maximum(k_turn, 1e-12)
 
     def step(self, state: np.ndarray, action: np.ndarray, dt: float | None = None) -> np.ndarray:
         """Predict the state ``dt`` seconds after applying ``action``.
 
         Args:
-            state: ``(B, 20)`` states (layout in this module's constants).
+            state: ``(B, 21)`` states (layout in this module's constants).
             action: ``(B, 8)`` or ``(8,)`` actions: motor targets and brakes.
             dt: duration [s]; :attr:`dt` if None.
 
         Returns:
-            ``(B, 20)`` next states; velocities are the mean over the step, contacts the
+            ``(B, 21)`` next states; velocities are the mean over the step, contacts the
             fingertip contact flags at its end.
         """
         dt = self.dt if dt is None else float(dt)
         state = np.atleast_2d(np.asarray(state, dtype=float))
         action = np.broadcast_to(np.asarray(action, dtype=float), (len(state), NU))
-        q, motor, ox, oy, px, py = self._integrate(
+        q, motor, ox, oy, ot, px, py = self._integrate(
             self._joint_major(state),
             np.ascontiguousarray(state[:, MOTOR].T),
             state[:, 12].copy(),
             state[:, 13].copy(),
+            self._orientations(state[:, OBJ_THETA]),
             action,
             dt,
         )
-        pen, _, _ = self._tip_contact(px, py, ox, oy)
+        pen, _, _ = self._tip_contact(px, py, ox, oy, ot)
         out = np.empty_like(state)
         out[:, Q] = q.swapaxes(0, 1).reshape(N_JOINTS, -1).T
         out[:, QDOT] = (out[:, Q] - state[:, Q]) / dt
@@ -348,11 +386,16 @@ class HandDynamics:
         out[:, OBJ_VEL] = (out[:, OBJ_XY] - state[:, OBJ_XY]) / dt
         out[:, MOTOR] = motor.T
         out[:, CONTACT] = (pen > -self.contact_tolerance).T
+        out[:, OBJ_THETA] = ot
         return out
 
     __call__ = step
 
-    def _integrate(self, q, motor, ox, oy, action, dt):
+    def _orientations(self, theta: np.ndarray) -> np.ndarray | float:
+        """The sub-steps' orientations: a copy of ``theta (B,)``, or ALIGNED if none turns."""
+        return np.array(theta, dtype=float) if self.turns else ALIGNED
+
+    def _integrate(self, q, motor, ox, oy, ot, action, dt):
         """The sub-steps of one ``dt``: joints ``(3, 2, B)``, motors ``(2, B)``, object ``(B,)``.
 
         ``action`` is ``(B, 8)``; a batch of 1 in the hand's arrays (and the action's)
@@ -364,8 +407,8 @@ class HandDynamics:
         braked = self._joint_major(action[:, A_BRAKES] > 0.5)
         px = py = None
         for _ in range(n_sub):
-            q, motor, ox, oy, px, py = self._substep(q, motor, ox, oy, target, braked, h)
-        return q, motor, ox, oy, px, py
+            q, motor, ox, oy, ot, px, py = self._substep(q, motor, ox, oy, ot, target, braked, h)
+        return q, motor, ox, oy, ot, px, py
 
     @staticmethod
     def _joint_major(rows: np.ndarray) -> np.ndarray:
@@ -374,10 +417,11 @@ class HandDynamics:
         return np.ascontiguousarray(q.swapaxes(0, 1))
 
     def contacts(self, state: np.ndarray) -> np.ndarray:
-        """``(B, 2)`` bool: does each fingertip touch the object in ``state`` (B, 20)?"""
+        """``(B, 2)`` bool: does each fingertip touch the object in ``state`` (B, 21)?"""
         state = np.atleast_2d(state)
         px, py = self._points(self._joint_major(state))
-        pen, _, _ = self._tip_contact(px, py, state[:, 12], state[:, 13])
+        ot = self._orientations(state[:, OBJ_THETA])
+        pen, _, _ = self._tip_contact(px, py, state[:, 12], state[:, 13], ot)
         return (pen > -self.contact_tolerance).T
 
     def predict_object(
@@ -388,13 +432,14 @@ class HandDynamics:
         action: np.ndarray,
         dt: float,
     ) -> np.ndarray:
-        """The filter's motion model: each hypothesis's object position after ``dt``.
+        """The filter's motion model: each hypothesis's object pose after ``dt``.
 
         The hand's state (from the encoders) is the same for every particle; only the object
         hypothesis differs.
 
         Args:
-            object_xy: ``(N, 2)`` object position hypotheses [m].
+            object_xy: ``(N, 2)`` object position hypotheses [m], or ``(N, 3)`` poses with
+                the orientation [rad] last, for a shape that turns.
             joint_angles: ``(6,)`` encoder joint angles [rad].
             motor_positions: ``(2,)`` present motor positions [rad].
             action: ``(8,)`` executed action (see :func:`make_action`), or a
@@ -402,7 +447,7 @@ class HandDynamics:
             dt: how long the action acts [s] (one sensor period, 1/30 s).
 
         Returns:
-            ``(N, 2)`` predicted object positions [m].
+            ``(N, 2)`` predicted object positions [m] (``(N, 3)`` poses for ``(N, 3)``).
         """
         if hasattr(action, "motor_targets"):
             action = make_action(action.motor_targets, action.brakes)
@@ -410,14 +455,18 @@ class HandDynamics:
         # The hand enters as a batch of one: its kinematics before the first sub-step are
         # computed once, not per particle, and broadcasting spreads it over the hypotheses
         # (the joints then move differently where a hypothesis stops a finger).
-        _, _, ox, oy, _, _ = self._integrate(
+        posed = object_xy.shape[-1] == 3
+        _, _, ox, oy, ot, _, _ = self._integrate(
             self._joint_major(np.asarray(joint_angles, dtype=float).reshape(1, N_JOINTS)),
             np.asarray(motor_positions, dtype=float).reshape(N_FINGERS, 1),
             object_xy[:, 0].copy(),
             object_xy[:, 1].copy(),
+            self._orientations(object_xy[:, 2]) if posed else ALIGNED,
             np.asarray(action, dtype=float).reshape(1, NU),
             float(dt),
         )
+        if posed:
+            return np.stack([ox, oy, np.broadcast_to(ot, ox.shape)], axis=-1)
         return np.stack([ox, oy], axis=-1)
 
     def motor_limits(self, joint_angles: np.ndarray, brakes: np.ndarray) -> np.ndarray:

@@ -1,8 +1,11 @@
-"""The particle filter over the object's planar position (SPEC §3, paper §III-C).
+"""The particle filter over the object's planar pose (SPEC §3, paper §III-C).
 
-Each particle is a hypothesis ``(x, y)`` of the object's centre. The hand's state is taken
-from the encoders, so a hypothesis' expected readings follow from forward kinematics
-(:mod:`proxexp.estimation.expected_ranges`). Per beam the sensor model is the paper's mixture
+Each particle is a hypothesis ``(x, y)`` of the object's centre, or ``(x, y, theta)`` for a
+shape whose orientation matters (a box): the same likelihood, with each hypothesis' readings
+cast at its own orientation, and the motion model turning the hypotheses as it moves them.
+The hand's state is taken from the encoders, so a hypothesis' expected readings follow from
+forward kinematics (:mod:`proxexp.estimation.expected_ranges`). Per beam the sensor model is
+the paper's mixture
 
     p(z_j | x) = eta * (w1 * N(z_j; z*_j(x), sigma^2) + w2 * U(0, z_max)),
 
@@ -57,7 +60,9 @@ def _smooth_log(log_avg: float, log_x: float, alpha: float) -> float:
 
 
 class ParticleFilter:
-    """Particle filter over the object's ``(x, y)`` in the hand's plane. SI units.
+    """Particle filter over the object's ``(x, y)``, or ``(x, y, theta)``, in the hand's plane.
+
+    SI units; orientations in radians.
 
     Args:
         hand: the hand description (geometry, sensor poses, ``tof_max_range`` = z_max, and
@@ -65,13 +70,14 @@ class ParticleFilter:
             fan, ``hand.tof``, as the sim world does, or one ray where the hand's beams are
             lines).
         cfg: filter parameters (N, sigma, w1, w2, resampling, noise levels; mm in the config).
-        shape: the object's shape (the filter's hypotheses are its position, at orientation
-            :data:`proxexp.objects.ALIGNED`).
+        shape: the object's shape. Where its orientation matters (``shape.oriented``) each
+            hypothesis carries one, and the ``*_deg`` spreads of ``cfg`` apply to it.
         rng: the trial's generator; every random draw of the filter comes from it.
         truncate: tactile truncation range d_tact_max [m], or None for full range.
 
     Attributes:
         n: number of particles N.
+        dim: 2, or 3 where the hypotheses carry an orientation.
         sigma, w_hit, w_rand, z_max: sensor model parameters [m].
         last_log_likelihood: ``(N,)`` log-likelihood of the latest readings per particle
             (before the hand-overlap penalty), for diagnostics.
@@ -120,12 +126,15 @@ class ParticleFilter:
         self.overlap_tolerance = cfg.overlap_tolerance_mm * MM
         self.overlap_sigma = cfg.overlap_sigma_mm * MM
         self.overlap_reject = None if cfg.overlap_reject_mm is None else cfg.overlap_reject_mm * MM
+        self.dim = 3 if shape.oriented else 2
+        self.motion_noise_theta = np.deg2rad(cfg.motion_noise_deg)
+        self.roughening_theta = np.deg2rad(cfg.roughening_deg)
         # Constant parts of the mixture's density per beam [1/m], and their logs.
         self._hit = self.w_hit / (self.sigma * np.sqrt(2.0 * np.pi))
         self._rand = self.w_rand / self.z_max
         with np.errstate(divide="ignore"):
             self._log_hit = np.log(self._hit)
-        self._particles = np.zeros((self.n, 2))
+        self._particles = np.zeros((self.n, self.dim))
         self._log_weights = np.full(self.n, -np.log(self.n))
         self.last_log_likelihood = np.zeros(self.n)
         self.resampled = False
@@ -162,7 +171,7 @@ class ParticleFilter:
 
     @property
     def particles(self) -> np.ndarray:
-        """``(N, 2)`` particle positions [m] (a read-only view)."""
+        """``(N, dim)`` particle poses [m, m(, rad)] (a read-only view)."""
         view = self._particles.view()
         view.flags.writeable = False
         return view
@@ -184,54 +193,86 @@ class ParticleFilter:
         return float(1.0 / np.dot(w, w))
 
     def estimate(self) -> np.ndarray:
-        """``(2,)`` the weighted mean of the particles [m]: the filter's pose estimate."""
-        return self.weights @ self._particles
+        """``(2,)`` the weighted mean of the particles' positions [m]: the position estimate."""
+        return self.weights @ self._xy()
+
+    def orientation(self) -> float | None:
+        """The weighted circular mean of the orientations [rad], None if they are not estimated.
+
+        Taken on the shape's symmetry (a box half a turn on is the same box), in
+        ``[-symmetry/2, symmetry/2)``.
+        """
+        if self.dim == 2:
+            return None
+        return self.shape.mean_orientation(self._particles[:, 2], self.weights)
 
     def covariance(self) -> np.ndarray:
-        """``(2, 2)`` weighted covariance of the particles [m^2]."""
+        """``(2, 2)`` weighted covariance of the particles' positions [m^2]."""
         w = self.weights
-        d = self._particles - w @ self._particles
+        xy = self._xy()
+        d = xy - w @ xy
         return (w[:, None] * d).T @ d
+
+    def _xy(self) -> np.ndarray:
+        return self._particles if self.dim == 2 else self._particles[:, :2]
+
+    def _theta(self, poses: np.ndarray) -> np.ndarray | float:
+        """The orientations of ``poses (P, dim)``: their third column, or the one all share."""
+        return poses[:, 2] if self.dim == 3 else ALIGNED
 
     # -- steps --------------------------------------------------------------------------
 
-    def initialize(self, nominal_xy: np.ndarray, spread: float | None = None) -> None:
+    def initialize(
+        self, nominal_xy: np.ndarray, spread: float | None = None, theta: float = ALIGNED
+    ) -> None:
         """Draw the particles around the object's nominal start, with uniform weights.
 
         Args:
             nominal_xy: ``(2,)`` where the object is believed to be [m].
             spread: standard deviation per axis [m]; ``cfg.init_spread_mm`` by default.
+            theta: its believed orientation [rad], where orientations are estimated; they are
+                drawn ``cfg.init_spread_deg`` around it.
         """
         spread = self.cfg.init_spread_mm * MM if spread is None else float(spread)
         nominal = np.asarray(nominal_xy, dtype=float).reshape(2)
-        self._particles = nominal + spread * self.rng.standard_normal((self.n, 2))
+        xy = nominal + spread * self.rng.standard_normal((self.n, 2))
+        if self.dim == 3:
+            theta_spread = np.deg2rad(self.cfg.init_spread_deg)
+            xy = np.column_stack([xy, theta + theta_spread * self.rng.standard_normal(self.n)])
+        self._particles = xy
         self._log_weights = np.full(self.n, -np.log(self.n))
         self._before_predict = None
         self._log_w_slow = self._log_w_fast = None
         self._initialized = True
 
     def predict(self, predicted_xy: np.ndarray, noise: float | None = None) -> None:
-        """Motion model: move each particle to its predicted position plus Gaussian noise.
+        """Motion model: move each particle to its predicted pose plus Gaussian noise.
 
         Args:
-            predicted_xy: ``(N, 2)`` each particle's position after the executed action as
-                the dynamics model predicts it [m] (``(2,)`` broadcasts one position to all).
-            noise: standard deviation of the added noise per axis [m]; by default
+            predicted_xy: ``(N, dim)`` each particle's pose after the executed action as the
+                dynamics model predicts it [m, m(, rad)] (``(dim,)`` broadcasts one to all).
+            noise: standard deviation of the added noise per position axis [m]; by default
                 ``cfg.motion_noise_mm`` plus ``cfg.motion_noise_rel`` times each particle's
-                predicted displacement.
+                predicted displacement. An orientation gets ``cfg.motion_noise_deg`` plus
+                ``cfg.motion_noise_rel`` times its predicted turn.
         """
         self._require_initialized()
-        predicted = np.broadcast_to(np.asarray(predicted_xy, dtype=float), (self.n, 2))
+        predicted = np.broadcast_to(np.asarray(predicted_xy, dtype=float), (self.n, self.dim))
         if not np.all(np.isfinite(predicted)):
             raise ValueError("predicted_xy must be finite (did the dynamics model diverge?)")
         self._before_predict = self._particles.copy()
+        d = predicted - self._particles
         if noise is not None:
             sd = float(noise)
         else:
-            d = predicted - self._particles
             step = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])  # (N,): norm(axis=1) is 4x slower
             sd = (self.motion_noise + self.motion_noise_rel * step)[:, None]
-        self._particles = predicted + sd * self.rng.standard_normal((self.n, 2))
+        moved = predicted[:, :2] + sd * self.rng.standard_normal((self.n, 2))
+        if self.dim == 3:
+            sd_theta = self.motion_noise_theta + self.motion_noise_rel * np.abs(d[:, 2])
+            theta = predicted[:, 2] + sd_theta * self.rng.standard_normal(self.n)
+            moved = np.column_stack([moved, theta])
+        self._particles = moved
 
     def log_likelihood(self, ranges: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Log-likelihood of the readings under every particle, summed over beams.
@@ -246,7 +287,7 @@ class ParticleFilter:
         return self._log_likelihood(self._check_ranges(ranges), self._expected(q))
 
     def _log_likelihood(self, z: np.ndarray, expected_ranges: ExpectedRanges) -> np.ndarray:
-        expected = expected_ranges.beam_major(self._particles)  # (8, N)
+        expected = expected_ranges.beam_major(self._xy(), self._theta(self._particles))  # (8, N)
         if self.truncate is not None:
             z = np.minimum(z, self.truncate)
             np.minimum(expected, self.truncate, out=expected)
@@ -274,24 +315,25 @@ class ParticleFilter:
         return self._penalty(self._overlap_depth(caps, self._particles))
 
     def _overlap_depth(self, caps: Capsules, points: np.ndarray) -> np.ndarray:
-        """``(P,)`` deepest overlap [m] of an object at each of ``points (P, 2)`` with ``caps``."""
+        """``(P,)`` deepest overlap [m] of an object at each of ``points (P, dim)`` with caps."""
         # x and y kept apart, shape-major: (S, P) temporaries instead of (P, S, 2), reduced
         # over their leading axis, keep this cheap.
         ax, ay = caps.start[:, 0, None], caps.start[:, 1, None]  # (S, 1)
         abx, aby = caps.end[:, 0, None] - ax, caps.end[:, 1, None] - ay
         x, y = points[:, 0], points[:, 1]
+        theta = self._theta(points)
         # The palm is a wall, not a bar: between the bases, a centre behind its axis is deeper
         # inside the further behind it is (a cloud the model moved through the palm must not
         # look plausible again on the far side). The object reaches below its centre by its
         # support along -y.
-        below = self.shape.support(0.0, -1.0, ALIGNED)
+        below = self.shape.support(0.0, -1.0, theta)
         walls = []
         for k in np.flatnonzero(caps.finger == -1):
             px, py = x - ax[k], y - ay[k]
             inside = (px >= min(0.0, abx[k, 0])) & (px <= max(0.0, abx[k, 0])) & (py < 0.0)
             walls.append((k, inside, (caps.radius[k] + below) - py))
         radius = caps.radius[:, None]  # (S, 1)
-        depth = self.shape.capsule_depth(ax, ay, abx, aby, radius, x, y, ALIGNED)  # (S, P)
+        depth = self.shape.capsule_depth(ax, ay, abx, aby, radius, x, y, theta)  # (S, P)
         for k, wall, deeper in walls:
             depth[k] = np.where(wall, deeper, depth[k])
         return np.max(depth, axis=0)
@@ -316,7 +358,8 @@ class ParticleFilter:
         bad = np.flatnonzero(depth > self.overlap_reject)
         if len(bad) == 0:
             return
-        back = before[bad] + self.motion_noise * self.rng.standard_normal((len(bad), 2))
+        back = before[bad].copy()
+        back[:, :2] += self.motion_noise * self.rng.standard_normal((len(bad), 2))
         back_depth = self._overlap_depth(caps, back)
         better = back_depth < depth[bad]
         idx = bad[better]
@@ -358,7 +401,7 @@ class ParticleFilter:
             self.recovered = len(redraw)
 
     def _recovery_draws(self, count: int, caps: Capsules) -> np.ndarray:
-        """``(count, 2)`` fresh hypotheses around the estimate where the object can be.
+        """``(count, dim)`` fresh hypotheses around the estimate where the object can be.
 
         Candidates are drawn ``recovery_spread`` around the estimate. A candidate is
         possible if the object there overlaps the hand (links, fingertips, palm) by at most
@@ -366,16 +409,22 @@ class ParticleFilter:
         without going deeper into the hand than that, or than the estimate already is (an
         estimate inside the hand may leave it). Possible candidates are taken first, in draw
         order, then the least impossible ones, so a lost cloud spreads through the free space
-        beside the fingers, not into the palm, a finger or behind one.
+        beside the fingers, not into the palm, a finger or behind one. Orientations, where
+        estimated, are drawn ``recovery_spread_deg`` around the estimate's.
         """
         spread = self.cfg.recovery_spread_mm * MM
         origin = self.estimate()
         candidates = origin + spread * self.rng.standard_normal((4 * count, 2))
+        if self.dim == 3:
+            theta_spread = np.deg2rad(self.cfg.recovery_spread_deg)
+            turns = self.orientation() + theta_spread * self.rng.standard_normal(4 * count)
+            candidates = np.column_stack([candidates, turns])
+            origin = np.append(origin, self.orientation())
         tolerance = self.overlap_tolerance
         excess = np.maximum(self._overlap_depth(caps, candidates) - tolerance, 0.0)
         allowed = max(tolerance, float(self._overlap_depth(caps, origin[None])[0]))
         for t in _PATH_SAMPLES[:-1]:
-            on_the_way = origin + t * (candidates - origin)
+            on_the_way = origin + t * (candidates - origin)  # turning as it slides
             np.maximum(excess, self._overlap_depth(caps, on_the_way) - allowed, out=excess)
         return candidates[np.argsort(excess, kind="stable")[:count]]
 
@@ -396,6 +445,9 @@ class ParticleFilter:
         """Systematic resampling with roughening; weights become uniform."""
         idx = systematic_resample(self.weights, self.rng)
         jitter = self.roughening * self.rng.standard_normal((self.n, 2))
+        if self.dim == 3:
+            turn = self.roughening_theta * self.rng.standard_normal(self.n)
+            jitter = np.column_stack([jitter, turn])
         self._particles = self._particles[idx] + jitter
         self._log_weights = np.full(self.n, -np.log(self.n))
 

@@ -88,6 +88,34 @@ class ObjectShape(ABC):
 
     height: float
 
+    # The period of the shape's orientation [rad]: theta and theta + symmetry look the same.
+    # None for a shape whose orientation nobody can see (a cylinder), so the filter, the model
+    # and the logs leave theta out for it.
+    symmetry: float | None = None
+
+    @property
+    def oriented(self) -> bool:
+        """Whether the shape's orientation matters (and is estimated, simulated and logged)."""
+        return self.symmetry is not None
+
+    def orientation_error(self, theta, reference) -> np.ndarray:
+        """``theta - reference`` [rad] wrapped to the shape's symmetry, in ``[-s/2, s/2)``."""
+        period = self.symmetry if self.symmetry is not None else 2.0 * np.pi
+        d = np.subtract(theta, reference)
+        return (d + period / 2.0) % period - period / 2.0
+
+    def mean_orientation(self, theta: np.ndarray, weights: np.ndarray) -> float:
+        """The weighted circular mean of orientations ``theta`` on the shape's symmetry [rad].
+
+        Orientations a period apart are one (a box turned half a turn is the same box), so the
+        mean is taken of ``theta * 2 pi / period`` on the circle and scaled back.
+        """
+        period = self.symmetry if self.symmetry is not None else 2.0 * np.pi
+        k = 2.0 * np.pi / period
+        c = float(np.dot(weights, np.cos(k * theta)))
+        s = float(np.dot(weights, np.sin(k * theta)))
+        return float(np.arctan2(s, c)) / k
+
     @abstractmethod
     def describe(self) -> str:
         """The shape and its size in words, for messages (``a cylinder of radius 40 mm``)."""
@@ -111,6 +139,23 @@ class ObjectShape(ABC):
         """Penetration by discs at ``(cx, cy)`` of ``radius`` (a capsule of no length)."""
         zero = np.zeros(np.shape(cx))
         return self.capsule_penetration(cx, cy, zero, zero, radius, x, y, theta)
+
+    def floor_penetration(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
+        """Penetration by a horizontal capsule (the palm): from ``(ax, ay)`` along ``(ex, 0)``."""
+        return self.capsule_penetration(ax, ay, ex, 0.0, radius, x, y, theta)
+
+    def friction_radius(self) -> float:
+        """Mean distance [m] of the footprint's points from its centre.
+
+        A footprint pressed evenly onto the support and turned about its centre meets the
+        support's Coulomb friction times this as a torque.
+        """
+        # A grid over the footprint's bounding box, the points inside the outline kept.
+        hx, hy = self.extent(ALIGNED)
+        g = np.linspace(-1.0, 1.0, 101)
+        px, py = np.meshgrid(hx * g, hy * g)
+        inside = self.capsule_depth(px, py, 0.0, 0.0, 0.0, 0.0, 0.0, ALIGNED) >= 0.0
+        return float(np.mean(np.hypot(px, py)[inside]))
 
     @abstractmethod
     def support(self, nx, ny, theta) -> np.ndarray:
@@ -221,6 +266,12 @@ class Cylinder(ObjectShape):
         dist = np.maximum(np.sqrt(dx * dx + dy * dy), _MIN_NORM)
         return Penetration(self.radius + radius - dist, dx, dy, dist)
 
+    def floor_penetration(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
+        # A disc meets a horizontal capsule first at the capsule's point below its centre (or
+        # at an end): the capsule's disc there is as deep in it as the capsule is.
+        t = np.clip((x - ax) / ex, 0.0, 1.0)
+        return self.disc_penetration(ax + t * ex, ay, radius, x, y, theta)
+
     def support(self, nx, ny, theta) -> np.ndarray:
         return np.full(
             np.broadcast_shapes(np.shape(nx), np.shape(ny), np.shape(theta)), self.radius
@@ -257,6 +308,11 @@ class Box(ObjectShape):
     width: float
     depth: float
     height: float
+
+    @property
+    def symmetry(self) -> float:
+        # A rectangle looks the same half a turn on; a square a quarter.
+        return np.pi / 2.0 if np.isclose(self.width, self.depth) else np.pi
 
     @property
     def half(self) -> tuple[float, float]:

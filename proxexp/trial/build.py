@@ -56,6 +56,8 @@ class TrialEstimator(Protocol):
 
     def particles(self) -> tuple[np.ndarray, np.ndarray] | None: ...
 
+    def orientation(self) -> float | None: ...
+
 
 class TrialController(Protocol):
     """What the trial loop asks of a controller."""
@@ -157,13 +159,17 @@ class FiducialTracking:
             accel_sigma=float(parts.cfg.modality.kf_accel_sigma_mps2),
         )
         self._nominal = parts.nominal_start
+        self._theta: float | None = None
 
     def initialize(self, obs: Observation) -> None:
         first = obs.fiducial_xy if obs.fiducial_xy is not None else self._nominal
         self._kf.initialize(first)
+        self._theta = obs.fiducial_theta
 
     def step(self, prev: Observation, obs: Observation, action: Action) -> None:
         self._kf.update(obs.fiducial_xy)
+        # The tag's orientation as read (its noise is a degree; no filter smooths it).
+        self._theta = obs.fiducial_theta if obs.fiducial_theta is not None else self._theta
 
     def estimate(self) -> np.ndarray:
         return self._kf.estimate()
@@ -176,6 +182,9 @@ class FiducialTracking:
 
     def particles(self) -> None:
         return None
+
+    def orientation(self) -> float | None:
+        return self._theta
 
 
 class FilterTracking:
@@ -224,6 +233,9 @@ class FilterTracking:
     def particles(self) -> tuple[np.ndarray, np.ndarray]:
         return np.array(self._pf.particles), np.array(self._pf.weights)
 
+    def orientation(self) -> float | None:
+        return self._pf.orientation()
+
 
 class MPPIControl:
     """Adapts the hybrid MPPI controller to the trial loop.
@@ -260,6 +272,7 @@ class MPPIControl:
             state.object_xy,
             joint_velocities=state.qdot,
             object_velocity=state.object_vel,
+            object_theta=state.object_theta,
         )
         x[CONTACT] = self._mppi.model.contacts(x)[0]
         return self._mppi.command(x).action

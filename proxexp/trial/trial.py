@@ -88,6 +88,7 @@ def run_trial(
                     motors=obs.motor_positions,
                     object_xy=estimate,
                     object_vel=(estimate - est_prev) / dt,
+                    object_theta=_or_aligned(estimator.orientation()),
                 )
                 action = controller.command(state)
             prev, est_prev = obs, estimate
@@ -116,7 +117,7 @@ def run_trial(
                 snapshot = estimator.particles()
                 if snapshot is not None:
                     particles["t_s"].append(np.float64(obs.t))
-                    particles["particles_mm"].append(snapshot[0] * M_TO_MM)
+                    particles["particles_mm"].append(snapshot[0][:, :2] * M_TO_MM)
                     particles["weights"].append(snapshot[1])
                 next_snapshot += PARTICLE_SNAPSHOT_PERIOD_S
             if abs(obs.true_xy[0] - components.goal_xy[0]) < task.success_tol_mm * 1e-3:
@@ -205,7 +206,13 @@ def _cloud_on_control_tick(components, estimator, obs, phase: int) -> CloudShape
     cloud = estimator.particles()
     if cloud is None:
         return None
-    return cloud_shape(components.hand, obs.joint_angles, cloud[0], cloud[1])
+    # Its spread is of the positions (an orientation, where estimated, is a column beyond).
+    return cloud_shape(components.hand, obs.joint_angles, cloud[0][:, :2], cloud[1])
+
+
+def _or_aligned(theta: float | None) -> float:
+    """An estimator's orientation, 0 where its shape has none that matters."""
+    return 0.0 if theta is None else float(theta)
 
 
 def _mean_or_nan(values) -> float:

@@ -46,6 +46,11 @@ class Observation:
             real hand).
         contacts: ``(2,)`` bool, whether each fingertip touches the object (simulation:
             from the physics engine; real hand: from the ToF readings).
+        true_theta: the object's ground-truth orientation about the support's normal [rad]
+            (its yaw; 0 where its shape has none that matters, NaN on the real hand, whose
+            tracker stream carries no orientation).
+        fiducial_theta: the tracker's latest reading of that orientation [rad], or None
+            before its first sample and for shapes whose orientation does not matter.
     """
 
     t: float
@@ -56,6 +61,8 @@ class Observation:
     true_xy: np.ndarray
     true_joint_angles: np.ndarray
     contacts: np.ndarray
+    true_theta: float = 0.0
+    fiducial_theta: float | None = None
 
 
 class WorldFault(RuntimeError):

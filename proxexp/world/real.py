@@ -453,6 +453,7 @@ class RealWorld:
             true_xy=pose if pose is not None else np.full(2, np.nan),
             true_joint_angles=joints,
             contacts=tips_touch.any(axis=1),
+            true_theta=float("nan"),  # the tracker stream carries positions only
         )
         return self._last
 

@@ -340,6 +340,12 @@ class SimWorld:
         # Nobody places the object inside the palm: an error toward it leaves it resting on it.
         floor = self.hand.palm_surface_y + self.shape.support(0.0, -1.0, ALIGNED)
         self.actual_start[1] = max(self.actual_start[1], floor)
+        # Drawn after the position's, and only where it matters: the cylinder's draws as before.
+        self.actual_theta = (
+            float(rng.normal(0.0, np.deg2rad(task.placement_theta_sigma_deg)))
+            if self.shape.oriented
+            else ALIGNED
+        )
         rel = rng.normal(0.0, task.friction_rel_sigma)
         self.support_friction = float(task.support_friction * max(1.0 + rel, 0.05))
         p.changeDynamics(
@@ -348,7 +354,7 @@ class SimWorld:
         self._motor = np.zeros(N_FINGERS)
         self._motor_target = np.zeros(N_FINGERS)
         self.t = 0.0
-        self.set_state(np.zeros(N_JOINTS), self.actual_start)
+        self.set_state(np.zeros(N_JOINTS), self.actual_start, self.actual_theta)
         self._set_brakes(np.ones(N_JOINTS, dtype=bool))
         self.fiducial.reset(0.0)
         q, _ = self._joint_state()
@@ -378,16 +384,19 @@ class SimWorld:
             pass
 
     # ------------------------------------------------------------------ tools for tests, `show`
-    def set_state(self, q: np.ndarray, object_xy: np.ndarray) -> None:
+    def set_state(self, q: np.ndarray, object_xy: np.ndarray, theta: float = ALIGNED) -> None:
         """Teleport the joints to ``q`` ``(6,)`` [rad] and the object to ``object_xy`` ``(2,)``
-        [m], all at rest. Motors keep their positions."""
+        [m] turned by ``theta`` [rad], all at rest. Motors keep their positions."""
         c = self._client
         q = np.asarray(q, dtype=float).reshape(N_JOINTS)
         for jid, qj in zip(self._joint_ids, q, strict=True):
             p.resetJointState(self._hand_id, jid, float(qj), 0.0, physicsClientId=c)
         xy = np.asarray(object_xy, dtype=float).reshape(2)
         p.resetBasePositionAndOrientation(
-            self._object_id, [xy[0], xy[1], self._object_z], [0.0, 0.0, 0.0, 1.0], physicsClientId=c
+            self._object_id,
+            [xy[0], xy[1], self._object_z],
+            p.getQuaternionFromEuler([0.0, 0.0, float(theta)]),
+            physicsClientId=c,
         )
         p.resetBaseVelocity(self._object_id, [0.0] * 3, [0.0] * 3, physicsClientId=c)
 
@@ -424,6 +433,17 @@ class SimWorld:
         """``(2,)`` exact object position [m]."""
         pos, _ = p.getBasePositionAndOrientation(self._object_id, physicsClientId=self._client)
         return np.array(pos[:2])
+
+    def object_theta(self) -> float:
+        """The object's exact orientation about the support's normal (its yaw) [rad]."""
+        _, quat = p.getBasePositionAndOrientation(self._object_id, physicsClientId=self._client)
+        return float(p.getEulerFromQuaternion(quat)[2])
+
+    def object_pose(self) -> np.ndarray:
+        """``(2,)`` position [m], with the orientation [rad] as a third entry where it matters."""
+        if not self.shape.oriented:
+            return self.object_xy()
+        return np.append(self.object_xy(), self.object_theta())
 
     def tendon_tensions(self, q: np.ndarray | None = None) -> np.ndarray:
         """``(2,)`` tendon tension of each finger [N] at the present motor positions."""
@@ -484,7 +504,7 @@ class SimWorld:
             self.encoders.update(self.t, self._joint_state()[0])
 
     def _sample_fiducial(self) -> None:
-        self.fiducial.sample(self.t, self.object_xy())
+        self.fiducial.sample(self.t, self.object_pose())
 
     def _raycast(self, model: ToFModel) -> np.ndarray:
         hand = self.hand
@@ -526,13 +546,16 @@ class SimWorld:
     def _observe(self) -> Observation:
         q, _ = self._joint_state()
         true_ranges = self._raycast(self.hand.tof_model)
+        tag = self.fiducial.reading(self.t)
         return Observation(
             t=self.t,
             joint_angles=self.encoders.value.copy(),
             motor_positions=self._motor.copy(),
             ranges=self.tof_noise.apply(true_ranges),
-            fiducial_xy=self.fiducial.reading(self.t),
+            fiducial_xy=None if tag is None else tag[:2],
             true_xy=self.object_xy(),
             true_joint_angles=q,
             contacts=self._contacts(),
+            true_theta=self.object_theta() if self.shape.oriented else ALIGNED,
+            fiducial_theta=float(tag[2]) if tag is not None and len(tag) == 3 else None,
         )
