@@ -10,9 +10,25 @@ import numpy as np
 import pytest
 from cli_fixtures import compose_config
 
-from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import (
+    BoxConfig,
+    CylinderConfig,
+    DynamicsConfig,
+    HandConfig,
+    MPPIConfig,
+    TaskConfig,
+)
 from proxexp.control.brakes import BRAKE_CONFIGS
-from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
+from proxexp.dynamics import (
+    CONTACT,
+    MOTOR,
+    OBJ_THETA,
+    OBJ_XY,
+    HandDynamics,
+    Q,
+    make_action,
+    make_state,
+)
 from proxexp.hand import HandDescription, joint_first, segment_point_distance
 from proxexp.objects import ALIGNED, shape_from_config
 from proxexp.trial.build import Components
@@ -313,3 +329,65 @@ def test_runs_build_both_models_from_the_dynamics_group():
         assert model.palm_friction == 0.2
         assert model.tip_friction == 0.1
         assert model.contact_tolerance == pytest.approx(0.8e-3)
+
+
+BOX = shape_from_config(BoxConfig())
+
+
+@pytest.fixture(scope="module")
+def box_model():
+    return HandDynamics(HAND, BOX, TASK, DYNAMICS, dt=PERIOD)
+
+
+def box_push_setup(offset_y: float, gap=-0.5e-3):
+    """Left finger straight up; a box's left face touches its fingertip from the right, the
+    box's centre ``offset_y`` above the fingertip's centre (the push acts that far below it)."""
+    tip = HAND.fingertip_centers(np.zeros(6))[0]
+    obj = tip + [HAND.fingertip_radius + BOX.width / 2 + gap, offset_y]
+    return make_state(np.zeros(6), [0.0, 0.0], obj, object_theta=0.0)
+
+
+@pytest.mark.parametrize("offset_y, turn", [(0.015, 1.0), (-0.015, -1.0)])
+def test_a_box_pushed_off_its_centre_turns_the_way_the_push_turns_it(box_model, offset_y, turn):
+    start = box_push_setup(offset_y)
+    x = run(box_model, start, make_action([1.5, 0.0], ONLY_L0_FREE), STEPS_TO_PULL)
+    assert x[0, OBJ_XY][0] - start[OBJ_XY][0] > 3e-3  # pushed to the right
+    # A push to the right below the centre turns the box counter-clockwise (theta grows).
+    assert turn * x[0, OBJ_THETA] > np.radians(1.0)
+
+
+def test_a_box_pushed_through_its_centre_or_held_by_friction_does_not_turn(box_model):
+    start = box_push_setup(0.0)
+    x = run(box_model, start, make_action([1.5, 0.0], ONLY_L0_FREE), STEPS_TO_PULL)
+    assert x[0, OBJ_XY][0] - start[OBJ_XY][0] > 3e-3
+    assert abs(x[0, OBJ_THETA]) < np.radians(0.5)
+    stuck = HandDynamics(HAND, BOX, replace(TASK, support_friction=1e4), DYNAMICS, dt=PERIOD)
+    x = run(stuck, box_push_setup(0.015), make_action([1.5, 0.0], ONLY_L0_FREE), 5)
+    assert x[0, OBJ_THETA] == 0.0
+
+
+def test_a_cylinder_never_turns_and_ignores_an_orientation(model):
+    start, _ = push_setup()
+    turned = start.copy()
+    turned[OBJ_THETA] = 0.7
+    action = make_action([1.5, 0.0], ONLY_L0_FREE)
+    a, b = run(model, start, action, 3), run(model, turned, action, 3)
+    np.testing.assert_array_equal(a, b)
+    assert np.all(a[:, OBJ_THETA] == 0.0)
+
+
+def test_predict_object_turns_every_box_hypothesis_as_step_does(box_model):
+    rng = np.random.default_rng(6)
+    q = np.radians([0.0, 40.0, 30.0, 20.0, 30.0, 40.0])
+    motors = np.array([1.5, 1.2])
+    poses = np.column_stack(
+        [rng.uniform([-0.05, 0.03], [0.05, 0.08], size=(200, 2)), rng.uniform(-0.3, 0.3, 200)]
+    )
+    action = make_action([1.8, 1.6], BRAKE_CONFIGS[0])
+    pred = box_model.predict_object(poses, q, motors, action, 1.0 / 30.0)
+    each = box_model.step(
+        make_state(q, motors, poses[:, :2], object_theta=poses[:, 2]), action, 1.0 / 30.0
+    )
+    np.testing.assert_array_equal(pred[:, :2], each[:, OBJ_XY])
+    np.testing.assert_array_equal(pred[:, 2], each[:, OBJ_THETA])
+    assert np.any(np.abs(pred[:, 2] - poses[:, 2]) > 1e-4)  # some hypotheses were turned

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from proxexp.config import (
+    BoxConfig,
     CylinderConfig,
     FilterConfig,
     HandConfig,
@@ -433,3 +434,57 @@ def test_recovery_from_an_estimate_inside_a_finger_redraws_outside_it(hand):
     assert len(redrawn) >= 0.95 * pf.recovered
     deep = np.sum(_deepest_overlap(hand, q, redrawn) > tolerance + 1e-4)
     assert deep <= 0.02 * len(redrawn), f"{deep} of {len(redrawn)} redraws inside the hand"
+
+
+BOX = shape_from_config(BoxConfig())
+
+
+def _box_filter(hand, seed=0, **overrides) -> ParticleFilter:
+    cfg = dataclasses.replace(FilterConfig(expected_model=ToFModel.line), **overrides)
+    return ParticleFilter(hand, cfg, BOX, np.random.default_rng(seed))
+
+
+def test_a_box_filter_estimates_its_orientation_from_the_readings(hand):
+    q = contact_pose(hand, MIDLINE_XY, BOX)
+    truth_xy = MIDLINE_XY + np.array([0.001, -0.001])
+    truth_theta = np.radians(6.0)
+    z = expected_ranges(hand, q, truth_xy[None], BOX, theta=truth_theta)[0]
+    # The readings depend on the orientation: the filter has something to go on.
+    aligned = expected_ranges(hand, q, truth_xy[None], BOX)[0]
+    assert np.max(np.abs(z - aligned)) > 0.002
+    pf = _box_filter(hand, seed=2, init_spread_deg=5.0)
+    pf.initialize(MIDLINE_XY, 0.003)
+    assert pf.particles.shape == (pf.n, 3)
+    for _ in range(40):
+        pf.predict(pf.particles)
+        pf.update(z, q)
+    assert np.linalg.norm(pf.estimate() - truth_xy) < 0.002
+    assert abs(np.degrees(pf.orientation() - truth_theta)) < 1.5
+
+
+def test_the_cylinder_filter_has_no_orientation(hand):
+    pf = _filter(hand)
+    pf.initialize(MIDLINE_XY)
+    assert pf.particles.shape == (pf.n, 2) and pf.orientation() is None
+
+
+def test_a_box_hypothesis_turned_a_half_turn_is_the_same_box(hand):
+    pf = _box_filter(hand, init_spread_deg=0.0)
+    pf.initialize(MIDLINE_XY, 0.0, theta=np.radians(89.0))
+    pf._particles[: pf.n // 2, 2] -= np.pi  # half of them written a half turn away
+    # The mean is taken on the box's symmetry: 89 degrees, not the -1 of a plain mean.
+    assert np.degrees(pf.orientation()) == pytest.approx(89.0, abs=1e-6)
+    assert np.degrees(BOX.orientation_error(np.radians(-91.0), np.radians(89.0))) == (
+        pytest.approx(0.0, abs=1e-9)
+    )
+
+
+def test_a_box_filters_motion_noise_turns_the_hypotheses_by_the_predicted_turn(hand):
+    pf = _box_filter(hand, seed=5, motion_noise_deg=0.5, motion_noise_rel=0.0)
+    pf.initialize(MIDLINE_XY, 0.0)
+    predicted = np.array(pf.particles)
+    predicted[:, 2] += np.radians(3.0)
+    pf.predict(predicted)
+    turn = np.degrees(pf.particles[:, 2] - predicted[:, 2])
+    assert np.mean(turn) == pytest.approx(0.0, abs=0.1)
+    assert np.std(turn) == pytest.approx(0.5, rel=0.1)

@@ -305,8 +305,6 @@ class HandDynamics:
         px, py = self._points(q)
         pen, nx, ny = self._tip_contact(px, py, ox, oy, ot)
         force = self.k_contact * np.maximum(pen, 0.0)
-        if self.turns:
-            ot = ot + self._turn(px, py, ox, oy, pen, nx, ny, force)
         fx = force[0] * nx[0] + force[1] * nx[1]
         fy = force[0] * ny[0] + force[1] * ny[1]
         # An object resting on the palm and pushed into it: the palm carries the push's normal
@@ -329,29 +327,46 @@ class HandDynamics:
             + self.tip_friction * np.sum(force * slide, axis=0)
             + self.palm_friction * palm_load
         )
-        move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
-        ox = ox + move * ux
-        oy = oy + move * uy
+        if self.turns:
+            ox, oy, ot = self._slide_and_turn(px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist)
+        else:
+            move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
+            ox = ox + move * ux
+            oy = oy + move * uy
         ox, oy = self._push_out_of_rigid(px, py, ox, oy, ot)
         return q, motor, ox, oy, ot, px, py
 
-    def _turn(self, px, py, ox, oy, pen, nx, ny, force):
-        """``(B,)`` the turn [rad] the fingertips' torque about the centre gives the object.
+    def _slide_and_turn(self, px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist):
+        """Move an object that can turn: ``(x, y, theta)`` after the fingertips' push.
 
-        The contact forces act where the fingertips' PDMS meets the object; the part of their
-        torque beyond the support's friction torque turns the object until the contacts'
-        torque falls to it (their stiffness to a turn is ``k_c`` times each normal's squared
-        lever).
+        Quasi-static pushing on an ellipsoidal limit surface: the support (with the palm's and
+        fingertips' friction) resists a force up to ``resist`` and a torque up to
+        ``support_torque``. A wrench ``(F, tau)`` beyond that surface moves the object along
+        its normal, ``(F / resist^2, tau / support_torque^2)``, until the contacts' wrench,
+        relaxed by the motion (their stiffness ``k_c J J^T`` with ``J = (n, r x n)``), is back
+        on it. Without a torque this is the sliding step of a shape that cannot turn.
+
+        Args:
+            px, py: joint points ``(4, 2, B)``; pen, nx, ny: the fingertips' contacts
+                ``(2, B)``; fx, fy: the push beyond what the palm carries ``(B,)``;
+            resist: the force the object's friction resists ``(B,)`` [N].
         """
         touching = pen > 0.0
-        # Contact points, relative to the object's centre.
+        # Levers of the contact normals about the centre: the torque per unit push.
         rx = px[3] + self.tip_radius * nx - ox
         ry = py[3] + self.tip_radius * ny - oy
-        lever = rx * ny - ry * nx  # (2, B): torque per unit force along n
-        torque = np.sum(force * lever, axis=0)
-        k_turn = self.k_contact * np.sum(touching * lever * lever, axis=0)
-        excess = np.maximum(np.abs(torque) - self.support_torque, 0.0)
-        return np.sign(torque) * excess / np.maximum(k_turn, 1e-12)
+        lever = rx * ny - ry * nx  # (2, B)
+        torque = np.sum(self.k_contact * np.maximum(pen, 0.0) * lever, axis=0)
+        f_max = np.maximum(resist, 1e-9)
+        t_max = max(self.support_torque, 1e-12)
+        # How far beyond the limit surface the wrench lies, and the surface's normal there.
+        g = np.sqrt((fx * fx + fy * fy) / (f_max * f_max) + (torque / t_max) ** 2)
+        dx, dy, dt = fx / (f_max * f_max), fy / (f_max * f_max), torque / (t_max * t_max)
+        # Moving s along d relaxes each contact by J . d per unit s.
+        jd = nx * dx + ny * dy + lever * dt  # (2, B)
+        relax = self.k_contact * np.sum(touching * jd * jd, axis=0) / np.maximum(g, 1e-12)
+        s = np.maximum(g - 1.0, 0.0) / np.maximum(relax, 1e-12)
+        return ox + s * dx, oy + s * dy, ot + s * dt
 
     def step(self, state: np.ndarray, action: np.ndarray, dt: float | None = None) -> np.ndarray:
         """Predict the state ``dt`` seconds after applying ``action``.
