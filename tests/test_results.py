@@ -18,12 +18,14 @@ from cli_fixtures import compose_config
 import proxexp
 from proxexp.trial.results import (
     GIT_LOCATION_VARIABLES,
+    ORIENTATION_COLUMNS,
     RECORDED_LIBRARIES,
     TRIAL_COLUMNS,
     RunFolder,
     RunFolderError,
     TrialRecord,
     source_commit,
+    trial_columns,
 )
 
 
@@ -189,3 +191,24 @@ def test_resuming_with_other_library_versions_is_logged(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="proxexp"):
         RunFolder(tmp_path).start(compose_config(), [])  # the same libraries again: nothing to say
     assert "resuming" not in caplog.text
+
+
+def test_a_box_trial_adds_its_orientation_columns_beside_their_kin(tmp_path):
+    folder = RunFolder(tmp_path)
+    folder.start(compose_config(), [])
+    record = _record(0)
+    record.summary.update(avg_theta_err_deg=np.float64(1.5), final_theta_deg=-3.0)
+    folder.write_trial(0, record)
+    table = pd.read_csv(tmp_path / "trials.csv")
+    columns = list(table.columns)
+    assert columns == trial_columns([record.summary])
+    assert columns.index("avg_theta_err_deg") == columns.index("avg_pose_err_fid_mm") + 1
+    assert columns.index("final_theta_deg") == columns.index("final_y_mm") + 1
+    assert [c for c in columns if c not in ORIENTATION_COLUMNS] == TRIAL_COLUMNS
+    assert table["avg_theta_err_deg"].tolist() == [1.5]
+    summary = json.loads((tmp_path / "trials" / "trial_0000" / "summary.json").read_text())
+    assert summary["final_theta_deg"] == -3.0
+
+
+def test_a_cylinder_trial_has_exactly_the_columns_it_had_before_theta():
+    assert trial_columns([_record(0).summary]) == TRIAL_COLUMNS

@@ -15,6 +15,7 @@ import pandas as pd
 
 from proxexp.control.brakes import config_index
 from proxexp.estimation.cloud import CloudShape
+from proxexp.objects import ALIGNED, ObjectShape
 from proxexp.world import Action, Observation
 
 M_TO_MM = 1e3
@@ -25,9 +26,15 @@ _NAN22 = np.full((2, 2), np.nan)
 
 
 class StepLog:
-    """Collects the rows of ``steps.csv`` as a trial runs."""
+    """Collects the rows of ``steps.csv`` as a trial runs.
 
-    def __init__(self) -> None:
+    Args:
+        shape: the run's object; one whose orientation matters (a box) adds the ``*theta*``
+            columns, so a cylinder's log is the same as before theta existed.
+    """
+
+    def __init__(self, shape: ObjectShape) -> None:
+        self._shape = shape
         self._rows: list[dict[str, Any]] = []
 
     def __len__(self) -> int:
@@ -41,6 +48,7 @@ class StepLog:
         t_contact: float | None,
         brake_config: int,
         estimate: np.ndarray | None = None,
+        orientation: float | None = None,
         covariance: np.ndarray | None = None,
         ess: float | None = None,
         fiducial_estimate: np.ndarray | None = None,
@@ -50,7 +58,8 @@ class StepLog:
 
         ``estimate`` is a filter's (proximity, tactile); ``fiducial_estimate`` the fiducial
         modality's Kalman-filtered tracker pose, kept in its own columns because it is the
-        reference, not an estimate Table I scores. ``cloud`` is the particle cloud's shape,
+        reference, not an estimate Table I scores. ``orientation`` is the filter's theta [rad]
+        beside ``estimate`` (None for a cylinder). ``cloud`` is the particle cloud's shape,
         measured on control ticks only; its columns are empty (NaN) on every other row and for
         modalities without a filter.
         """
@@ -89,6 +98,8 @@ class StepLog:
             "fid_est_y_mm": fid_est[1] * M_TO_MM,
             "fid_est_err_mm": fid_est_err * M_TO_MM,
         }
+        if self._shape.oriented:
+            row.update(self._orientation_columns(obs, orientation))
         q = np.degrees(obs.joint_angles)
         q_true = np.degrees(obs.true_joint_angles)
         for j in range(6):
@@ -112,6 +123,19 @@ class StepLog:
         row["cloud_split"] = math.nan if cloud is None else float(cloud.split)
         self._rows.append(row)
         return row
+
+    def _orientation_columns(self, obs: Observation, orientation: float | None) -> dict:
+        """The theta columns [deg]: truth, the tag's reading, the estimate and its error
+        (wrapped to the shape's symmetry, signed; NaN without an estimate)."""
+        est = math.nan if orientation is None else float(orientation)
+        fid = math.nan if obs.fiducial_theta is None else float(obs.fiducial_theta)
+        err = float(self._shape.orientation_error(est, obs.true_theta))
+        return {
+            "true_theta_deg": math.degrees(obs.true_theta),
+            "fid_theta_deg": math.degrees(fid),
+            "est_theta_deg": math.degrees(est),
+            "theta_err_deg": math.degrees(err),
+        }
 
     def frame(self) -> pd.DataFrame:
         return pd.DataFrame(self._rows)
@@ -139,10 +163,13 @@ class ParticleSnapshots:
     Attributes:
         t: ``(K,)`` trial time of each snapshot [s], increasing.
         particles: ``(K, N, 2)`` particle positions [m].
+        theta: ``(K, N)`` each particle's orientation [rad] for a shape whose orientation
+            matters (a box); None for a cylinder and for logs from before theta was kept.
     """
 
     t: np.ndarray
     particles: np.ndarray
+    theta: np.ndarray | None
 
     def latest(self, t: float) -> int | None:
         """Index of the latest snapshot at or before ``t`` [s]; None before the first.
@@ -158,8 +185,8 @@ def read_particles(path: Path) -> ParticleSnapshots | None:
     """A trial's particle snapshots; None when the file is absent or holds none.
 
     Raises:
-        ValueError: the file is unreadable or its arrays are not ``(K,)`` and ``(K, N, 2)``;
-            the message says which.
+        ValueError: the file is unreadable or its arrays are not ``(K,)``, ``(K, N, 2)`` and
+            (where kept) ``theta_deg`` ``(K, N)``; the message says which.
     """
     if not path.is_file():
         return None
@@ -167,14 +194,21 @@ def read_particles(path: Path) -> ParticleSnapshots | None:
         with np.load(path) as data:
             t = np.asarray(data["t_s"], dtype=float)
             particles = np.asarray(data["particles_mm"], dtype=float) * MM
+            theta = (
+                np.radians(np.asarray(data["theta_deg"], dtype=float))
+                if "theta_deg" in data.files
+                else None
+            )
     except Exception as err:  # zipfile.BadZipFile, KeyError, ValueError, OSError: unusable
         raise ValueError(f"unreadable ({type(err).__name__}: {err})") from None
     shape = particles.shape
     if t.ndim != 1 or len(shape) != 3 or shape[0] != len(t) or shape[2] != 2:
         raise ValueError(f"particles_mm has shape {shape}, not (K, N, 2) for K = {len(t)} times")
+    if theta is not None and theta.shape != shape[:2]:
+        raise ValueError(f"theta_deg has shape {theta.shape}, not (K, N) = {shape[:2]}")
     if len(t) == 0:
         return None
-    return ParticleSnapshots(t, particles)
+    return ParticleSnapshots(t, particles, theta)
 
 
 @dataclass(frozen=True)
@@ -187,8 +221,12 @@ class LoggedStep:
         q: ``(6,)`` joint angles [rad] (see :func:`logged_joint_angles`).
         ranges: ``(S,)`` the readings as reported [m], or None when not logged.
         object_xy: ``(2,)`` the true object (the tracker's where no truth is logged) [m].
+        object_theta: its orientation [rad] (the tracker's where no truth is logged);
+            :data:`~proxexp.objects.ALIGNED` in a log without theta (a cylinder's).
         estimate_xy: ``(2,)`` the modality's estimate [m], or None (none yet, or fiducial).
+        estimate_theta: the estimate's orientation [rad], or None where it has none.
         particles: ``(N, 2)`` the latest snapshot at or before ``t`` [m], or None.
+        particles_theta: ``(N,)`` that snapshot's orientations [rad], or None (a cylinder).
         particles_t: that snapshot's time [s], NaN without one.
     """
 
@@ -198,9 +236,12 @@ class LoggedStep:
     q: np.ndarray
     ranges: np.ndarray | None
     object_xy: np.ndarray | None
+    object_theta: float
     estimate_xy: np.ndarray | None
-    particles: np.ndarray | None = None
-    particles_t: float = math.nan
+    estimate_theta: float | None
+    particles: np.ndarray | None
+    particles_theta: np.ndarray | None
+    particles_t: float
 
 
 def logged_joint_angles(row: pd.Series) -> np.ndarray:
@@ -243,6 +284,9 @@ def logged_step(
     object_xy = _finite_xy(r, "true_x_mm", "true_y_mm")
     if object_xy is None:
         object_xy = _finite_xy(r, "fid_x_mm", "fid_y_mm")
+    object_theta = _finite_angle(r, "true_theta_deg")
+    if object_theta is None:
+        object_theta = _finite_angle(r, "fid_theta_deg")
     t = float(r["t_s"]) if "t_s" in r.index else math.nan
     k = snapshots.latest(t) if snapshots is not None and math.isfinite(t) else None
     return LoggedStep(
@@ -252,8 +296,11 @@ def logged_step(
         q=logged_joint_angles(r),
         ranges=ranges,
         object_xy=object_xy,
+        object_theta=ALIGNED if object_theta is None else object_theta,
         estimate_xy=_finite_xy(r, "est_x_mm", "est_y_mm"),
+        estimate_theta=_finite_angle(r, "est_theta_deg"),
         particles=None if k is None else snapshots.particles[k],
+        particles_theta=None if k is None or snapshots.theta is None else snapshots.theta[k],
         particles_t=math.nan if k is None else float(snapshots.t[k]),
     )
 
@@ -263,3 +310,10 @@ def _finite_xy(row: pd.Series, x: str, y: str) -> np.ndarray | None:
         return None
     xy = np.array([row[x], row[y]], dtype=float)
     return xy * MM if np.all(np.isfinite(xy)) else None
+
+
+def _finite_angle(row: pd.Series, column: str) -> float | None:
+    """A logged angle [deg] in radians; None where the column is absent or empty."""
+    if column not in row.index or not math.isfinite(float(row[column])):
+        return None
+    return math.radians(float(row[column]))

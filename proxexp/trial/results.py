@@ -45,6 +45,9 @@ TRIAL_COLUMNS = [
     "wall_time_s",
     "status",
 ]
+# Written only for an object whose orientation matters (a box), each after its kin, so a
+# cylinder's trials.csv is as it was before theta: column -> the column it follows.
+ORIENTATION_COLUMNS = {"avg_theta_err_deg": "avg_pose_err_fid_mm", "final_theta_deg": "final_y_mm"}
 
 # Trial outcomes are sensitive to floating-point rounding (README), so run.json records the
 # versions of the libraries a trial's numbers pass through (distribution names).
@@ -170,7 +173,8 @@ class RunFolder:
             np.savez_compressed(tmp / "particles.npz", **record.particles)
         if record.fault is not None:
             (tmp / "fault.txt").write_text(record.fault + "\n")
-        summary = {key: _plain(record.summary.get(key)) for key in TRIAL_COLUMNS}
+        columns = trial_columns([record.summary])
+        summary = {key: _plain(record.summary.get(key)) for key in columns}
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         if final.exists():
             shutil.rmtree(final)
@@ -186,11 +190,23 @@ class RunFolder:
 
     def write_index(self) -> pd.DataFrame:
         """Rebuild ``trials.csv`` from the trial folders (atomic replace)."""
-        table = pd.DataFrame(self.summaries(), columns=TRIAL_COLUMNS)
+        summaries = self.summaries()
+        table = pd.DataFrame(summaries, columns=trial_columns(summaries))
         tmp = self.path / ".trials.csv.tmp"
         table.to_csv(tmp, index=False, float_format="%.6g")
         os.replace(tmp, self.path / "trials.csv")
         return table
+
+
+def trial_columns(summaries: list[dict[str, Any]]) -> list[str]:
+    """The columns of ``trials.csv`` for these summaries: :data:`TRIAL_COLUMNS`, and each of
+    :data:`ORIENTATION_COLUMNS` that any of them has, after the column it follows."""
+    present = {key for summary in summaries for key in summary}
+    columns = []
+    for key in TRIAL_COLUMNS:
+        columns.append(key)
+        columns += [c for c, after in ORIENTATION_COLUMNS.items() if after == key and c in present]
+    return columns
 
 
 def source_commit(package_dir: Path | None = None) -> tuple[str | None, bool | None]:

@@ -46,8 +46,11 @@ def run_trial(
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
     )
     world = components.make_world(world_rng)
-    log = StepLog()
+    shape = components.shape
+    log = StepLog(shape)
     particles: dict[str, list[np.ndarray]] = {"t_s": [], "particles_mm": [], "weights": []}
+    if shape.oriented:
+        particles["theta_deg"] = []
     # A backend fault ends the trial as aborted; what was recorded before it is kept.
     fault: WorldFault | None = None
     obs: Observation | None = None
@@ -98,7 +101,7 @@ def run_trial(
             tick += 1
             if on_tick:
                 on_tick(obs)
-            shape = _cloud_on_control_tick(components, estimator, obs, tick % ticks_per_control)
+            cloud = _cloud_on_control_tick(components, estimator, obs, tick % ticks_per_control)
             logged = estimator.reports_pose_error
             log.add(
                 obs,
@@ -107,11 +110,12 @@ def run_trial(
                 t_contact,
                 brake_config_of(action.brakes),
                 estimate=estimate if logged else None,
+                orientation=estimator.orientation() if logged else None,
                 covariance=estimator.covariance() if logged else None,
                 ess=estimator.ess(),
                 # An estimator without a pose error to report is the tracker's Kalman filter.
                 fiducial_estimate=None if logged else estimate,
-                cloud=shape,
+                cloud=cloud,
             )
             if obs.t - t_contact >= next_snapshot:  # copy the cloud only when it is kept
                 snapshot = estimator.particles()
@@ -119,6 +123,8 @@ def run_trial(
                     particles["t_s"].append(np.float64(obs.t))
                     particles["particles_mm"].append(snapshot[0][:, :2] * M_TO_MM)
                     particles["weights"].append(snapshot[1])
+                    if shape.oriented:
+                        particles["theta_deg"].append(np.degrees(snapshot[0][:, 2]))
                 next_snapshot += PARTICLE_SNAPSHOT_PERIOD_S
             if abs(obs.true_xy[0] - components.goal_xy[0]) < task.success_tol_mm * 1e-3:
                 success_t = obs.t
@@ -150,6 +156,9 @@ def run_trial(
         if bool(steps["contact_left"].any() and steps["contact_right"].any())
         else "no_contact",
     }
+    if shape.oriented:
+        summary["avg_theta_err_deg"] = _mean_or_nan(control["theta_err_deg"].abs())
+        summary["final_theta_deg"] = math.degrees(obs.true_theta)
     snapshots = (
         {key: np.stack(values) for key, values in particles.items()} if particles["t_s"] else None
     )
@@ -184,6 +193,9 @@ def _aborted_record(
         "wall_time_s": time.perf_counter() - wall_start,
         "status": "aborted",
     }
+    if components.shape.oriented:
+        summary["avg_theta_err_deg"] = math.nan
+        summary["final_theta_deg"] = math.degrees(obs.true_theta) if obs is not None else math.nan
     return TrialRecord(summary=summary, steps=steps, fault=str(fault))
 
 
