@@ -1,6 +1,7 @@
 """Joint encoders and the fiducial tracker (proxexp.sensing.encoders / fiducial)."""
 
 import numpy as np
+import pytest
 
 from proxexp.config import FiducialConfig
 from proxexp.sensing import Encoders, FiducialTracker
@@ -64,3 +65,19 @@ def test_fiducial_noise_has_the_configured_sigma():
         trk.sample(t, np.zeros(2))
         xs.append(trk.reading(t))
     assert 1.8 < np.std(np.array(xs)) * 1e3 < 2.2
+
+
+def test_fiducial_reads_an_orientation_with_its_own_noise_and_a_position_as_before():
+    cfg = FiducialConfig(sigma_mm=2.0, theta_sigma_deg=1.5, latency_s=0.0, rate_hz=30.0)
+    posed, plain = (FiducialTracker(cfg, np.random.default_rng(5)) for _ in range(2))
+    poses = []
+    for k in range(3000):
+        t = k / 30
+        posed.sample(t, np.array([0.0, 0.0, 0.3]))
+        plain.sample(t, np.zeros(2))
+        poses.append(posed.reading(t))
+        assert plain.reading(t).shape == (2,)
+    poses = np.array(poses)
+    assert 1.8 < np.std(poses[:, :2]) * 1e3 < 2.2
+    assert np.mean(poses[:, 2]) == pytest.approx(0.3, abs=0.002)
+    assert 1.35 < np.degrees(np.std(poses[:, 2])) < 1.65

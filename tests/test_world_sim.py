@@ -7,6 +7,7 @@ import pytest
 from scipy.stats import chi2
 
 from proxexp.config import (
+    BoxConfig,
     CylinderConfig,
     HandConfig,
     SimBackendConfig,
@@ -544,3 +545,24 @@ def test_too_many_cone_rays_for_one_ray_batch_is_refused():
     hand = HandDescription.from_config(HandConfig(tof=ToFBeamConfig(cone_rays=5000)))
     with pytest.raises(ValueError, match="hand.tof.cone_rays=5000"):
         SimWorld(hand, CYLINDER, TaskConfig(), quiet_backend(), np.random.default_rng(0))
+
+
+def test_a_box_is_placed_turned_by_the_seed_and_reported_at_its_orientation(hand):
+    box = shape_from_config(BoxConfig())
+    task = TaskConfig(placement_theta_sigma_deg=3.0)
+    turns = []
+    for seed in range(8):
+        w = SimWorld(hand, box, task, quiet_backend(), np.random.default_rng(seed))
+        obs = w.reset()
+        assert obs.true_theta == pytest.approx(w.actual_theta, abs=1e-9)
+        for _ in range(3):  # past the tracker's latency
+            obs = w.step(Action(np.zeros(2), np.ones(6, dtype=bool)))
+        assert abs(np.degrees(obs.fiducial_theta - obs.true_theta)) < 5 * 1.0
+        turns.append(w.actual_theta)
+        w.close()
+    assert len(np.unique(turns)) == 8 and np.degrees(np.abs(turns)).max() < 15.0
+    # The cylinder draws no orientation: its placement and friction draws are as before.
+    w = SimWorld(hand, CYLINDER, task, quiet_backend(), np.random.default_rng(0))
+    obs = w.reset()
+    assert w.actual_theta == 0.0 and obs.true_theta == 0.0 and obs.fiducial_theta is None
+    w.close()
