@@ -33,10 +33,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from proxexp.config import CylinderConfig, HandConfig, TaskConfig, goal_of
+from proxexp.config import HandConfig, TaskConfig, goal_of
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import Cylinder
+from proxexp.objects import Cylinder, CylinderConfig
 
 MM = 1e-3
 HAND_CONF = Path(__file__).resolve().parents[1] / "proxexp" / "conf" / "hand"

@@ -28,7 +28,6 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from proxexp.config import (
-    CylinderConfig,
     DynamicsConfig,
     HandConfig,
     MPPIConfig,
@@ -40,7 +39,7 @@ from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import OBJ_XY, HandDynamics, make_action, make_state
 from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 

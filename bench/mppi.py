@@ -14,13 +14,13 @@ import time
 
 import numpy as np
 
-from proxexp.config import OBJECT_SCHEMAS, HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import PAPER_OBJECT, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import HandMPPI, paper_cost
 from proxexp.dynamics import make_state
 from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import ObjectShape, shape_from_config
+from proxexp.objects import OBJECT_OPTIONS, ObjectShape, shape_from_config
 
 MM = 1e-3
 PAPER_HZ = 5.0
@@ -88,10 +88,10 @@ def time_pytorch_mppi(ctrl: HandMPPI, state: np.ndarray, steps: int) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=30)
-    parser.add_argument("--object", choices=list(OBJECT_SCHEMAS), default="cylinder")
+    parser.add_argument("--object", choices=list(OBJECT_OPTIONS), default=PAPER_OBJECT)
     args = parser.parse_args()
     hand = HandDescription.from_config(HandConfig())
-    shape = shape_from_config(OBJECT_SCHEMAS[args.object]())
+    shape = shape_from_config(OBJECT_OPTIONS[args.object].schema())
     task = TaskConfig()
     cfg = MPPIConfig()
     ctrl = HandMPPI(hand, shape, task, cfg, np.random.default_rng(0))

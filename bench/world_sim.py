@@ -16,11 +16,11 @@ import time
 
 import numpy as np
 
-from proxexp.config import CylinderConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.control.approach import JointPositionApproach
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 

@@ -223,15 +223,17 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
     from omegaconf.errors import OmegaConfBaseException
 
     from proxexp.config import MOVED_KEYS
+    from proxexp.objects import OBJECT_OPTIONS
     from proxexp.validation import ConfigError, validate
 
     compose_errors = (HydraException, OmegaConfBaseException, ValueError)
+    options = " or ".join(f"object={name}" for name in OBJECT_OPTIONS)
     for override in overrides:
         key = override.split("=", 1)[0].lstrip("+~")
         if key in MOVED_KEYS:
             raise BadOverride(
-                f"{key} moved to {MOVED_KEYS[key]} (the object group: object=cylinder or "
-                f"object=box); write {MOVED_KEYS[key]}={override.split('=', 1)[-1]}"
+                f"{key} moved to {MOVED_KEYS[key]} (the object group: {options}); "
+                f"write {MOVED_KEYS[key]}={override.split('=', 1)[-1]}"
             )
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
+
+from proxexp.objects import OBJECT_OPTIONS, ObjectConfig
 
 
 def to_dataclass(node: Any, schema: type) -> Any:
@@ -320,46 +322,9 @@ class TaskConfig:
     approach_timeout_s: float = 10.0
 
 
-@dataclass
-class ObjectConfig:
-    """The held object's shape and size (the ``object`` group; SPEC §5)."""
-
-    name: str = MISSING
-    # Along the support's normal; the paper's object is 140 mm tall.
-    height_mm: float = 140.0
-
-    # The config keys of the object's size in the hand's plane: validation names them when
-    # the object does not fit the hand.
-    size_keys: ClassVar[tuple[str, ...]] = ()
-
-
-@dataclass
-class CylinderConfig(ObjectConfig):
-    """An upright cylinder: the paper's object (radius 40 mm)."""
-
-    name: str = "cylinder"
-    radius_mm: float = 40.0
-    size_keys: ClassVar[tuple[str, ...]] = ("radius_mm",)
-
-
-@dataclass
-class BoxConfig(ObjectConfig):
-    """An upright box, the paper's motivating object with flat sides (its Fig. 2).
-
-    ``width_mm`` lies along the hand's x axis (across the hand) at orientation 0, ``depth_mm``
-    along y. The default is as wide as the paper's cylinder and shallower, so hand=paper's
-    preset grasp reaches its top (face or corners, the paper's Fig. 2) at the paper's start,
-    half-way and at the goal; 80 mm deep, or 70 mm wide, it reaches it at neither end.
-    """
-
-    name: str = "box"
-    width_mm: float = 80.0
-    depth_mm: float = 60.0
-    size_keys: ClassVar[tuple[str, ...]] = ("width_mm", "depth_mm")
-
-
-# The object group's options and their schemas (a run folder's saved config names its option).
-OBJECT_SCHEMAS: dict[str, type[ObjectConfig]] = {"cylinder": CylinderConfig, "box": BoxConfig}
+# The paper's object: the object group's default, and what a run folder saved before the
+# group existed held in its task.
+PAPER_OBJECT = "cylinder"
 
 # Keys that moved: an override of the old name fails naming the new one (cli.precheck).
 MOVED_KEYS = {
@@ -510,7 +475,7 @@ class ProxexpConfig:
             {"hand": "paper"},
             {"backend": "sim"},
             {"task": "paper"},
-            {"object": "cylinder"},
+            {"object": PAPER_OBJECT},
             {"modality": "proximity"},
             {"filter": "pf"},
             {"dynamics": "quasistatic"},
@@ -554,8 +519,8 @@ def register_configs() -> None:
     cs.store(group="backend", name="real_schema", node=RealBackendConfig)
     cs.store(group="controller", name="mppi_schema", node=MPPIConfig)
     cs.store(group="controller", name="scripted_schema", node=ScriptedConfig)
-    for name, schema in OBJECT_SCHEMAS.items():
-        cs.store(group="object", name=f"{name}_schema", node=schema)
+    for name, option in OBJECT_OPTIONS.items():
+        cs.store(group="object", name=f"{name}_schema", node=option.schema)
 
 
 def object_config_of(cfg: Any) -> ObjectConfig:
@@ -564,8 +529,6 @@ def object_config_of(cfg: Any) -> ObjectConfig:
     A run folder saved before the object group existed held the paper's cylinder in its task
     (``task.object_radius_mm``, ``task.object_height_mm``): it reads as that cylinder.
     """
-    from omegaconf import OmegaConf
-
     node = cfg.get("object")
     if node is None:
         task = cfg.task
@@ -574,12 +537,20 @@ def object_config_of(cfg: Any) -> ObjectConfig:
             for old, new in MOVED_KEYS.items()
             if old.split(".")[1] in task
         }
-        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(CylinderConfig), legacy))
-    schema = OBJECT_SCHEMAS[node.name]
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
+        return to_dataclass(legacy, OBJECT_OPTIONS[PAPER_OBJECT].schema)
+    return to_dataclass(node, OBJECT_OPTIONS[node.name].schema)
 
 
 def task_node_of(cfg: Any) -> Any:
     """A run's ``task`` node without the keys that moved to other groups (old run folders)."""
     moved = {old.split(".")[1] for old in MOVED_KEYS if old.startswith("task.")}
     return {k: v for k, v in cfg.task.items() if k not in moved}
+
+
+def __getattr__(name: str) -> type[ObjectConfig]:
+    # A shape's schema lives beside its shape (proxexp.objects); an import of one from here,
+    # from before it moved, still finds it.
+    for option in OBJECT_OPTIONS.values():
+        if option.schema.__name__ == name:
+            return option.schema
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,15 +7,9 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from proxexp.config import (
-    CylinderConfig,
-    HandConfig,
-    RealBackendConfig,
-    SimBackendConfig,
-    TaskConfig,
-)
+from proxexp.config import HandConfig, RealBackendConfig, SimBackendConfig, TaskConfig
 from proxexp.hand import HandDescription
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.emulated_bus import EmulatedBus, Fault
 
 

@@ -5,11 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
+from proxexp.config import DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
 from proxexp.control.approach import JointPositionApproach
 from proxexp.dynamics import MOTOR, HandDynamics, Q, make_action, make_state
 from proxexp.hand import Actuation, HandDescription, joint_first, joint_order
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 

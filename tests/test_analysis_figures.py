@@ -23,8 +23,7 @@ from proxexp.analysis.figures import (
 )
 from proxexp.analysis.loading import load_results
 from proxexp.analysis.stats import pairwise_tests
-from proxexp.config import CylinderConfig
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 
 N = 5
 

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from proxexp.config import CylinderConfig, SimBackendConfig, TaskConfig
+from proxexp.config import SimBackendConfig, TaskConfig
 from proxexp.control.approach import CLOSING, JointPositionApproach
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.base import Action, Observation
 from proxexp.world.sim import SimWorld
 

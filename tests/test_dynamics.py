@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from cli_fixtures import compose_config
 
-from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q, make_action, make_state
 from proxexp.hand import HandDescription, joint_first, segment_point_distance
-from proxexp.objects import ALIGNED, shape_from_config
+from proxexp.objects import ALIGNED, CylinderConfig, shape_from_config
 from proxexp.trial.build import Components
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object

@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from proxexp.config import CylinderConfig
 from proxexp.estimation import ExpectedRanges, expected_ranges, fan_offsets, robot_ranges
 from proxexp.estimation.expected_ranges import beam_rays
 from proxexp.hand import segment_point_distance
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 

@@ -14,18 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from proxexp.config import (
-    BoxConfig,
-    CylinderConfig,
-    HandConfig,
-    SimBackendConfig,
-    TaskConfig,
-    ToFModel,
-)
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.estimation import expected_ranges, fan_offsets
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import BoxConfig, CylinderConfig, shape_from_config
 from proxexp.sensing import cone_angles
 from proxexp.world.sim import SimWorld
 

@@ -5,14 +5,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from proxexp.config import BoxConfig, CylinderConfig, HandConfig, TaskConfig
+from proxexp.config import HandConfig, TaskConfig
 from proxexp.hand import (
     HandDescription,
     segment_point_distance,
     segment_segment_distance,
 )
 from proxexp.hand.poses import contact_pose, finger_clearance, finger_contacts
-from proxexp.objects import offsets_from_segments, shape_from_config
+from proxexp.objects import BoxConfig, CylinderConfig, offsets_from_segments, shape_from_config
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 

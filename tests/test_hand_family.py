@@ -7,11 +7,11 @@ every stage (description, dynamics model, PyBullet world) must agree on the new 
 import numpy as np
 import pytest
 
-from proxexp.config import CylinderConfig, DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
+from proxexp.config import DynamicsConfig, HandConfig, SimBackendConfig, TaskConfig
 from proxexp.dynamics import HandDynamics, make_state
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.sim import SimWorld
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object

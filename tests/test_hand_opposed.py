@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from cli_fixtures import compose_config
 
-from proxexp.config import CylinderConfig, HandConfig, TaskConfig, goal_of, to_dataclass
+from proxexp.config import HandConfig, TaskConfig, goal_of, to_dataclass
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose, finger_clearance
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 

@@ -4,14 +4,7 @@ and the hand controller's joint limits."""
 import numpy as np
 import pytest
 
-from proxexp.config import (
-    CylinderConfig,
-    DynamicsConfig,
-    HandConfig,
-    MPPIConfig,
-    TaskConfig,
-    goal_of,
-)
+from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig, goal_of
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import (
     HandMPPI,
@@ -23,7 +16,7 @@ from proxexp.control.mppi import (
 from proxexp.dynamics import CONTACT, NX, OBJ_XY, HandDynamics, Q, make_action, make_state
 from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 

@@ -15,8 +15,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from proxexp.config import BoxConfig, CylinderConfig
-from proxexp.objects import BeamFans, Box, Cylinder, shape_from_config
+from proxexp.objects import BeamFans, Box, BoxConfig, Cylinder, CylinderConfig, shape_from_config
 
 MM = 1e-3
 BOX = shape_from_config(BoxConfig())

@@ -7,18 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from proxexp.config import (
-    CylinderConfig,
-    FilterConfig,
-    HandConfig,
-    ModalityConfig,
-    ToFBeamConfig,
-    ToFModel,
-)
+from proxexp.config import FilterConfig, HandConfig, ModalityConfig, ToFBeamConfig, ToFModel
 from proxexp.estimation import ParticleFilter, expected_ranges
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 

@@ -12,11 +12,11 @@ from cli_fixtures import invoke_show, unframed
 from matplotlib.image import imread
 from omegaconf import OmegaConf
 
-from proxexp.config import CylinderConfig, HandConfig, SimBackendConfig, TaskConfig, ToFModel
+from proxexp.config import HandConfig, SimBackendConfig, TaskConfig, ToFModel
 from proxexp.estimation.expected_ranges import expected_ranges, robot_ranges
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene
 from proxexp.viz.topdown import FINGERTIP_COLOR
 

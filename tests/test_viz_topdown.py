@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from proxexp.config import CylinderConfig, HandConfig
+from proxexp.config import HandConfig
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.viz import capsule_outline, draw_scene
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object

@@ -7,7 +7,6 @@ import pytest
 from scipy.stats import chi2
 
 from proxexp.config import (
-    CylinderConfig,
     HandConfig,
     SimBackendConfig,
     TaskConfig,
@@ -16,7 +15,7 @@ from proxexp.config import (
     ToFNoiseConfig,
 )
 from proxexp.hand import HandDescription, segment_point_distance
-from proxexp.objects import shape_from_config
+from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 

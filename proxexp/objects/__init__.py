@@ -1,25 +1,35 @@
 """The held object: one description of its shape that every stage asks (see :mod:`.shapes`)."""
 
+from proxexp.objects.schema import ObjectConfig
 from proxexp.objects.shapes import (
     ALIGNED,
+    OBJECT_OPTIONS,
     BeamCaster,
     BeamFans,
     Box,
+    BoxConfig,
     Cylinder,
+    CylinderConfig,
     ObjectShape,
     Penetration,
+    object_shape,
     offsets_from_segments,
     shape_from_config,
 )
 
 __all__ = [
     "ALIGNED",
+    "OBJECT_OPTIONS",
     "BeamCaster",
     "BeamFans",
     "Box",
+    "BoxConfig",
     "Cylinder",
+    "CylinderConfig",
+    "ObjectConfig",
     "ObjectShape",
     "Penetration",
+    "object_shape",
     "offsets_from_segments",
     "shape_from_config",
 ]

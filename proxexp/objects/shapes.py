@@ -19,12 +19,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 import pybullet as p
 
-from proxexp.config import BoxConfig, CylinderConfig, ObjectConfig
+from proxexp.objects.schema import ObjectConfig
 
 MM = 1e-3
 
@@ -462,22 +462,77 @@ def offsets_from_segments(
     return rx, ry
 
 
+class ObjectOption(NamedTuple):
+    """One option of the ``object`` config group: a shape's schema and its builder."""
+
+    schema: type[ObjectConfig]
+    build: Callable[[Any], ObjectShape]
+
+
+# The object group's options by name, each registered below with @object_shape: the config
+# group's schemas, their validation and shape_from_config all read this table.
+OBJECT_OPTIONS: dict[str, ObjectOption] = {}
+
+Schema = TypeVar("Schema", bound=ObjectConfig)
+
+
+def object_shape(
+    schema: type[Schema],
+) -> Callable[[Callable[[Schema], ObjectShape]], Callable[[Schema], ObjectShape]]:
+    """Register the decorated builder as the ``object`` option named ``schema.name``.
+
+    The option's file ``proxexp/conf/object/NAME.yaml`` then extends ``NAME_schema``.
+    """
+    name = schema.name
+    if name in OBJECT_OPTIONS:
+        raise ValueError(f"object option {name!r} is registered twice")
+
+    def register(build: Callable[[Schema], ObjectShape]) -> Callable[[Schema], ObjectShape]:
+        OBJECT_OPTIONS[name] = ObjectOption(schema, build)
+        return build
+
+    return register
+
+
+# Each shape's schema and how it is built from it, mm converted once here.
+@dataclass
+class CylinderConfig(ObjectConfig):
+    """An upright cylinder: the paper's object (radius 40 mm)."""
+
+    name: str = "cylinder"
+    radius_mm: float = 40.0
+    size_keys: ClassVar[tuple[str, ...]] = ("radius_mm",)
+
+
+@object_shape(CylinderConfig)
 def _cylinder(cfg: CylinderConfig) -> Cylinder:
     return Cylinder(radius=cfg.radius_mm * MM, height=cfg.height_mm * MM)
 
 
+@dataclass
+class BoxConfig(ObjectConfig):
+    """An upright box, the paper's motivating object with flat sides (its Fig. 2).
+
+    ``width_mm`` lies along the hand's x axis (across the hand) at orientation 0, ``depth_mm``
+    along y. The default is as wide as the paper's cylinder and shallower, so hand=paper's
+    preset grasp reaches its top (face or corners, the paper's Fig. 2) at the paper's start,
+    half-way and at the goal; 80 mm deep, or 70 mm wide, it reaches it at neither end.
+    """
+
+    name: str = "box"
+    width_mm: float = 80.0
+    depth_mm: float = 60.0
+    size_keys: ClassVar[tuple[str, ...]] = ("width_mm", "depth_mm")
+
+
+@object_shape(BoxConfig)
 def _box(cfg: BoxConfig) -> Box:
     return Box(width=cfg.width_mm * MM, depth=cfg.depth_mm * MM, height=cfg.height_mm * MM)
 
 
-# Each shape's schema and how it is built from it, mm converted once here.
-_BUILDERS: dict[type, Callable[..., ObjectShape]] = {CylinderConfig: _cylinder, BoxConfig: _box}
-
-
 def shape_from_config(cfg: ObjectConfig) -> ObjectShape:
     """The shape an ``object`` config group describes (its schema says which)."""
-    try:
-        build = _BUILDERS[type(cfg)]
-    except KeyError:
-        raise TypeError(f"no object shape is built from {type(cfg).__name__}") from None
-    return build(cfg)
+    option = OBJECT_OPTIONS.get(cfg.name)
+    if option is None or type(cfg) is not option.schema:
+        raise TypeError(f"no object shape is built from {type(cfg).__name__}")
+    return option.build(cfg)
