@@ -1,31 +1,37 @@
-"""Times one full particle-filter update (motion + weights + resampling), N = 1000, M = 8.
+"""Times one full particle-filter update (motion + weights + resampling), N = 1000, M = 8,
+for every object shape in one process.
 
 The hand is at the preset contact pose for the task's nominal start and the object sits a
 few mm off it; each iteration is what the trial runner does every 30 Hz tick: the motion
 model (the batched dynamics model, ``HandDynamics.predict_object``, predicts every particle's
-object position for the executed action over one sensor period, then motion noise), the
-weights against noisy readings, and resampling with roughening (forced every iteration, so
-the figure is the worst case; the filter itself resamples only when ESS < N/2). The same run
-times ``filterpy.monte_carlo.systematic_resample`` against our seeded resampler, and (unless
-``--accuracy-trials 0``) reports the static pose error on the PyBullet world's noisy readings,
-at the start and with the object half-way across.
+object pose for the executed action over one sensor period, then motion noise), the weights
+against noisy readings, and resampling with roughening (forced every iteration, so the figure
+is the worst case; the filter itself resamples only when ESS < N/2). A shape whose
+orientation matters (the box) runs the (x, y, theta) filter: its particles are ``(N, 3)``
+and the motion model turns them; the bench prints both facts. The shapes' repeats alternate,
+so the machine's load falls on each alike. The same run times
+``filterpy.monte_carlo.systematic_resample`` against our seeded resampler, and (unless
+``--accuracy-trials 0``) reports the static position error on the PyBullet world's noisy
+readings, at the start and with the object half-way across.
 
-Ends with ``filter_hz=<value> paper_hz=18 ratio=<value/18>``.
+Ends with one ``object=<name> filter_hz=<value> paper_hz=18 ratio=<value/18>`` per shape.
 
     /work/venv/bin/python bench/filter.py [--iterations 100] [--model line|cone]
-        [--accuracy-trials 10] [--object cylinder|box]
+        [--accuracy-trials 10] [--object cylinder box]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from filterpy.monte_carlo import systematic_resample as filterpy_systematic_resample
 
 from proxexp.config import (
-    OBJECT_SCHEMAS,
     DynamicsConfig,
     FilterConfig,
     HandConfig,
@@ -37,26 +43,87 @@ from proxexp.dynamics import HandDynamics
 from proxexp.estimation import ParticleFilter, expected_ranges, systematic_resample
 from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import OBJECT_OPTIONS, ObjectShape, shape_from_config
 from proxexp.world import Action
 
 MM = 1e-3
 PAPER_HZ = 18.0
 
+Key = TypeVar("Key", bound=Hashable)
 
-def median_seconds(fn, iterations: int, repeats: int = 11) -> float:
-    """Median over ``repeats`` of the mean time per call of ``fn`` over ``iterations`` calls.
 
-    Many short repeats: on this shared machine other work comes in bursts of a second or so,
-    which then slow a few repeats, not the median.
+def median_seconds(
+    fns: dict[Key, Callable[[], None]], iterations: int, repeats: int = 11
+) -> dict[Key, float]:
+    """Per function: median over ``repeats`` of the mean time per call over ``iterations`` calls.
+
+    Many short repeats, the functions taking turns: on this shared machine other work comes
+    in bursts of a second or so, which then slow a few repeats of each, not the medians.
     """
-    runs = []
+    runs: dict[Key, list[float]] = {name: [] for name in fns}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(iterations):
-            fn()
-        runs.append((time.perf_counter() - t0) / iterations)
-    return float(np.median(runs))
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(iterations):
+                fn()
+            runs[name].append((time.perf_counter() - t0) / iterations)
+    return {name: float(np.median(times)) for name, times in runs.items()}
+
+
+@dataclass
+class FilterBench:
+    """One shape's filter at the task's start, and the steps of its update to time."""
+
+    shape: ObjectShape
+    pf: ParticleFilter
+    truth: np.ndarray
+    full_update: Callable[[], None]
+    motion_only: Callable[[], None]
+    weights_only: Callable[[], None]
+    turn: float  # the motion model's largest turn of a particle in one update [rad]
+
+
+def filter_bench(hand, task, tof, shape: ObjectShape, model_name: str) -> FilterBench:
+    """The filter over ``shape`` after one update, with the hand at its start's grasp."""
+    nominal = np.asarray(task.start_mm) * MM
+    truth = nominal + np.array([1.5, -1.0]) * MM
+    q = contact_pose(hand, nominal, shape)
+    half, rays = hand.cone_half_angle, hand.cone_rays
+    cfg = FilterConfig(expected_model=ToFModel(model_name))
+    rng = np.random.default_rng(0)
+    pf = ParticleFilter(hand, cfg, shape, rng)
+    pf.initialize(nominal)
+    clean = expected_ranges(hand, q, truth[None], shape, model_name, half, rays)[0]
+    readings = np.clip(
+        np.round((clean + tof.sigma_mm * MM * rng.standard_normal(8)) / MM) * MM,
+        hand.tof_min_range,
+        hand.tof_max_range,
+    )
+    # The runner's motion model: the dynamics model over one sensor period, for an action
+    # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
+    period = 1.0 / hand.config.tof_rate_hz
+    model = HandDynamics(hand, shape, task, DynamicsConfig(), dt=period)
+    motors = hand.actuation.slack_motor(joint_first(q))
+    action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
+
+    def full_update() -> None:
+        pf.predict(model.predict_object(pf.particles, q, motors, action, period))
+        pf.update(readings, q)
+        if not pf.resampled:
+            pf.resample()
+
+    def motion_only() -> None:
+        model.predict_object(pf.particles, q, motors, action, period)
+
+    def weights_only() -> None:
+        pf.log_likelihood(readings, q)
+
+    full_update()  # warm up caches and lazy imports
+    predicted = model.predict_object(pf.particles, q, motors, action, period)
+    turn = 0.0
+    if shape.oriented:
+        turn = float(np.max(np.abs(shape.orientation_error(predicted[:, 2], pf.particles[:, 2]))))
+    return FilterBench(shape, pf, truth, full_update, motion_only, weights_only, turn)
 
 
 def static_accuracy(
@@ -112,78 +179,71 @@ def main() -> None:
     parser.add_argument(
         "--accuracy-trials", type=int, default=10, help="static accuracy trials (0: skip)"
     )
-    parser.add_argument("--object", choices=list(OBJECT_SCHEMAS), default="cylinder")
+    parser.add_argument(
+        "--object",
+        nargs="+",
+        choices=list(OBJECT_OPTIONS),
+        default=list(OBJECT_OPTIONS),
+        help="the shapes to time (default: every one)",
+    )
     args = parser.parse_args()
 
     hand = HandDescription.from_config(HandConfig())
     task, tof = TaskConfig(), SimBackendConfig().tof
-    shape = shape_from_config(OBJECT_SCHEMAS[args.object]())
-    nominal = np.asarray(task.start_mm) * MM
-    truth = nominal + np.array([1.5, -1.0]) * MM
-    q = contact_pose(hand, nominal, shape)
-    half, rays = hand.cone_half_angle, hand.cone_rays
-    cfg = FilterConfig(expected_model=ToFModel(args.model))
-    rng = np.random.default_rng(0)
-    pf = ParticleFilter(hand, cfg, shape, rng)
-    pf.initialize(nominal)
-    clean = expected_ranges(hand, q, truth[None], shape, args.model, half, rays)[0]
-    readings = np.clip(
-        np.round((clean + tof.sigma_mm * MM * rng.standard_normal(8)) / MM) * MM,
-        hand.tof_min_range,
-        hand.tof_max_range,
+    benches = {
+        name: filter_bench(
+            hand, task, tof, shape_from_config(OBJECT_OPTIONS[name].schema()), args.model
+        )
+        for name in args.object
+    }
+    steps = ("full_update", "motion_only", "weights_only")
+    times = median_seconds(
+        {(name, step): getattr(b, step) for name, b in benches.items() for step in steps},
+        args.iterations,
     )
-    # The runner's motion model: the dynamics model over one sensor period, for an action
-    # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
-    period = 1.0 / hand.config.tof_rate_hz
-    model = HandDynamics(hand, shape, task, DynamicsConfig(), dt=period)
-    motors = hand.actuation.slack_motor(joint_first(q))
-    action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
 
-    def full_update() -> None:
-        pf.predict(model.predict_object(pf.particles, q, motors, action, period))
-        pf.update(readings, q)
-        if not pf.resampled:
-            pf.resample()
-
-    def motion_only() -> None:
-        model.predict_object(pf.particles, q, motors, action, period)
-
-    def weights_only() -> None:
-        pf.log_likelihood(readings, q)
-
-    full_update()  # warm up caches and lazy imports
-    t_full = median_seconds(full_update, args.iterations)
-    t_weights = median_seconds(weights_only, args.iterations)
-    t_motion = median_seconds(motion_only, args.iterations)
-
-    w = np.random.default_rng(1).gamma(0.5, size=cfg.particles)
+    w = np.random.default_rng(1).gamma(0.5, size=FilterConfig().particles)
     w /= w.sum()
     res_rng = np.random.default_rng(2)
-    t_ours = median_seconds(lambda: systematic_resample(w, res_rng), args.iterations * 4)
-    t_filterpy = median_seconds(lambda: filterpy_systematic_resample(w), args.iterations * 4)
+    resampling = median_seconds(
+        {
+            "ours": lambda: systematic_resample(w, res_rng),
+            "filterpy": lambda: filterpy_systematic_resample(w),
+        },
+        args.iterations * 4,
+    )
 
     if args.accuracy_trials > 0:
+        nominal = np.asarray(task.start_mm) * MM
         # At the start and half-way across (the hand's grasp there is another pose).
         midline = np.array([0.0, nominal[1]])
-        for pose, xy in (("start", nominal), ("midline", midline)):
-            q_xy = contact_pose(hand, xy, shape)  # remembered: the start's is not searched again
-            static_accuracy(
-                hand, shape, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose
-            )
-    hz = 1.0 / t_full
+        for name, b in benches.items():
+            print(f"object={name}")
+            for pose, xy in (("start", nominal), ("midline", midline)):
+                q_xy = contact_pose(hand, xy, b.shape)  # remembered: not searched again
+                static_accuracy(
+                    hand, b.shape, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose
+                )
     print(
-        f"object={args.object} model={args.model} particles={cfg.particles} beams={hand.n_sensors}"
+        f"resample_us ours={resampling['ours'] * 1e6:.1f} "
+        f"filterpy={resampling['filterpy'] * 1e6:.1f} "
+        f"resample_ratio_vs_filterpy={resampling['filterpy'] / resampling['ours']:.2f}"
     )
-    print(
-        f"full_update_ms={t_full * 1e3:.3f} dynamics_motion_ms={t_motion * 1e3:.3f} "
-        f"weights_ms={t_weights * 1e3:.3f}"
-    )
-    print(
-        f"resample_us ours={t_ours * 1e6:.1f} filterpy={t_filterpy * 1e6:.1f} "
-        f"resample_ratio_vs_filterpy={t_filterpy / t_ours:.2f}"
-    )
-    print(f"estimate_err_mm={np.linalg.norm(pf.estimate() - truth) / MM:.2f}")
-    print(f"filter_hz={hz:.1f} paper_hz={PAPER_HZ:.0f} ratio={hz / PAPER_HZ:.1f}")
+    for name, b in benches.items():
+        pose = "(x, y, theta)" if b.pf.dim == 3 else "(x, y)"
+        print(
+            f"object={name} model={args.model} particles={b.pf.particles.shape} pose={pose} "
+            f"beams={hand.n_sensors} motion_turn_max_deg={np.rad2deg(b.turn):.3f}"
+        )
+        print(
+            f"object={name} full_update_ms={times[name, 'full_update'] * 1e3:.3f} "
+            f"dynamics_motion_ms={times[name, 'motion_only'] * 1e3:.3f} "
+            f"weights_ms={times[name, 'weights_only'] * 1e3:.3f} "
+            f"estimate_err_mm={np.linalg.norm(b.pf.estimate() - b.truth) / MM:.2f}"
+        )
+    for name in benches:
+        hz = 1.0 / times[name, "full_update"]
+        print(f"object={name} filter_hz={hz:.1f} paper_hz={PAPER_HZ:.0f} ratio={hz / PAPER_HZ:.1f}")
 
 
 if __name__ == "__main__":
