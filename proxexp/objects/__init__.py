@@ -1,4 +1,5 @@
-"""The held object: one description of its shape that every stage asks (see :mod:`.shapes`)."""
+"""The held object: one description of its shape that every stage asks (see :mod:`.shapes`),
+and the ``object`` config group's options, each shape registering its own (``@object_shape``)."""
 
 from proxexp.objects.schema import ObjectConfig
 from proxexp.objects.shapes import (
