@@ -43,6 +43,10 @@ LONGER_TOL = {"cylinder": 0.05 * MM, "box": 0.5 * MM}
 # Static accuracy of the filter at the start: the box's top face, which most beams see,
 # says nothing of where along it the box is, so its x is known less well than a cylinder's.
 STATIC_TOL = {"cylinder": 1.5 * MM, "box": 3.0 * MM}
+# A box stands turned by this in the static test, and its orientation is found within this
+# (seeds 21-28 gave errors of 0.6-1.4 degrees, positions within 0.1-1.3 mm).
+BOX_TURN = np.radians(3.0)
+BOX_THETA_TOL = np.radians(2.0)
 
 # Bullet's convex ray cast stops short of curved surfaces by at most this much, except on
 # rays that graze a surface (the cone's edge rays do), which are allowed to be rare.
@@ -136,7 +140,8 @@ def test_filter_locates_static_object_from_noisy_world_readings(setup, poses, tr
     q, nominal = poses[0]
     rng = np.random.default_rng(21)
     truth = nominal + np.array([1.5, -1.5]) * MM
-    world.set_state(q, truth)
+    turn = BOX_TURN if shape.oriented else 0.0
+    world.set_state(q, truth, turn)
     clean = world.noise_free_ranges(hand.tof_model)
     noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
     cfg = FilterConfig(expected_model=ToFModel(model))
@@ -146,3 +151,5 @@ def test_filter_locates_static_object_from_noisy_world_readings(setup, poses, tr
         pf.predict(pf.particles)
         pf.update(noise.apply(clean), q)
     assert np.linalg.norm(pf.estimate() - truth) < STATIC_TOL[name]
+    if shape.oriented:
+        assert abs(shape.orientation_error(pf.orientation(), turn)) < BOX_THETA_TOL
