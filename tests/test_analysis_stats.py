@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from analysis_fixtures import write_sweep
+from analysis_fixtures import finished_trial, write_sweep
 
+from proxexp.analysis.dataset import Results, Run
 from proxexp.analysis.loading import load_results
 from proxexp.analysis.stats import mann_whitney, pairwise_tests, stars, stats_markdown
 
@@ -114,3 +116,34 @@ def test_stats_markdown_states_conventions(sweep_results):
     text = stats_markdown(pairwise_tests(sweep_results))
     assert "r > 0 means group 1 tends to have the smaller values" in text
     assert "| Avg. pose error (mm) | proximity | tactile |" in text
+
+
+def _box_results(errors_deg: dict[str, list[float]]) -> Results:
+    """Proximity and tactile trials with these mean orientation errors (and pose errors)."""
+    run = Run(path=Path("run"), config=None)
+    for modality, errors in errors_deg.items():
+        for e in errors:
+            trial = finished_trial(run.path, len(run.trials), modality, True, 5.0, 30.0, 2.0 + e)
+            run.trials.append(dataclasses.replace(trial, avg_theta_err=math.radians(e)))
+    return Results(runs=[run], problems=[], scanned=[run.path])
+
+
+def test_orientation_error_is_tested_beside_the_pose_error():
+    results = _box_results({"proximity": [1.0, 2.0, 3.0], "tactile": [4.0, 5.0, 6.0]})
+    stats = pairwise_tests(results)
+    assert stats["metric"].tolist()[:2] == ["Avg. pose error", "Avg. orientation error"]
+    row = stats[stats["metric"] == "Avg. orientation error"].iloc[0]
+    assert (row.group_1, row.group_2, row.unit) == ("proximity", "tactile", "deg")
+    # Every proximity value below every tactile one: U = 0, exact p = 2/20, r = +1.
+    assert (row.n1, row.n2, row.U) == (3, 3, 0.0)
+    assert row.p == pytest.approx(0.1)
+    assert row.r_rank_biserial == pytest.approx(1.0)
+    assert (row.median_1, row.median_2) == pytest.approx((2.0, 5.0))
+    assert row.diff_mean == pytest.approx(-3.0)
+    assert "| Avg. orientation error (deg) | proximity | tactile | 3 | 3 | 2.00 | 5.00 |" in (
+        stats_markdown(stats)
+    )
+
+
+def test_a_cylinder_has_no_orientation_test(sweep_results):
+    assert "Avg. orientation error" not in set(pairwise_tests(sweep_results)["metric"])

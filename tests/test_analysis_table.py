@@ -3,22 +3,30 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import io
 import itertools
 import math
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from analysis_fixtures import finished_trial, write_run, write_sweep
 from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
+from rich.console import Console
 
+from proxexp.analysis import analyze
 from proxexp.analysis.dataset import Results, Run
 from proxexp.analysis.grouping import IGNORED_KEYS
 from proxexp.analysis.loading import load_results
+from proxexp.analysis.report import ORIENTATION_NOTE
 from proxexp.analysis.table import (
     HEADERS,
+    TABLE1_COLUMNS,
+    THETA_COLUMNS,
     comparison_markdown,
     format_mean_std,
     mean_std,
@@ -233,3 +241,98 @@ def test_latex_escapes_every_special_once():
     (row,) = tabular_rows(table1_latex(table))[1:]
     assert tex_unescape(row[0]) == "A_b & c%d #e $f {g} ~h ^i \\j"
     assert row[1:] == [r"3.0 $\pm$ --", "1/1 [0.21, 1.00]", r"1.0 $\pm$ --", r"2.0 $\pm$ --"]
+
+
+# ------------------------------------------------------------------ a box: orientation error
+
+
+def with_orientation(results: Results, errors_deg: list[float]) -> Results:
+    """``results`` with each trial's mean orientation error set, in trial order (NaN: none)."""
+    run = results.runs[0]
+    trials = [
+        dataclasses.replace(t, avg_theta_err=math.radians(e))
+        for t, e in zip(run.trials, errors_deg, strict=True)
+    ]
+    box = Run(path=run.path, config=None, trials=trials)
+    return Results(runs=[box], problems=[], scanned=[box.path])
+
+
+# SMALL's trials: tactile x3, proximity x2, fiducial x2 (no filter: no error), extra.
+BOX = with_orientation(SMALL, [4.0, 6.0, 8.0, 1.0, 3.0, NAN, NAN, 0.5])
+
+
+def test_table1_of_a_box_has_the_orientation_error_per_modality():
+    table = table1(BOX).set_index("modality")
+    assert list(table.columns[-len(THETA_COLUMNS) :]) == list(THETA_COLUMNS)
+    tactile = table.loc["tactile"]
+    assert tactile.theta_err_mean_deg == pytest.approx(6.0)
+    assert tactile.theta_err_std_deg == pytest.approx(2.0)
+    assert tactile.theta_err_n == 3
+    # With three values the bootstrap interval of the mean is their range.
+    assert (tactile.theta_err_ci_lo_deg, tactile.theta_err_ci_hi_deg) == (4.0, 8.0)
+    assert table.loc["proximity"].theta_err_mean_deg == pytest.approx(2.0)
+    assert table.loc["fiducial"].theta_err_n == 0
+
+
+def test_table1_markdown_and_latex_of_a_box_show_the_orientation_beside_the_pose():
+    table = table1(BOX)
+    md = table1_markdown(table)
+    assert md.splitlines()[0] == (
+        "| Modality | Avg. Pose Err. (mm) | Avg. Orient. Err. (deg) | Success | Goal Dist (mm) "
+        "| Exec. Time (s) |"
+    )
+    assert (
+        "| Tactile | 6.0 ± 2.0 [4.0, 8.0] | 6.0 ± 2.0 [4.0, 8.0] | 2/3 [0.21, 0.94] | "
+        "12.0 ± 2.0 [10.0, 14.0] | 45.0 ± 7.1 [40.0, 50.0] |" in md
+    )
+    assert "| Proximity | 2.5 ± 0.7 [2.0, 3.0] | 2.0 ± 1.4 [1.0, 3.0] | 2/2" in md
+    assert "| Fiducial | – | – | 2/2 [0.34, 1.00] |" in md
+    tex = table1_latex(table)
+    assert r"\begin{tabular}{lccccc}" in tex
+    assert r"Tactile & 6.0 $\pm$ 2.0 [4.0, 8.0] & 6.0 $\pm$ 2.0 [4.0, 8.0] & 2/3" in tex
+    # The paper measured no orientation: its rows get a dash in that column.
+    text = comparison_markdown(table)
+    assert "| Tactile | paper (real) | 5.5 ± 1.6 | – | 5/10 | 11.2 ± 3.6 | 48.6 ± 10.0 |" in text
+    assert text.splitlines()[0].count("|") == 8
+
+
+def test_table1_of_a_cylinder_has_no_orientation_column():
+    table = table1(SMALL)
+    assert list(table.columns) == list(TABLE1_COLUMNS)
+    assert table1_markdown(table).splitlines()[0] == "| " + " | ".join(HEADERS) + " |"
+    assert r"\begin{tabular}{lcccc}" in table1_latex(table)
+
+
+def test_orientation_error_is_read_from_trials_csv_and_old_folders_still_load(tmp_path):
+    run = write_run(tmp_path / "old", "proximity", 3, np.random.default_rng(4))
+    old = load_results([run])
+    assert all(math.isnan(t.avg_theta_err) for t in old.trials)
+    assert not old.problems
+    trials_csv = pd.read_csv(run / "trials.csv")
+    trials_csv.insert(10, "avg_theta_err_deg", [1.0, 2.0, 6.0])
+    trials_csv.to_csv(run / "trials.csv", index=False)
+    loaded = load_results([run])
+    np.testing.assert_allclose([t.avg_theta_err for t in loaded.trials], np.radians([1, 2, 6]))
+    assert table1(loaded).iloc[0].theta_err_mean_deg == pytest.approx(3.0)
+
+
+def test_the_report_of_a_box_run_explains_its_orientation_column(tmp_path):
+    rng = np.random.default_rng(5)
+    plain = write_run(tmp_path / "sweep" / "0_proximity", "proximity", 3, rng)
+    box = write_run(tmp_path / "sweep" / "1_tactile", "tactile", 3, rng)
+    for run, errors in ((plain, [1.0, 2.0, 3.0]), (box, [4.0, 5.0, 6.0])):
+        trials_csv = pd.read_csv(run / "trials.csv")
+        trials_csv["avg_theta_err_deg"] = errors
+        trials_csv.to_csv(run / "trials.csv", index=False)
+    console = Console(file=io.StringIO())
+    result = analyze([tmp_path / "sweep"], out_dir=tmp_path / "out", console=console)
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert ORIENTATION_NOTE in report
+    assert "Avg. Orient. Err. (deg)" in (tmp_path / "out" / "table1.md").read_text()
+    assert "| Avg. orientation error (deg) | proximity | tactile | 3 | 3 |" in report
+    assert "theta_err_mean_deg" in (tmp_path / "out" / "table1.csv").read_text()
+    assert result.table.set_index("modality").loc["tactile"].theta_err_mean_deg == 5.0
+    # A cylinder's report says nothing of orientations.
+    write_sweep(tmp_path / "cylinder", n_trials=3, seed=2)
+    analyze([tmp_path / "cylinder"], out_dir=tmp_path / "cyl_out", console=console)
+    assert "orient" not in (tmp_path / "cyl_out" / "report.md").read_text().lower()

@@ -83,7 +83,8 @@ def test_each_frame_shows_the_latest_snapshot_never_a_later_one(tmp_path):
     first, _ = logged_scene(run, 0, 0)
     steps = pd.read_csv(run / "trials" / "trial_0000" / "steps.csv")
     snaps = ParticleSnapshots(
-        np.array([0.5, 1.0]), np.array([np.full((50, 2), -0.06), np.full((50, 2), -0.01)]),
+        np.array([0.5, 1.0]),
+        np.array([np.full((50, 2), -0.06), np.full((50, 2), -0.01)]),
         None,
     )
     tdir = run / "trials" / "trial_0000"

@@ -197,14 +197,14 @@ def _write(path: Path, text: str) -> Path:
 def _print_summary(console, result: AnalysisResult) -> None:
     from rich.table import Table
 
-    from proxexp.analysis.table import HEADERS, display_cells
+    from proxexp.analysis.table import display_cells, headers_of
 
     if result.problems:
         console.print(f"[yellow]{len(result.problems)} problem(s) found:[/yellow]")
         for p in result.problems:
             console.print(f"  - {p}", markup=False, highlight=False)
     view = Table(title="Table I")
-    for header in HEADERS:
+    for header in headers_of(result.table):
         view.add_column(header)
     for row in result.table.itertuples(index=False):
         view.add_row(*display_cells(row))

@@ -53,6 +53,9 @@ class Trial:
         avg_pose_err: mean estimate error from first contact to the end [m]; NaN without a
             filter.
         avg_pose_err_fid: the same against the fiducial tracker's reading [m].
+        avg_theta_err: mean absolute orientation error over the control ticks [rad]; NaN for
+            a shape whose orientation does not matter (a cylinder), without a filter, or in
+            a log from before theta was kept.
         control_time: first contact to the trial's end [s] (``control_time_s``), which its
             ``steps.csv`` must reach to be whole; NaN when not recorded.
         backend: ``sim`` or ``real`` ("" if not recorded).
@@ -75,6 +78,7 @@ class Trial:
     exec_time: float
     avg_pose_err: float
     avg_pose_err_fid: float
+    avg_theta_err: float = math.nan
     control_time: float = math.nan
     backend: str = ""
     group: str = ""
@@ -149,7 +153,7 @@ class Results:
 
     def frame(self) -> pd.DataFrame:
         """One row per trial: ``run_dir, trial, seed, modality, group, status, success,
-        goal_dist_m, exec_time_s, avg_pose_err_m, avg_pose_err_fid_m``."""
+        goal_dist_m, exec_time_s, avg_pose_err_m, avg_pose_err_fid_m, avg_theta_err_rad``."""
         rows = [
             {
                 "run_dir": str(t.run_dir),
@@ -163,6 +167,7 @@ class Results:
                 "exec_time_s": t.exec_time,
                 "avg_pose_err_m": t.avg_pose_err,
                 "avg_pose_err_fid_m": t.avg_pose_err_fid,
+                "avg_theta_err_rad": t.avg_theta_err,
             }
             for t in self.trials
         ]
@@ -181,6 +186,7 @@ _FRAME_COLUMNS = (
     "exec_time_s",
     "avg_pose_err_m",
     "avg_pose_err_fid_m",
+    "avg_theta_err_rad",
 )
 
 

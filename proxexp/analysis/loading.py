@@ -351,6 +351,7 @@ def _parse_trial(
         exec_time = _parse_float(row.get("exec_time_s"))
         pose_err = _parse_float(row.get("avg_pose_err_mm")) * MM
         pose_err_fid = _parse_float(row.get("avg_pose_err_fid_mm")) * MM
+        theta_err = math.radians(_parse_float(row.get("avg_theta_err_deg")))
         control_time = _parse_float(row.get("control_time_s"))
         seed_text = row.get("seed", "")
         seed = int(float(seed_text)) if str(seed_text).strip() else None
@@ -392,6 +393,7 @@ def _parse_trial(
         exec_time=exec_time,
         avg_pose_err=pose_err,
         avg_pose_err_fid=pose_err_fid,
+        avg_theta_err=theta_err,
         control_time=control_time,
     )
 

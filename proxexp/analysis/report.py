@@ -12,7 +12,14 @@ from proxexp.analysis.confidence import ConfidenceSettings
 from proxexp.analysis.dataset import Problem, Results, Run
 from proxexp.analysis.findings import findings_markdown
 from proxexp.analysis.stats import stats_markdown
-from proxexp.analysis.table import comparison_markdown, table1_markdown
+from proxexp.analysis.table import comparison_markdown, has_orientation, table1_markdown
+
+# Said only where Table I has the column (an object with flat sides; the paper's has none).
+ORIENTATION_NOTE = (
+    "Avg. orient. error is the mean over the control ticks of |estimate − truth| of the "
+    "object's orientation, wrapped to the shape's symmetry (a rectangle looks the same half "
+    "a turn on), against the exact simulated orientation. "
+)
 
 
 def _rel(path: Path, start: Path) -> str:
@@ -68,6 +75,7 @@ def report_markdown(
         f"bootstrap of the mean ({confidence.n_resamples} resamples of the group's trials, "
         f"seed {confidence.seed}), and a Wilson score interval for the success rate (a "
         "bootstrap of 10/10 successes would claim [1, 1]). "
+        f"{ORIENTATION_NOTE if has_orientation(table) else ''}"
         "Files: [table1.md](table1.md), [table1.csv](table1.csv), [table1.tex](table1.tex).",
         "",
         table1_markdown(table),

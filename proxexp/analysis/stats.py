@@ -54,6 +54,11 @@ EXEC_TIME = Metric("exec_time_s", "Exec. time", "s", 1.0, successful_only=True)
 METRICS = (POSE_ERROR, GOAL_DIST, EXEC_TIME)
 # Against the tracker's reading, as the paper measured it on the real hand (table1.csv only).
 POSE_ERROR_FID = Metric("avg_pose_err_fid_m", "Avg. pose error vs. fiducial", "mm", 1e3)
+# Only a shape whose orientation matters (a box) has one; the paper's cylinder has none.
+THETA_ERROR = Metric("avg_theta_err_rad", "Avg. orientation error", "deg", 180.0 / math.pi)
+# What the tests compare: the paper's metrics and, beside the pose error, the orientation
+# error. A metric no group has values of is left out, so a cylinder's tests are the paper's.
+TESTED_METRICS = (POSE_ERROR, THETA_ERROR, GOAL_DIST, EXEC_TIME)
 
 STATS_COLUMNS = (
     "metric",
@@ -168,7 +173,7 @@ def mann_whitney(x: np.ndarray, y: np.ndarray) -> UTest:
 
 
 def pairwise_tests(
-    results: Results, metrics=METRICS, confidence: ConfidenceSettings | None = None
+    results: Results, metrics=TESTED_METRICS, confidence: ConfidenceSettings | None = None
 ) -> pd.DataFrame:
     """Mann–Whitney U between every pair of groups of the same condition, for every metric.
 

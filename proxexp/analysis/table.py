@@ -29,6 +29,7 @@ from proxexp.analysis.stats import (
     METRICS,
     POSE_ERROR,
     POSE_ERROR_FID,
+    THETA_ERROR,
     format_interval,
     metric_values,
 )
@@ -83,13 +84,24 @@ TABLE1_COLUMNS = (
     "pose_err_fid_ci_lo_mm",
     "pose_err_fid_ci_hi_mm",
 )
+# Added only where a group's trials carry an orientation error (an object with flat sides),
+# so a cylinder's Table I is the paper's.
+THETA_COLUMNS = (
+    "theta_err_mean_deg",
+    "theta_err_std_deg",
+    "theta_err_n",
+    "theta_err_ci_lo_deg",
+    "theta_err_ci_hi_deg",
+)
 _PREFIX = {
     POSE_ERROR.key: "pose_err",
     GOAL_DIST.key: "goal_dist",
     EXEC_TIME.key: "exec_time",
     POSE_ERROR_FID.key: "pose_err_fid",
+    THETA_ERROR.key: "theta_err",
 }
 HEADERS = ("Modality", "Avg. Pose Err. (mm)", "Success", "Goal Dist (mm)", "Exec. Time (s)")
+THETA_HEADER = "Avg. Orient. Err. (deg)"  # after the pose error's, where there is one
 
 
 def mean_std(values: np.ndarray) -> tuple[float, float]:
@@ -122,9 +134,12 @@ def table1(results: Results, confidence: ConfidenceSettings | None = None) -> pd
         mean, sample std and number of values (mm for lengths, s for times); the pose error
         against the fiducial tracker (the paper's measure) rides along for the CSV. Each
         cell's interval is in ``*_ci_lo_*`` / ``*_ci_hi_*`` (NaN with fewer than two values).
+        Where any trial has an orientation error, also :data:`THETA_COLUMNS` (degrees).
     """
     confidence = ConfidenceSettings() if confidence is None else confidence
     frame = results.frame()
+    oriented = bool(np.isfinite(frame[THETA_ERROR.key].to_numpy(dtype=float)).any())
+    metrics = (*METRICS, POSE_ERROR_FID, *((THETA_ERROR,) if oriented else ()))
     rows = []
     for group in results.groups():
         trials = frame[frame["group"] == group]
@@ -140,7 +155,7 @@ def table1(results: Results, confidence: ConfidenceSettings | None = None) -> pd
         row["success_ci_lo"], row["success_ci_hi"] = wilson_interval(
             n_success, len(trials), confidence.level
         )
-        for metric in (*METRICS, POSE_ERROR_FID):
+        for metric in metrics:
             values = metric_values(frame, metric, group)
             mean, std = mean_std(values)
             prefix = _PREFIX[metric.key]
@@ -153,7 +168,21 @@ def table1(results: Results, confidence: ConfidenceSettings | None = None) -> pd
             row[f"{prefix}_ci_lo_{unit}"] = lo
             row[f"{prefix}_ci_hi_{unit}"] = hi
         rows.append(row)
-    return pd.DataFrame(rows, columns=list(TABLE1_COLUMNS))
+    columns = [*TABLE1_COLUMNS, *(THETA_COLUMNS if oriented else ())]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def has_orientation(table: pd.DataFrame) -> bool:
+    """Whether :func:`table1` has the orientation error's columns (some trial had one)."""
+    return THETA_COLUMNS[0] in table.columns
+
+
+def headers_of(table: pd.DataFrame) -> tuple[str, ...]:
+    """The display headers of :func:`table1`: :data:`HEADERS`, with the orientation error's
+    after the pose error's where the table has it."""
+    if not has_orientation(table):
+        return HEADERS
+    return (*HEADERS[:2], THETA_HEADER, *HEADERS[2:])
 
 
 def with_interval(cell: str, lo: float, hi: float, spec: str = ".1f") -> str:
@@ -164,34 +193,37 @@ def with_interval(cell: str, lo: float, hi: float, spec: str = ".1f") -> str:
 
 
 def display_cells(row) -> list[str]:
-    """One row of :func:`table1` as the five display cells (label, pose, success, goal, time).
+    """One row of :func:`table1` as its display cells (label, pose, success, goal, time; the
+    orientation error after the pose error where the table has it).
 
     Each value cell ends in its 95 % interval where it has one.
     """
+    pose = _mean_cell(row, POSE_ERROR)
+    orientation = [_mean_cell(row, THETA_ERROR)] if hasattr(row, THETA_COLUMNS[0]) else []
     return [
         str(row.group)[:1].upper() + str(row.group)[1:],
-        with_interval(
-            format_mean_std(row.pose_err_mean_mm, row.pose_err_std_mm),
-            row.pose_err_ci_lo_mm,
-            row.pose_err_ci_hi_mm,
-        ),
+        pose,
+        *orientation,
         with_interval(row.success, row.success_ci_lo, row.success_ci_hi, ".2f"),
-        with_interval(
-            format_mean_std(row.goal_dist_mean_mm, row.goal_dist_std_mm),
-            row.goal_dist_ci_lo_mm,
-            row.goal_dist_ci_hi_mm,
-        ),
-        with_interval(
-            format_mean_std(row.exec_time_mean_s, row.exec_time_std_s),
-            row.exec_time_ci_lo_s,
-            row.exec_time_ci_hi_s,
-        ),
+        _mean_cell(row, GOAL_DIST),
+        _mean_cell(row, EXEC_TIME),
     ]
+
+
+def _mean_cell(row, metric) -> str:
+    """``mean ± std [lo, hi]`` of ``metric`` in a row of :func:`table1`."""
+    name = f"{_PREFIX[metric.key]}_{{}}_{metric.unit}"
+    return with_interval(
+        format_mean_std(getattr(row, name.format("mean")), getattr(row, name.format("std"))),
+        getattr(row, name.format("ci_lo")),
+        getattr(row, name.format("ci_hi")),
+    )
 
 
 def table1_markdown(table: pd.DataFrame) -> str:
     """Table I as Markdown, formatted as in the paper (one decimal, mean ± std), with intervals."""
-    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
+    headers = headers_of(table)
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for row in table.itertuples(index=False):
         lines.append("| " + " | ".join(display_cells(row)) + " |")
     return "\n".join(lines) + "\n"
@@ -230,15 +262,16 @@ def table1_latex(table: pd.DataFrame) -> str:
     Every header and cell goes through :func:`latex_cell`, so group labels of any sweep
     (``Tactile (sigma_mm=3.0)``) compile.
     """
+    headers = headers_of(table)
     lines = [
         r"\begin{table}[t]",
         r"\centering",
         r"\caption{The results of the in-hand manipulation trials (mean $\pm$ sample std, "
         r"[95\,\% interval]: bootstrap of the mean, Wilson for the success rate).}",
         r"\label{tab:results}",
-        r"\begin{tabular}{lcccc}",
+        r"\begin{tabular}{l" + "c" * (len(headers) - 1) + "}",
         r"\toprule",
-        " & ".join(latex_cell(h) if i else "" for i, h in enumerate(HEADERS)) + r" \\",
+        " & ".join(latex_cell(h) if i else "" for i, h in enumerate(headers)) + r" \\",
         r"\midrule",
     ]
     for row in table.itertuples(index=False):
@@ -254,10 +287,13 @@ def comparison_markdown(table: pd.DataFrame, source: str = "ours") -> str:
         table: :func:`table1`.
         source: how our rows are labelled (for instance ``ours (sim)``).
     """
+    headers = headers_of(table)
     lines = [
-        "| Modality | source | Avg. Pose Err. (mm) | Success | Goal Dist (mm) | Exec. Time (s) |",
-        "|---|---|---|---|---|---|",
+        "| " + " | ".join([headers[0], "source", *headers[1:]]) + " |",
+        "|" + "---|" * (len(headers) + 1),
     ]
+    # The paper measured no orientation (its object is a cylinder).
+    orientation = f"{DASH} | " if has_orientation(table) else ""
     ours: dict[str, list] = {}
     for row in table.itertuples(index=False):
         ours.setdefault(row.modality, []).append(row)
@@ -270,7 +306,7 @@ def comparison_markdown(table: pd.DataFrame, source: str = "ours") -> str:
             pose = format_mean_std(*paper.pose_err_mm) if paper.pose_err_mm else DASH
             k, n = paper.success
             lines.append(
-                f"| {modality.capitalize()} | paper (real) | {pose} | {k}/{n} | "
+                f"| {modality.capitalize()} | paper (real) | {pose} | {orientation}{k}/{n} | "
                 f"{format_mean_std(*paper.goal_dist_mm)} | {format_mean_std(*paper.exec_time_s)} |"
             )
     return "\n".join(lines) + "\n"
