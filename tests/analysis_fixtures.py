@@ -14,6 +14,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from omegaconf import OmegaConf
 
 from proxexp.analysis.dataset import Trial
@@ -268,3 +269,37 @@ def write_sweep(
         hydra_dir.mkdir()
         OmegaConf.save(OmegaConf.create([f"modality={modality}"]), hydra_dir / "overrides.yaml")
     return sweep_dir
+
+
+def turn_into_box(run_dir: Path, rng: np.random.Generator) -> None:
+    """Make a written run a box's: its config's object, and the orientations a box's logs
+    carry (steps.csv's theta columns, particles.npz's ``theta_deg``, trials.csv's mean error).
+
+    The box turns steadily from 0 to 20 deg over each trial, the estimate a few degrees off;
+    ``avg_theta_err_deg`` is the mean of the logged |error| over the control rows.
+    """
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    cfg.object = {"name": "box", "width_mm": 80.0, "depth_mm": 60.0, "height_mm": 140.0}
+    OmegaConf.save(cfg, run_dir / "config.yaml")
+    errors = []
+    for folder in sorted((run_dir / "trials").glob("trial_*")):
+        steps = pd.read_csv(folder / "steps.csv")
+        true = np.linspace(0.0, 20.0, len(steps))
+        est = np.where(steps["est_x_mm"].notna(), true + rng.normal(0.0, 3.0, len(steps)), np.nan)
+        steps["true_theta_deg"] = true
+        steps["fid_theta_deg"] = true + rng.normal(0.0, 1.0, len(steps))
+        steps["est_theta_deg"] = est
+        steps["theta_err_deg"] = est - true
+        steps.to_csv(folder / "steps.csv", index=False)
+        control = steps[steps["phase"] == "control"]
+        errors.append(control["theta_err_deg"].abs().mean())
+        particles = folder / "particles.npz"
+        if particles.is_file():
+            with np.load(particles) as data:
+                arrays = dict(data)
+            k, n = arrays["weights"].shape
+            arrays["theta_deg"] = rng.normal(10.0, 4.0, (k, n))
+            np.savez(particles, **arrays)
+    trials = pd.read_csv(run_dir / "trials.csv")
+    trials.insert(10, "avg_theta_err_deg", errors)
+    trials.to_csv(run_dir / "trials.csv", index=False)

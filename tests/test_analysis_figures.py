@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from analysis_fixtures import write_sweep
+from analysis_fixtures import turn_into_box, write_run, write_sweep
 
 from proxexp.analysis.dataset import Problem, Trial
 from proxexp.analysis.figures import (
@@ -287,3 +287,33 @@ def test_fig4_and_show_run_draw_the_same_frame_from_one_log(results):
             if value is not None:
                 np.testing.assert_allclose(np.asarray(drawn[key]), np.asarray(value), err_msg=key)
     assert sum(s.particles is not None for s in strip.scenes) >= 2
+
+
+def test_fig4_of_a_box_draws_it_and_its_estimate_at_their_logged_orientations(tmp_path):
+    import pandas as pd
+
+    from proxexp.objects import Box
+
+    run = write_run(tmp_path / "box", "proximity", 3, np.random.default_rng(2))
+    turn_into_box(run, np.random.default_rng(3))
+    results = load_results([run])
+    trial = representative_trial(results.trials)
+    problems: list[Problem] = []
+    fig, strip = figure4_strip(trial, results.runs[0].config, problems)
+    assert problems == []
+    box = Box(width=0.08, depth=0.06, height=0.14)
+    steps = pd.read_csv(trial.steps_path)
+    for row, art in zip(strip.rows, strip.scenes, strict=True):
+        r = steps.loc[row]
+        truth = art.objects[0]
+        xy = np.array([r.true_x_mm, r.true_y_mm]) * 1e-3
+        expected = box.outline(xy, math.radians(r.true_theta_deg)) * 1e3
+        np.testing.assert_allclose(truth.get_xy()[:4], expected, atol=1e-9)
+        if math.isfinite(r.est_theta_deg):
+            est_xy = np.array([r.est_x_mm, r.est_y_mm]) * 1e-3
+            expected = box.outline(est_xy, math.radians(r.est_theta_deg)) * 1e3
+            np.testing.assert_allclose(art.objects[1].get_xy()[:4], expected, atol=1e-9)
+        assert (len(art.hypotheses) > 0) == (art.particles is not None)
+    assert sum(len(art.hypotheses) > 0 for art in strip.scenes) >= 2
+    degrees = math.degrees(trial.avg_theta_err)
+    assert f"avg orientation error {degrees:.1f} deg" in fig._suptitle.get_text()

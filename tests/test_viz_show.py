@@ -238,12 +238,14 @@ def test_logged_step_before_contact_has_no_estimate(tmp_path):
     assert "approach" in scene.title
 
 
-def test_logged_step_writes_a_png(tmp_path):
-    run = _write_run(tmp_path)
-    out = tmp_path / "step.png"
-    res = invoke_show("--run", str(run), "--trial", "3", "--step", "1", "--out", str(out))
+def _assert_step_drawn(run, step: int, out) -> None:
+    res = invoke_show("--run", str(run), "--trial", "3", "--step", str(step), "--out", str(out))
     assert res.exit_code == 0, res.output
     assert imread(out)[..., :3].std() > 0.1
+
+
+def test_logged_step_writes_a_png(tmp_path):
+    _assert_step_drawn(_write_run(tmp_path), 1, tmp_path / "step.png")
 
 
 def test_an_unreadable_particle_file_is_named_and_the_step_drawn_without(tmp_path):
@@ -304,3 +306,42 @@ def test_cone_model_reads_no_farther_than_the_line():
     cone = pose_scene(*args, ToFModel.cone).ranges
     assert np.all(cone <= line + 1e-9)
     assert np.any(cone < line - 1e-4)
+
+
+# ------------------------------------------------------------------ a box's logged steps
+def _write_box_run(tmp_path):
+    """:func:`_write_run` with a box for object: its logs carry the orientations."""
+    run = _write_run(tmp_path)
+    cfg = OmegaConf.load(run / "config.yaml")
+    cfg.object = {"name": "box", "width_mm": 80.0, "depth_mm": 60.0, "height_mm": 140.0}
+    OmegaConf.save(cfg, run / "config.yaml")
+    tdir = run / "trials" / "trial_0003"
+    steps = pd.read_csv(tdir / "steps.csv")
+    steps["true_theta_deg"] = [0.0, 10.0, 20.0]
+    steps["fid_theta_deg"] = [0.5, 10.5, 20.5]
+    steps["est_theta_deg"] = [np.nan, 12.0, 18.0]
+    steps.to_csv(tdir / "steps.csv", index=False)
+    with np.load(tdir / "particles.npz") as data:
+        arrays = dict(data)
+    arrays["theta_deg"] = np.stack([np.linspace(-5.0, 5.0, 50), np.linspace(15.0, 25.0, 50)])
+    np.savez(tdir / "particles.npz", **arrays)
+    return run
+
+
+def test_a_box_step_is_redrawn_at_its_logged_orientations(tmp_path):
+    run = _write_box_run(tmp_path)
+    scene, _ = logged_scene(run, 3, 2)
+    assert scene.shape.oriented
+    assert scene.object_theta == pytest.approx(np.radians(20.0))
+    assert scene.estimate_theta == pytest.approx(np.radians(18.0))
+    # The latest snapshot (1.0 s) with its own orientations.
+    np.testing.assert_allclose(scene.particles_theta, np.radians(np.linspace(-5.0, 5.0, 50)))
+    _assert_step_drawn(run, 2, tmp_path / "box.png")
+
+
+def test_a_box_trial_is_replayed(tmp_path):
+    run = _write_box_run(tmp_path)
+    out = tmp_path / "box.gif"
+    res = invoke_show("--run", str(run), "--trial", "3", "--animate", str(out))
+    assert res.exit_code == 0, res.output
+    assert "wrote" in res.output and out.stat().st_size > 0

@@ -9,8 +9,9 @@ from matplotlib.figure import Figure
 from proxexp.config import CylinderConfig, HandConfig
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import shape_from_config
+from proxexp.objects import Box, shape_from_config
 from proxexp.viz import capsule_outline, draw_scene
+from proxexp.viz.topdown import HYPOTHESIS_QUANTILES
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
@@ -152,3 +153,54 @@ def test_bad_shapes_are_refused():
 def test_capsule_outline_of_a_disc_is_a_circle():
     pts = capsule_outline(np.array([1.0, 2.0]), np.array([1.0, 2.0]), 0.5)
     assert np.linalg.norm(pts - [1.0, 2.0], axis=1) == pytest.approx(np.full(len(pts), 0.5))
+
+
+# ------------------------------------------------------------------ a box at its orientation
+
+BOX = Box(width=0.06, depth=0.04, height=0.14)
+
+
+def test_a_box_is_drawn_at_its_own_and_its_estimates_orientation():
+    art = draw_scene(
+        _axes(),
+        HAND,
+        np.zeros(6),
+        OBJECT,
+        BOX,
+        goal_xy=np.array([0.045, 0.045]),
+        estimate_xy=OBJECT + 0.002,
+        object_theta=0.3,
+        estimate_theta=-0.2,
+    )
+    truth, est = art.objects
+    np.testing.assert_allclose(truth.get_xy()[:4], BOX.outline(OBJECT, 0.3) * 1e3)
+    np.testing.assert_allclose(est.get_xy()[:4], BOX.outline(OBJECT + 0.002, -0.2) * 1e3)
+    # The goal names a position only: drawn with the box's sides along the hand's axes.
+    np.testing.assert_allclose(art.goal.get_xy()[:4], BOX.outline([0.045, 0.045], 0.0) * 1e3)
+    assert art.hypotheses == []  # no particles, no hypotheses
+
+
+def test_a_boxs_hypotheses_are_outlined_at_the_clouds_orientation_quantiles():
+    rng = np.random.default_rng(1)
+    particles = OBJECT + rng.normal(0.0, 0.002, size=(201, 2))
+    # Straddling the rectangle's half-turn symmetry: -89 deg and +89 deg are 2 deg apart.
+    theta = np.radians(np.where(np.arange(201) % 2 == 0, 89.0, -89.0) + rng.normal(0, 0.5, 201))
+    art = draw_scene(
+        _axes(), HAND, np.zeros(6), OBJECT, BOX, particles=particles, particles_theta=theta
+    )
+    assert len(art.hypotheses) == len(HYPOTHESIS_QUANTILES)
+    spread = BOX.orientation_error(theta, np.pi / 2)
+    order = np.argsort(spread)
+    for outline, q in zip(art.hypotheses, HYPOTHESIS_QUANTILES, strict=True):
+        k = order[round(q * 200)]
+        np.testing.assert_allclose(outline.get_xy()[:4], BOX.outline(particles[k], theta[k]) * 1e3)
+    assert art.legend is not None and "hypotheses" in art.legend.get_texts()[-1].get_text()
+
+
+def test_the_view_holds_a_turned_box():
+    ax = _axes()
+    draw_scene(ax, HAND, np.zeros(6), np.array([0.0, 0.2]), BOX, object_theta=np.pi / 4)
+    # Turned an eighth of a turn the box reaches 35 mm up from its centre (aligned, 20 mm).
+    reach = float(BOX.support(0.0, 1.0, np.pi / 4))
+    assert reach > 0.035
+    assert ax.get_ylim()[1] >= (0.2 + reach) * 1e3

@@ -423,7 +423,8 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     Drawn with :func:`proxexp.viz.topdown.draw_scene` from each row as
     :func:`proxexp.trial.log.logged_step` reads it for ``proxexp show --run`` too: the hand at
     its exact joint angles, beams (the readings as reported), true object, goal and, for
-    filter modalities, estimate and the latest particle snapshot.
+    filter modalities, estimate and the latest particle snapshot, each object at its logged
+    orientation (a box's hypotheses outlined at theirs).
 
     Args:
         trial: the trial to show (needs its steps.csv).
@@ -483,6 +484,9 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
             estimate_xy=logged.estimate_xy,
             title=label,
             legend=(i == len(rows) - 1),
+            object_theta=logged.object_theta,
+            estimate_theta=logged.estimate_theta,
+            particles_theta=logged.particles_theta,
         )
         if i:
             ax.set_ylabel("")
@@ -494,6 +498,8 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
         if math.isfinite(trial.avg_pose_err)
         else ""
     )
+    if math.isfinite(trial.avg_theta_err):
+        err += f", avg orientation error {math.degrees(trial.avg_theta_err):.1f} deg"
     fig.suptitle(
         f"{trial.group[:1].upper() + trial.group[1:]}: trial {trial.trial} of "
         f"{trial.run_dir.name}{err}, "

@@ -82,6 +82,9 @@ class Scene:
     particles: np.ndarray | None = None
     estimate_xy: np.ndarray | None = None
     title: str = ""
+    object_theta: float = ALIGNED
+    estimate_theta: float | None = None
+    particles_theta: np.ndarray | None = None
 
 
 def parse_numbers(text: str, option: str, count: int) -> np.ndarray:
@@ -216,6 +219,9 @@ def draw_scene_of(ax: Axes, hand: HandDescription, scene: Scene, title: str) -> 
         particles=scene.particles,
         estimate_xy=scene.estimate_xy,
         title=title,
+        object_theta=scene.object_theta,
+        estimate_theta=scene.estimate_theta,
+        particles_theta=scene.particles_theta,
     )
 
 
@@ -393,6 +399,9 @@ def scene_of(logged: LoggedStep, shape: ObjectShape, goal_xy, title: str = "") -
         particles=logged.particles,
         estimate_xy=logged.estimate_xy,
         title=title,
+        object_theta=logged.object_theta,
+        estimate_theta=logged.estimate_theta,
+        particles_theta=logged.particles_theta,
     )
 
 
@@ -550,10 +559,11 @@ def _fixed_limits(
         pts += [caps.start - caps.radius[:, None], caps.end + caps.radius[:, None]]
         pts += [caps.start + caps.radius[:, None], caps.end - caps.radius[:, None]]
     finite = path[np.all(np.isfinite(path), axis=1)]
+    # Whatever way the object turns on its path, it stays within its circumscribed circle.
+    reach = max(first.shape.extent(theta).max() for theta in np.linspace(0.0, np.pi, 37))
     for centre in (finite, first.goal_xy):
         if centre is not None and np.size(centre):
             c = np.reshape(centre, (-1, 2))
-            reach = first.shape.extent(ALIGNED)
             pts += [c - reach, c + reach]
     allp = np.concatenate([np.reshape(p, (-1, 2)) for p in pts]) / MM
     margin = 15.0

@@ -7,7 +7,9 @@ picture is the geometry the world, the dynamics model and the filter use, not a 
 
 Colours follow the paper's Fig. 1 and Fig. 4: cyan fingertips, red beams, orange particles,
 a blue cylinder for the estimate, a green one for the ground truth and a red outline for the
-goal.
+goal. Each object is drawn at its own orientation; for a shape whose orientation matters (a
+box) the particles also show theirs, as the outlines of a few hypotheses spanning the cloud's
+orientations (:data:`HYPOTHESIS_QUANTILES`).
 """
 
 from __future__ import annotations
@@ -38,6 +40,19 @@ ESTIMATE_COLOR = "#1f4fd6"
 GOAL_COLOR = "#e41a1c"
 PARTICLE_COLOR = "#ff8c00"
 
+# A box's particles: the outlines of the hypotheses at these quantiles of the cloud's
+# orientations, so the picture shows how far the belief in theta spreads (its middle and both
+# tails) without a thousand overlapping rectangles.
+HYPOTHESIS_QUANTILES = (0.05, 0.5, 0.95)
+HYPOTHESIS_STYLE = {
+    "fill": False,
+    "edgecolor": PARTICLE_COLOR,
+    "linewidth": 0.9,
+    "alpha": 0.9,
+    "zorder": 10,
+    "label": "hypotheses (θ 5/50/95 %)",
+}
+
 
 @dataclass
 class SceneArtists:
@@ -54,6 +69,7 @@ class SceneArtists:
         objects: the object circle(s): ground truth first, then the estimate.
         goal: the goal outline, or None.
         particles: the particle scatter, or None.
+        hypotheses: a box's hypothesis outlines (see :data:`HYPOTHESIS_QUANTILES`).
         legend: the legend, or None.
     """
 
@@ -67,6 +83,7 @@ class SceneArtists:
     objects: list[Circle] = field(default_factory=list)
     goal: Patch | None = None
     particles: PathCollection | None = None
+    hypotheses: list[Polygon] = field(default_factory=list)
     legend: object | None = None
 
 
@@ -107,6 +124,9 @@ def draw_scene(
     true_xy: np.ndarray | None = None,
     title: str | None = None,
     legend: bool = True,
+    object_theta: float = ALIGNED,
+    estimate_theta: float | None = None,
+    particles_theta: np.ndarray | None = None,
 ) -> SceneArtists:
     """Draw the hand in pose ``q`` seen from above, with its beams, object, goal and belief.
 
@@ -116,8 +136,7 @@ def draw_scene(
         q: ``(6,)`` joint angles [rad], left j0-j2 then right j0-j2.
         object_xy: ``(2,)`` centre of the object the readings were taken against [m], drawn
             as the ground-truth object (green, paper Fig. 4); None draws no object.
-        shape: the object's shape (also drawn for the goal and estimate), at orientation
-            :data:`proxexp.objects.ALIGNED`.
+        shape: the object's shape (also drawn for the goal and estimate).
         ranges: ``(8,)`` ToF readings [m] in sensor order; each is drawn from its sensor
             along its direction for that length (red). A reading at or above
             ``hand.tof_max_range`` ("no return") is drawn faint and dashed to max range.
@@ -130,6 +149,11 @@ def draw_scene(
             as a green outline with a centre mark.
         title: axes title.
         legend: draw a legend beside the axes (off for strips of small panels).
+        object_theta: the orientation of ``object_xy`` and ``true_xy`` [rad]. The goal, which
+            names no orientation, is drawn :data:`~proxexp.objects.ALIGNED`.
+        estimate_theta: the estimate's orientation [rad]; None draws it aligned.
+        particles_theta: ``(N,)`` the particles' orientations [rad]; with them a few
+            hypotheses are outlined (:data:`HYPOTHESIS_QUANTILES`).
 
     Returns:
         The artists, grouped (see :class:`SceneArtists`).
@@ -236,7 +260,7 @@ def draw_scene(
     if object_xy is not None:
         truth = shape.patch(
             object_xy,
-            ALIGNED,
+            object_theta,
             mm,
             facecolor=TRUTH_COLOR,
             edgecolor="darkgreen",
@@ -252,7 +276,7 @@ def draw_scene(
         true_mm = np.asarray(true_xy) * mm
         outline = shape.patch(
             true_xy,
-            ALIGNED,
+            object_theta,
             mm,
             fill=False,
             edgecolor=TRUTH_COLOR,
@@ -264,11 +288,13 @@ def draw_scene(
         ax.plot(*true_mm, marker="+", color=TRUTH_COLOR, markersize=8, zorder=9)
         art.objects.append(outline)
         legend_handles.append(outline)
+    if estimate_theta is None:
+        estimate_theta = ALIGNED
     if estimate_xy is not None:
         est_mm = np.asarray(estimate_xy) * mm
         est = shape.patch(
             estimate_xy,
-            ALIGNED,
+            estimate_theta,
             mm,
             facecolor=ESTIMATE_COLOR,
             edgecolor=ESTIMATE_COLOR,
@@ -317,8 +343,17 @@ def draw_scene(
                 label="particles",
             )
         )
+    if particles is not None and particles_theta is not None:
+        art.hypotheses = _hypotheses(ax, shape, particles, particles_theta)
+        legend_handles.append(art.hypotheses[0])
 
-    _frame(ax, hand, q, art, ranges, object_xy, true_xy, estimate_xy, goal_xy, shape)
+    poses = [
+        (object_xy, object_theta),
+        (true_xy, object_theta),
+        (estimate_xy, estimate_theta),
+        (goal_xy, ALIGNED),
+    ]
+    _frame(ax, hand, q, art, ranges, poses, shape)
     ax.set_xlabel("x across the hand [mm]")
     ax.set_ylabel("y along the fingers [mm]")
     if title:
@@ -335,16 +370,35 @@ def draw_scene(
     return art
 
 
+def _hypotheses(
+    ax: Axes, shape: ObjectShape, particles: np.ndarray, theta: np.ndarray
+) -> list[Polygon]:
+    """Outline the particles at :data:`HYPOTHESIS_QUANTILES` of the cloud's orientations.
+
+    Quantiles of theta taken about the cloud's circular mean, so a cloud that straddles the
+    shape's symmetry (a box near a half turn) is not read as spread across it.
+    """
+    xy = np.asarray(particles, dtype=float).reshape(-1, 2)
+    theta = np.asarray(theta, dtype=float)
+    centre = shape.mean_orientation(theta, np.full(len(theta), 1.0 / len(theta)))
+    offsets = shape.orientation_error(theta, centre)
+    order = np.argsort(offsets, kind="stable")
+    picks = order[np.rint(np.asarray(HYPOTHESIS_QUANTILES) * (len(order) - 1)).astype(int)]
+    outlines = []
+    for k in picks:
+        outline = shape.patch(xy[k], float(theta[k]), M_TO_MM, **HYPOTHESIS_STYLE)
+        ax.add_patch(outline)
+        outlines.append(outline)
+    return outlines
+
+
 def _frame(
     ax: Axes,
     hand: HandDescription,
     q: np.ndarray,
     art: SceneArtists,
     ranges: np.ndarray | None,
-    object_xy: np.ndarray | None,
-    true_xy: np.ndarray | None,
-    estimate_xy: np.ndarray | None,
-    goal_xy: np.ndarray | None,
+    poses: list[tuple[np.ndarray | None, float]],
     shape: ObjectShape,
 ) -> None:
     """Fit the view to the hand, the objects and the beams that hit something.
@@ -355,10 +409,10 @@ def _frame(
     caps = hand.capsules(q)
     pts = [caps.start - caps.radius[:, None], caps.start + caps.radius[:, None]]
     pts += [caps.end - caps.radius[:, None], caps.end + caps.radius[:, None]]
-    for xy in (object_xy, true_xy, estimate_xy, goal_xy):
+    for xy, theta in poses:
         if xy is not None:
             c = np.asarray(xy, dtype=float)
-            reach = shape.extent(ALIGNED)
+            reach = shape.extent(theta)
             pts.append(np.stack([c - reach, c + reach]))
     for line, hit in zip(art.beams, art.beam_hits, strict=True):
         if hit:
