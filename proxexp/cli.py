@@ -25,10 +25,9 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 from typer.core import TyperCommand
 
-from proxexp.config import register_configs
+from proxexp.config import CONF_DIR, register_configs
 from proxexp.viz.show import show_command
 
-CONF_DIR = Path(__file__).resolve().parent / "conf"
 # Composing a job's config takes 0.2-0.4 s here: a longer sweep starts after checking this many.
 PRECHECK_MAX_JOBS = 256
 

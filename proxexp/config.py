@@ -13,11 +13,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
+
+# The config groups, shipped inside the package (found installed editable or not).
+CONF_DIR = Path(__file__).resolve().parent / "conf"
 
 
 def to_dataclass(node: Any, schema: type) -> Any:

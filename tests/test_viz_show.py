@@ -8,7 +8,7 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 import pytest
-from cli_fixtures import invoke_show, unframed
+from cli_fixtures import compose_config, invoke_show, unframed
 from matplotlib.image import imread
 from omegaconf import OmegaConf
 
@@ -17,7 +17,8 @@ from proxexp.estimation.expected_ranges import expected_ranges, robot_ranges
 from proxexp.hand import HandDescription, segment_point_distance
 from proxexp.hand.poses import contact_pose
 from proxexp.objects import shape_from_config
-from proxexp.viz.show import logged_scene, overlapping_parts, pose_scene
+from proxexp.trial.build import Components
+from proxexp.viz.show import configured_object, logged_scene, overlapping_parts, pose_scene
 from proxexp.viz.topdown import FINGERTIP_COLOR
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
@@ -345,3 +346,39 @@ def test_a_box_trial_is_replayed(tmp_path):
     res = invoke_show("--run", str(run), "--trial", "3", "--animate", str(out))
     assert res.exit_code == 0, res.output
     assert "wrote" in res.output and out.stat().st_size > 0
+
+
+# ------------------------------------------------------------------ --object-config for a pose
+def _green_fill(path) -> float:
+    """How fully the green object fills its bounding box in the picture (a disc: pi/4)."""
+    img = imread(path)
+    img = img[:, : int(0.8 * img.shape[1])]  # the axes, not the legend's swatch beside them
+    green = (img[..., 1] > img[..., 0] + 0.1) & (img[..., 1] > img[..., 2] + 0.1)
+    ys, xs = np.nonzero(green)
+    return float(green[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1].mean())
+
+
+def test_a_pose_draws_the_configured_object(tmp_path):
+    box, cylinder = tmp_path / "box.png", tmp_path / "cylinder.png"
+    res = invoke_show("--object-config", "box", "--out", str(box))
+    assert res.exit_code == 0, res.output
+    assert invoke_show("--out", str(cylinder)).exit_code == 0
+    assert _green_fill(box) > 0.9 > 0.8 > _green_fill(cylinder)
+
+
+def test_the_configured_object_is_the_one_a_run_builds():
+    assert configured_object("box") == Components.from_config(compose_config("object=box")).shape
+    assert configured_object("cylinder") == shape_from_config(CylinderConfig())
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--object-config", "sphere"], "'sphere' is not an object config; choose from box"),
+        (["--run", "somewhere", "--object-config", "box"], "cannot be combined with --run"),
+    ],
+)
+def test_a_bad_object_config_exits_2_naming_the_problem(args, message, tmp_path):
+    res = invoke_show(*args, "--out", str(tmp_path / "x.png"))
+    assert res.exit_code == 2
+    assert message in unframed(res.output)

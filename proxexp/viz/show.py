@@ -44,6 +44,7 @@ from omegaconf.errors import OmegaConfBaseException
 from PIL import Image
 
 from proxexp.config import (
+    CONF_DIR,
     CylinderConfig,
     HandConfig,
     SimBackendConfig,
@@ -51,6 +52,7 @@ from proxexp.config import (
     ToFModel,
     goal_of,  # the runner's rule, so the picture agrees
     object_config_of,
+    register_configs,
     task_node_of,
     to_dataclass,
 )
@@ -314,6 +316,32 @@ def overlapping_parts(
         link = int(i) % JOINTS_PER_FINGER
         names.append(f"{side} fingertip" if caps.is_fingertip[i] else f"{side} link {link}")
     return names
+
+
+def configured_object(name: str) -> ObjectShape:
+    """The shape of config group ``object=<name>``, as ``proxexp run object=<name>`` builds it.
+
+    Raises:
+        typer.BadParameter: no such file in the group (the message lists those there are), or
+            one that does not compose.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+
+    options = sorted(path.stem for path in (CONF_DIR / "object").glob("*.yaml"))
+    if name not in options:
+        raise typer.BadParameter(
+            f"{name!r} is not an object config; choose from {', '.join(options)}",
+            param_hint="--object-config",
+        )
+    register_configs()  # the object schemas the group's files extend
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose(config_name="config", overrides=[f"object={name}"])
+    except HydraException as err:
+        reason = str(err).splitlines()[0]
+        raise typer.BadParameter(reason, param_hint="--object-config") from None
+    return shape_from_config(object_config_of(cfg))
 
 
 def _structured(node: DictConfig | None, schema: type, key: str, config_path: Path):
@@ -591,6 +619,12 @@ def show_command(
     ),
     trial: int = typer.Option(0, "--trial", help="Trial number in the run folder (with --run)."),
     step: int = typer.Option(0, "--step", help="Row of the trial's steps.csv (with --run)."),
+    object_config: str | None = typer.Option(
+        None,
+        "--object-config",
+        help="For a pose: the object config group to draw (a file of proxexp/conf/object, "
+        "e.g. 'box', as 'proxexp run object=box'). Default: the paper's cylinder.",
+    ),
     tof_model: ToFModel = typer.Option(
         ToFModel.line,
         "--tof-model",
@@ -619,17 +653,28 @@ def show_command(
         )
     if run is not None:
         typed = [
-            name for name, v in (("--q", q), ("--object", object_mm), ("--goal", goal_mm)) if v
+            name
+            for name, v in (
+                ("--q", q),
+                ("--object", object_mm),
+                ("--goal", goal_mm),
+                ("--object-config", object_config),
+            )
+            if v
         ]
         if typed:
             raise typer.BadParameter(
-                f"{', '.join(typed)} cannot be combined with --run (the log gives the pose)",
+                f"{', '.join(typed)} cannot be combined with --run (the log gives the pose, "
+                "the run's config the object)",
                 param_hint="--run",
             )
         scene, hand = logged_scene(run, trial, step)
     else:
         hand_cfg, task, backend = HandConfig(), TaskConfig(), SimBackendConfig()
-        shape = shape_from_config(CylinderConfig())
+        if object_config is None:
+            shape = shape_from_config(CylinderConfig())
+        else:
+            shape = configured_object(object_config)
         scene = pose_scene(q, object_mm, goal_mm, hand_cfg, shape, task, backend, tof_model)
         hand = HandDescription.from_config(hand_cfg)
     render(scene, hand, out)
