@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,9 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
 from proxexp.objects import OBJECT_OPTIONS, ObjectConfig
+
+# The config groups, shipped inside the package (found installed editable or not).
+CONF_DIR = Path(__file__).resolve().parent / "conf"
 
 
 def to_dataclass(node: Any, schema: type) -> Any:

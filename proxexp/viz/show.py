@@ -44,18 +44,19 @@ from omegaconf.errors import OmegaConfBaseException
 from PIL import Image
 
 from proxexp.config import (
-    CylinderConfig,
+    CONF_DIR,
     HandConfig,
     SimBackendConfig,
     TaskConfig,
     ToFModel,
     goal_of,  # the runner's rule, so the picture agrees
     object_config_of,
+    register_configs,
     task_node_of,
     to_dataclass,
 )
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS, HandDescription
-from proxexp.objects import ALIGNED, ObjectShape, shape_from_config
+from proxexp.objects import ALIGNED, CylinderConfig, ObjectShape, shape_from_config
 from proxexp.trial.log import (
     LoggedStep,
     ParticleSnapshots,
@@ -82,6 +83,9 @@ class Scene:
     particles: np.ndarray | None = None
     estimate_xy: np.ndarray | None = None
     title: str = ""
+    object_theta: float = ALIGNED
+    estimate_theta: float | None = None
+    particles_theta: np.ndarray | None = None
 
 
 def parse_numbers(text: str, option: str, count: int) -> np.ndarray:
@@ -216,6 +220,9 @@ def draw_scene_of(ax: Axes, hand: HandDescription, scene: Scene, title: str) -> 
         particles=scene.particles,
         estimate_xy=scene.estimate_xy,
         title=title,
+        object_theta=scene.object_theta,
+        estimate_theta=scene.estimate_theta,
+        particles_theta=scene.particles_theta,
     )
 
 
@@ -310,6 +317,32 @@ def overlapping_parts(
     return names
 
 
+def configured_object(name: str) -> ObjectShape:
+    """The shape of config group ``object=<name>``, as ``proxexp run object=<name>`` builds it.
+
+    Raises:
+        typer.BadParameter: no such file in the group (the message lists those there are), or
+            one that does not compose.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+
+    options = sorted(path.stem for path in (CONF_DIR / "object").glob("*.yaml"))
+    if name not in options:
+        raise typer.BadParameter(
+            f"{name!r} is not an object config; choose from {', '.join(options)}",
+            param_hint="--object-config",
+        )
+    register_configs()  # the object schemas the group's files extend
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose(config_name="config", overrides=[f"object={name}"])
+    except HydraException as err:
+        reason = str(err).splitlines()[0]
+        raise typer.BadParameter(reason, param_hint="--object-config") from None
+    return shape_from_config(object_config_of(cfg))
+
+
 def _structured(node: DictConfig | None, schema: type, key: str, config_path: Path):
     """Build a config dataclass from the ``key`` node of a run's saved config."""
     if node is None:
@@ -393,6 +426,9 @@ def scene_of(logged: LoggedStep, shape: ObjectShape, goal_xy, title: str = "") -
         particles=logged.particles,
         estimate_xy=logged.estimate_xy,
         title=title,
+        object_theta=logged.object_theta,
+        estimate_theta=logged.estimate_theta,
+        particles_theta=logged.particles_theta,
     )
 
 
@@ -550,10 +586,11 @@ def _fixed_limits(
         pts += [caps.start - caps.radius[:, None], caps.end + caps.radius[:, None]]
         pts += [caps.start + caps.radius[:, None], caps.end - caps.radius[:, None]]
     finite = path[np.all(np.isfinite(path), axis=1)]
+    # Whatever way the object turns on its path, it stays within its circumscribed circle.
+    reach = max(first.shape.extent(theta).max() for theta in np.linspace(0.0, np.pi, 37))
     for centre in (finite, first.goal_xy):
         if centre is not None and np.size(centre):
             c = np.reshape(centre, (-1, 2))
-            reach = first.shape.extent(ALIGNED)
             pts += [c - reach, c + reach]
     allp = np.concatenate([np.reshape(p, (-1, 2)) for p in pts]) / MM
     margin = 15.0
@@ -581,6 +618,12 @@ def show_command(
     ),
     trial: int = typer.Option(0, "--trial", help="Trial number in the run folder (with --run)."),
     step: int = typer.Option(0, "--step", help="Row of the trial's steps.csv (with --run)."),
+    object_config: str | None = typer.Option(
+        None,
+        "--object-config",
+        help="For a pose: the object config group to draw (a file of proxexp/conf/object, "
+        "e.g. 'box', as 'proxexp run object=box'). Default: the paper's cylinder.",
+    ),
     tof_model: ToFModel = typer.Option(
         ToFModel.line,
         "--tof-model",
@@ -609,17 +652,28 @@ def show_command(
         )
     if run is not None:
         typed = [
-            name for name, v in (("--q", q), ("--object", object_mm), ("--goal", goal_mm)) if v
+            name
+            for name, v in (
+                ("--q", q),
+                ("--object", object_mm),
+                ("--goal", goal_mm),
+                ("--object-config", object_config),
+            )
+            if v
         ]
         if typed:
             raise typer.BadParameter(
-                f"{', '.join(typed)} cannot be combined with --run (the log gives the pose)",
+                f"{', '.join(typed)} cannot be combined with --run (the log gives the pose, "
+                "the run's config the object)",
                 param_hint="--run",
             )
         scene, hand = logged_scene(run, trial, step)
     else:
         hand_cfg, task, backend = HandConfig(), TaskConfig(), SimBackendConfig()
-        shape = shape_from_config(CylinderConfig())
+        if object_config is None:
+            shape = shape_from_config(CylinderConfig())
+        else:
+            shape = configured_object(object_config)
         scene = pose_scene(q, object_mm, goal_mm, hand_cfg, shape, task, backend, tof_model)
         hand = HandDescription.from_config(hand_cfg)
     render(scene, hand, out)
