@@ -23,7 +23,7 @@ from proxexp.dynamics import (
     make_state,
 )
 from proxexp.hand import HandDescription, joint_first, segment_point_distance
-from proxexp.objects import ALIGNED, BoxConfig, CylinderConfig, shape_from_config
+from proxexp.objects import ALIGNED, Box, BoxConfig, CylinderConfig, shape_from_config
 from proxexp.trial.build import Components
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
@@ -384,3 +384,20 @@ def test_predict_object_turns_every_box_hypothesis_as_step_does(box_model):
     np.testing.assert_array_equal(pred[:, :2], each[:, OBJ_XY])
     np.testing.assert_array_equal(pred[:, 2], each[:, OBJ_THETA])
     assert np.any(np.abs(pred[:, 2] - poses[:, 2]) > 1e-4)  # some hypotheses were turned
+
+
+def test_a_box_pressed_onto_the_palm_does_not_turn_under_a_torque_that_turns_it_free():
+    # The left fingertip presses down on a box's top face left of its centre: a box clear of
+    # the palm turns; one resting on the palm would have to pivot on a corner against the press.
+    q = np.radians([30.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    tip = HAND.fingertip_centers(q)[0]
+    top = tip[1] - HAND.fingertip_radius + 1e-3  # 1 mm into the fingertip
+    action = make_action([1.5, 0.0], ONLY_L0_FREE)
+    turns = {}
+    for name, depth in (("free", 0.05), ("on palm", top - HAND.palm_surface_y)):
+        box = Box(width=0.08, depth=depth, height=0.14)
+        model = HandDynamics(HAND, box, TASK, DYNAMICS, dt=PERIOD)
+        state = make_state(q, [0.5, 0.0], [tip[0] + 0.03, top - depth / 2], object_theta=0.0)
+        turns[name] = run(model, state, action, 2)[0, OBJ_THETA]
+    assert abs(turns["free"]) > np.radians(2.0)
+    assert abs(turns["on palm"]) < 0.1 * abs(turns["free"])

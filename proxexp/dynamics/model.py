@@ -25,17 +25,17 @@ reduced to what matters at 5 Hz:
   object's upper half, so every push across the hand presses it onto the palm; an object
   held off the palm, as hand=opposed holds it, meets only the support's friction).
 
-- an object whose orientation matters (a box) also turns: the fingertips' contact forces
-  act at their contact points, and the object turns by the part of their torque about its
-  centre that exceeds the support's friction torque (``mu * m * g`` times the footprint's
-  mean radius), over the contacts' rotational stiffness (``k_c`` times the squared lever of
-  each contact's normal). A cylinder's contact normals pass through its centre: it never turns,
-  and the model leaves its orientation out.
+- an object whose orientation matters (a box) also turns: the fingertips' forces act at
+  their contact points, and the object slides and turns together on an ellipsoidal limit
+  surface (the force limit above; the torque limit the support's friction times the
+  footprint's mean radius, plus, pressed onto the palm, that press times its half-width, as
+  it would have to pivot on a corner). A cylinder's contact normals pass through its centre:
+  it never turns, and the model leaves its orientation out.
 
 Every contact's depth and direction comes from the object's shape (:mod:`proxexp.objects`).
-Not modelled: fingertip friction dragging the object along with a fingertip's tangential
-motion, finger-finger contact, the palm and links resisting a turn (they only push the
-object out).
+Not modelled: fingertip friction dragging the object along with
+a fingertip's tangential motion, finger-finger contact, the links resisting a turn (they only
+push the object out).
 """
 
 from __future__ import annotations
@@ -328,7 +328,9 @@ class HandDynamics:
             + self.palm_friction * palm_load
         )
         if self.turns:
-            ox, oy, ot = self._slide_and_turn(px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist)
+            ox, oy, ot = self._slide_and_turn(
+                px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist, palm_load
+            )
         else:
             move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
             ox = ox + move * ux
@@ -336,12 +338,14 @@ class HandDynamics:
         ox, oy = self._push_out_of_rigid(px, py, ox, oy, ot)
         return q, motor, ox, oy, ot, px, py
 
-    def _slide_and_turn(self, px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist):
+    def _slide_and_turn(self, px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist, palm_load):
         """Move an object that can turn: ``(x, y, theta)`` after the fingertips' push.
 
         Quasi-static pushing on an ellipsoidal limit surface: the support (with the palm's and
         fingertips' friction) resists a force up to ``resist`` and a torque up to
-        ``support_torque``. A wrench ``(F, tau)`` beyond that surface moves the object along
+        ``support_torque``, plus, for an object pressed onto the palm, the pressing force times
+        its half-width along the palm (to turn, it must pivot on a corner against that press).
+        A wrench ``(F, tau)`` beyond that surface moves the object along
         its normal, ``(F / resist^2, tau / support_torque^2)``, until the contacts' wrench,
         relaxed by the motion (their stiffness ``k_c J J^T`` with ``J = (n, r x n)``), is back
         on it. Without a torque this is the sliding step of a shape that cannot turn.
@@ -349,7 +353,8 @@ class HandDynamics:
         Args:
             px, py: joint points ``(4, 2, B)``; pen, nx, ny: the fingertips' contacts
                 ``(2, B)``; fx, fy: the push beyond what the palm carries ``(B,)``;
-            resist: the force the object's friction resists ``(B,)`` [N].
+            resist: the force the object's friction resists ``(B,)`` [N];
+            palm_load: the force pressing it onto the palm ``(B,)`` [N].
         """
         touching = pen > 0.0
         # Levers of the contact normals about the centre: the torque per unit push.
@@ -358,7 +363,8 @@ class HandDynamics:
         lever = rx * ny - ry * nx  # (2, B)
         torque = np.sum(self.k_contact * np.maximum(pen, 0.0) * lever, axis=0)
         f_max = np.maximum(resist, 1e-9)
-        t_max = max(self.support_torque, 1e-12)
+        pivot = self.shape.support(1.0, 0.0, ot)  # the half-width along the palm
+        t_max = np.maximum(self.support_torque + palm_load * pivot, 1e-12)
         # How far beyond the limit surface the wrench lies, and the surface's normal there.
         g = np.sqrt((fx * fx + fy * fy) / (f_max * f_max) + (torque / t_max) ** 2)
         dx, dy, dt = fx / (f_max * f_max), fy / (f_max * f_max), torque / (t_max * t_max)
