@@ -28,8 +28,8 @@ from proxexp.objects.schema import ObjectConfig
 
 MM = 1e-3
 
-# The orientation the stages give the object while theta is not part of their state (the
-# filter and the dynamics model track (x, y) only): its frame aligned with the hand's.
+# Its frame aligned with the hand's: the orientation of a shape whose orientation does not
+# matter (the cylinder), and the nominal orientation of one that does (a box placed square).
 ALIGNED = 0.0
 
 # Guards the direction of an object whose centre lies on a hand part's axis.
