@@ -56,6 +56,7 @@ def test_terminal_shows_a_line_per_trial_and_a_summary(scripted_run):
     _, result = scripted_run
     assert "trial   0 (seed 0)" in result.stderr and "trial   1 (seed 1)" in result.stderr
     assert "summary: " in result.stderr and "goal dist" in result.stderr
+    assert "orientation" not in result.stderr  # a cylinder has none to report
 
 
 def test_the_run_folders_log_holds_the_terminals_lines_naming_the_job(scripted_run):
@@ -219,7 +220,8 @@ def test_a_shard_of_trials_reproduces_the_same_trials_of_a_whole_run(tmp_path):
 
 def test_a_box_trial_runs_end_to_end_and_its_run_folder_reloads_the_box(tmp_path):
     # The world builds the box, the grasp search finds its preset grasp, the filter tracks its
-    # position (at orientation 0) under MPPI for 2 s; the run folder names the object.
+    # position and orientation under MPPI for 2 s; the terminal reports both errors; the run
+    # folder names the object.
     from omegaconf import OmegaConf
 
     from proxexp.analysis.figures import shape_of
@@ -233,6 +235,10 @@ def test_a_box_trial_runs_end_to_end_and_its_run_folder_reloads_the_box(tmp_path
     table = pd.read_csv(run_dir / "trials.csv")
     assert table["status"].tolist() == ["ok"]
     assert table["avg_pose_err_mm"].iloc[0] < 10.0
+    theta_err = table["avg_theta_err_deg"].iloc[0]
+    assert 0.0 < theta_err < 10.0
+    assert f"orientation err {theta_err:.2f} deg" in result.stderr
+    assert "avg orientation err: " in result.stderr
     steps = pd.read_csv(run_dir / "trials" / "trial_0000" / "steps.csv")
     assert set(steps["phase"]) == {"approach", "control"}  # the fingertips reached the box
     assert isinstance(shape_of(OmegaConf.load(run_dir / "config.yaml")), Box)

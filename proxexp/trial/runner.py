@@ -35,6 +35,8 @@ log = logging.getLogger(__name__)
 
 SUMMARY_METRICS = [
     ("avg_pose_err_mm", "avg pose err", "mm"),
+    # Only a box's trials have it (an object whose orientation matters).
+    ("avg_theta_err_deg", "avg orientation err", "deg"),
     ("goal_dist_mm", "goal dist", "mm"),
     ("exec_time_s", "exec time", "s"),
 ]
@@ -143,6 +145,8 @@ def _trial_line(row: dict) -> str:
         parts.append(f"exec {row['exec_time_s']:.1f} s")
     if not _missing(row["avg_pose_err_mm"]):
         parts.append(f"pose err {row['avg_pose_err_mm']:.2f} mm")
+    if not _missing(row.get("avg_theta_err_deg")):
+        parts.append(f"orientation err {row['avg_theta_err_deg']:.2f} deg")
     parts.append(f"wall {row['wall_time_s']:.1f} s")
     if row["status"] != "ok":
         parts.append(row["status"])
@@ -154,6 +158,8 @@ def summary_text(table: pd.DataFrame) -> str:
     n = len(table)
     lines = [f"summary: {int(table['success'].sum()) if n else 0}/{n} successful"]
     for column, label, unit in SUMMARY_METRICS:
+        if column not in table:
+            continue
         values = pd.to_numeric(table[column], errors="coerce").dropna()
         if len(values):
             std = values.std(ddof=1) if len(values) > 1 else 0.0
