@@ -131,9 +131,10 @@ def static_accuracy(
 ) -> None:
     """Pose error after 1 s of the world's noisy cone readings, object held still.
 
-    The object sits at ``nominal`` plus a placement error (2 mm per axis), the hand at ``q``;
-    the filter starts at ``nominal``. Prints mean and max error over ``seeds`` trials for the
-    proximity and the tactile filter, each with the line and the cone model.
+    The object sits at ``nominal`` plus a placement error (2 mm per axis; a box also turned
+    by the task's orientation error), the hand at ``q``; the filter starts at ``nominal``.
+    Prints mean and max error over ``seeds`` trials for the proximity and the tactile filter,
+    each with the line and the cone model (for a box, the orientation's too).
     """
     from proxexp.sensing import ToFNoise
     from proxexp.world.sim import SimWorld
@@ -146,11 +147,14 @@ def static_accuracy(
     ]
     try:
         for name, truncate_mm, model in variants:
-            errors = []
+            errors, turn_errors = [], []
             for seed in range(seeds):
                 rng = np.random.default_rng(seed)
                 truth = nominal + task.placement_sigma_mm * MM * rng.standard_normal(2)
-                world.set_state(q, truth)
+                turn = 0.0
+                if shape.oriented:
+                    turn = np.radians(task.placement_theta_sigma_deg) * rng.standard_normal()
+                world.set_state(q, truth, turn)
                 clean = world.noise_free_ranges(hand.tof_model)
                 noise = ToFNoise(backend.tof, hand.tof_min_range, hand.tof_max_range, rng)
                 truncate = None if truncate_mm is None else truncate_mm * MM
@@ -161,11 +165,22 @@ def static_accuracy(
                     pf.predict(pf.particles)
                     pf.update(noise.apply(clean), q)
                 errors.append(np.linalg.norm(pf.estimate() - truth) / MM)
+                if shape.oriented:
+                    turn_errors.append(abs(shape.orientation_error(pf.orientation(), turn)))
+            where = (
+                f"pose={pose} modality={name} filter_model={model} "
+                f"world_model={hand.tof_model.value}"
+            )
             print(
-                f"static_err_mm pose={pose} modality={name} filter_model={model} "
-                f"world_model={hand.tof_model.value} mean={np.mean(errors):.2f} "
+                f"static_err_mm {where} mean={np.mean(errors):.2f} "
                 f"max={np.max(errors):.2f} trials={seeds}"
             )
+            if turn_errors:
+                deg = np.degrees(turn_errors)
+                print(
+                    f"static_err_deg {where} mean={np.mean(deg):.2f} "
+                    f"max={np.max(deg):.2f} trials={seeds}"
+                )
     finally:
         world.close()
 
