@@ -220,6 +220,15 @@ class ParticleFilter:
         """The orientations of ``poses (P, dim)``: their third column, or the one all share."""
         return poses[:, 2] if self.dim == 3 else ALIGNED
 
+    def _offsets(self, count: int, spread, theta_spread) -> np.ndarray:
+        """``(count, dim)`` Gaussian offsets: ``spread`` [m] per position axis (a scalar or
+        ``(count, 1)``), and ``theta_spread`` [rad] (a scalar or ``(count,)``) on the
+        orientation where it is estimated, drawn after the positions'."""
+        offsets = spread * self.rng.standard_normal((count, 2))
+        if self.dim == 2:
+            return offsets
+        return np.column_stack([offsets, theta_spread * self.rng.standard_normal(count)])
+
     # -- steps --------------------------------------------------------------------------
 
     def initialize(
@@ -235,11 +244,10 @@ class ParticleFilter:
         """
         spread = self.cfg.init_spread_mm * MM if spread is None else float(spread)
         nominal = np.asarray(nominal_xy, dtype=float).reshape(2)
-        xy = nominal + spread * self.rng.standard_normal((self.n, 2))
         if self.dim == 3:
-            theta_spread = np.deg2rad(self.cfg.init_spread_deg)
-            xy = np.column_stack([xy, theta + theta_spread * self.rng.standard_normal(self.n)])
-        self._particles = xy
+            nominal = np.append(nominal, theta)
+        theta_spread = np.deg2rad(self.cfg.init_spread_deg)
+        self._particles = nominal + self._offsets(self.n, spread, theta_spread)
         self._log_weights = np.full(self.n, -np.log(self.n))
         self._before_predict = None
         self._log_w_slow = self._log_w_fast = None
@@ -267,12 +275,10 @@ class ParticleFilter:
         else:
             step = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])  # (N,): norm(axis=1) is 4x slower
             sd = (self.motion_noise + self.motion_noise_rel * step)[:, None]
-        moved = predicted[:, :2] + sd * self.rng.standard_normal((self.n, 2))
+        sd_theta = 0.0
         if self.dim == 3:
             sd_theta = self.motion_noise_theta + self.motion_noise_rel * np.abs(d[:, 2])
-            theta = predicted[:, 2] + sd_theta * self.rng.standard_normal(self.n)
-            moved = np.column_stack([moved, theta])
-        self._particles = moved
+        self._particles = predicted + self._offsets(self.n, sd, sd_theta)
 
     def log_likelihood(self, ranges: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Log-likelihood of the readings under every particle, summed over beams.
@@ -414,12 +420,10 @@ class ParticleFilter:
         """
         spread = self.cfg.recovery_spread_mm * MM
         origin = self.estimate()
-        candidates = origin + spread * self.rng.standard_normal((4 * count, 2))
         if self.dim == 3:
-            theta_spread = np.deg2rad(self.cfg.recovery_spread_deg)
-            turns = self.orientation() + theta_spread * self.rng.standard_normal(4 * count)
-            candidates = np.column_stack([candidates, turns])
             origin = np.append(origin, self.orientation())
+        theta_spread = np.deg2rad(self.cfg.recovery_spread_deg)
+        candidates = origin + self._offsets(4 * count, spread, theta_spread)
         tolerance = self.overlap_tolerance
         excess = np.maximum(self._overlap_depth(caps, candidates) - tolerance, 0.0)
         allowed = max(tolerance, float(self._overlap_depth(caps, origin[None])[0]))
@@ -444,10 +448,7 @@ class ParticleFilter:
     def resample(self) -> None:
         """Systematic resampling with roughening; weights become uniform."""
         idx = systematic_resample(self.weights, self.rng)
-        jitter = self.roughening * self.rng.standard_normal((self.n, 2))
-        if self.dim == 3:
-            turn = self.roughening_theta * self.rng.standard_normal(self.n)
-            jitter = np.column_stack([jitter, turn])
+        jitter = self._offsets(self.n, self.roughening, self.roughening_theta)
         self._particles = self._particles[idx] + jitter
         self._log_weights = np.full(self.n, -np.log(self.n))
 

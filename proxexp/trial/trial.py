@@ -81,6 +81,7 @@ def run_trial(
         dt = world.sensor_period
         prev = obs
         estimate = est_prev = estimator.estimate()
+        orientation = estimator.orientation()  # None where the shape has none that matters
         next_snapshot = 0.0
         while True:
             if tick % ticks_per_control == 0:
@@ -91,13 +92,14 @@ def run_trial(
                     motors=obs.motor_positions,
                     object_xy=estimate,
                     object_vel=(estimate - est_prev) / dt,
-                    object_theta=_or_aligned(estimator.orientation()),
+                    object_theta=_or_aligned(orientation),
                 )
                 action = controller.command(state)
             prev, est_prev = obs, estimate
             obs = world.step(action)
             estimator.step(prev, obs, action)
             estimate = estimator.estimate()
+            orientation = estimator.orientation()
             tick += 1
             if on_tick:
                 on_tick(obs)
@@ -110,7 +112,7 @@ def run_trial(
                 t_contact,
                 brake_config_of(action.brakes),
                 estimate=estimate if logged else None,
-                orientation=estimator.orientation() if logged else None,
+                orientation=orientation if logged else None,
                 covariance=estimator.covariance() if logged else None,
                 ess=estimator.ess(),
                 # An estimator without a pose error to report is the tracker's Kalman filter.

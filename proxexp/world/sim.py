@@ -434,16 +434,13 @@ class SimWorld:
         pos, _ = p.getBasePositionAndOrientation(self._object_id, physicsClientId=self._client)
         return np.array(pos[:2])
 
-    def object_theta(self) -> float:
-        """The object's exact orientation about the support's normal (its yaw) [rad]."""
-        _, quat = p.getBasePositionAndOrientation(self._object_id, physicsClientId=self._client)
-        return float(p.getEulerFromQuaternion(quat)[2])
-
     def object_pose(self) -> np.ndarray:
-        """``(2,)`` position [m], with the orientation [rad] as a third entry where it matters."""
+        """``(2,)`` exact position [m], with the orientation about the support's normal (its
+        yaw) [rad] as a third entry where the shape's orientation matters."""
+        pos, quat = p.getBasePositionAndOrientation(self._object_id, physicsClientId=self._client)
         if not self.shape.oriented:
-            return self.object_xy()
-        return np.append(self.object_xy(), self.object_theta())
+            return np.array(pos[:2])
+        return np.array([pos[0], pos[1], p.getEulerFromQuaternion(quat)[2]])
 
     def tendon_tensions(self, q: np.ndarray | None = None) -> np.ndarray:
         """``(2,)`` tendon tension of each finger [N] at the present motor positions."""
@@ -547,15 +544,16 @@ class SimWorld:
         q, _ = self._joint_state()
         true_ranges = self._raycast(self.hand.tof_model)
         tag = self.fiducial.reading(self.t)
+        pose = self.object_pose()
         return Observation(
             t=self.t,
             joint_angles=self.encoders.value.copy(),
             motor_positions=self._motor.copy(),
             ranges=self.tof_noise.apply(true_ranges),
             fiducial_xy=None if tag is None else tag[:2],
-            true_xy=self.object_xy(),
+            true_xy=pose[:2],
             true_joint_angles=q,
             contacts=self._contacts(),
-            true_theta=self.object_theta() if self.shape.oriented else ALIGNED,
+            true_theta=float(pose[2]) if len(pose) == 3 else ALIGNED,
             fiducial_theta=float(tag[2]) if tag is not None and len(tag) == 3 else None,
         )
