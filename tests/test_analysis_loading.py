@@ -9,8 +9,9 @@ import re
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
-from analysis_fixtures import write_run, write_sweep
+from analysis_fixtures import turn_into_box, write_run, write_sweep
 from rich.console import Console
 
 from proxexp.analysis import AnalysisError, NoResultsError, analyze, default_target
@@ -53,6 +54,27 @@ def test_logged_pose_errors_agree_with_the_trial_summary(sweep):
     trial = next(t for t in load_results([sweep]).trials if t.modality == "tactile")
     assert trial.pose_err.mean() == pytest.approx(trial.avg_pose_err, rel=1e-3)
     assert trial.pose_err_t[0] == pytest.approx(0.0)
+
+
+def test_a_cylinders_trials_carry_no_orientation_error(sweep):
+    assert all(t.theta_err is None for t in load_results([sweep]).trials)
+
+
+def test_a_boxs_logged_orientation_errors_agree_with_the_trial_summary(tmp_path):
+    rng = np.random.default_rng(4)
+    for modality in ("proximity", "fiducial"):
+        turn_into_box(write_run(tmp_path / modality, modality, 2, rng), rng)
+    results = load_results([tmp_path])
+    assert results.problems == []
+    for trial in results.trials:
+        if trial.modality == "fiducial":  # no estimate, so no error to draw
+            assert trial.theta_err is None and trial.theta_err_t is None
+            continue
+        assert trial.theta_err_t[0] == pytest.approx(0.0)
+        assert len(trial.theta_err) == len(trial.pose_err)
+        # The absolute error (the log's is signed), whose mean trials.csv reports.
+        assert (trial.theta_err >= 0).all()
+        assert trial.theta_err.mean() == pytest.approx(trial.avg_theta_err, rel=1e-6)
 
 
 def test_truncated_row_is_reported_and_recovered_from_summary_json(sweep):

@@ -66,6 +66,9 @@ class Trial:
             only such trials are drawn in Fig. 4 and Fig. 6.
         pose_err_t: ``(S,)`` time since first contact of each logged pose error [s], or None.
         pose_err: ``(S,)`` pose error at those times [m], or None.
+        theta_err_t: ``(R,)`` time since first contact of each logged orientation error [s],
+            or None (no ``theta_err_deg`` column: a cylinder; or no estimate: fiducial).
+        theta_err: ``(R,)`` absolute orientation error at those times [rad], or None.
     """
 
     run_dir: Path
@@ -86,6 +89,8 @@ class Trial:
     steps_usable: bool = False
     pose_err_t: np.ndarray | None = None
     pose_err: np.ndarray | None = None
+    theta_err_t: np.ndarray | None = None
+    theta_err: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not self.group:

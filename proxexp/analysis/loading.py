@@ -30,6 +30,8 @@ MM = 1e-3
 REQUIRED_TRIAL_COLUMNS = ("trial", "success", "goal_dist_mm")
 # Fig. 6 reads these from steps.csv.
 POSE_TRACK_COLUMNS = ("t_s", "t_contact_s", "pose_err_mm")
+# And this one where it is there: only an object whose orientation matters (a box) logs it.
+THETA_TRACK_COLUMN = "theta_err_deg"
 # Trials stopped by the hardware, not by the task: not an outcome of the manipulation.
 EXCLUDED_STATUSES = ("aborted",)
 
@@ -477,15 +479,27 @@ def _cut_short(steps: pd.DataFrame, partial_last_line: bool, control_time: float
 
 def _attach_pose_track(trial: Trial, problems: list[Problem]) -> None:
     """Check the trial's log is whole (``steps_usable``, for Fig. 4 and Fig. 6) and keep its
-    pose error from first contact on, for Fig. 6 (filter modalities only)."""
+    pose error from first contact on, for Fig. 6 (filter modalities only), and where the log
+    has one (a box's) its absolute orientation error too."""
     steps = read_steps(trial.steps_path, problems, POSE_TRACK_COLUMNS, trial.control_time)
     if steps is None:
         return
     trial.steps_usable = True
     t = steps["t_contact_s"].to_numpy(dtype=float)
-    err = steps["pose_err_mm"].to_numpy(dtype=float) * MM
-    keep = np.isfinite(t) & np.isfinite(err)
-    if keep.any():
-        order = np.argsort(t[keep], kind="stable")
-        trial.pose_err_t = t[keep][order]
-        trial.pose_err = err[keep][order]
+    trial.pose_err_t, trial.pose_err = _since_contact(t, steps["pose_err_mm"] * MM)
+    if THETA_TRACK_COLUMN in steps:
+        theta_err = np.radians(steps[THETA_TRACK_COLUMN].abs())
+        trial.theta_err_t, trial.theta_err = _since_contact(t, theta_err)
+
+
+def _since_contact(
+    t_contact: np.ndarray, values: pd.Series
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(times, values)`` of the rows from first contact on where the value was logged, in
+    time order; ``(None, None)`` when there is none (no estimate)."""
+    values = values.to_numpy(dtype=float)
+    keep = np.isfinite(t_contact) & np.isfinite(values)
+    if not keep.any():
+        return None, None
+    order = np.argsort(t_contact[keep], kind="stable")
+    return t_contact[keep][order], values[keep][order]
