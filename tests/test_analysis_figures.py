@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from analysis_fixtures import turn_into_box, write_run, write_sweep
 
@@ -59,6 +60,57 @@ def test_fig5_has_three_panels_with_one_bar_per_modality_with_values(results):
     texts = {t.get_text() for t in goal.ax.texts}
     assert set(expected.stars) <= texts
     assert "[mm]" in goal.ax.get_ylabel() and "[s]" in exec_time.ax.get_ylabel()
+
+
+@pytest.fixture(scope="module")
+def box_results(tmp_path_factory):
+    """A box's sweep: every modality's run with the orientation columns a box logs."""
+    sweep = write_sweep(tmp_path_factory.mktemp("box") / "sweep", n_trials=N, seed=11)
+    rng = np.random.default_rng(12)
+    for run in sorted(p for p in sweep.iterdir() if p.is_dir()):
+        turn_into_box(run, rng)
+    return load_results([sweep])
+
+
+def logged_theta_errors(results) -> dict[str, np.ndarray]:
+    """avg_theta_err_deg of each modality's trials as trials.csv has them."""
+    tables = pd.concat(pd.read_csv(run.path / "trials.csv") for run in results.runs)
+    return {
+        m: rows["avg_theta_err_deg"].dropna().to_numpy() for m, rows in tables.groupby("modality")
+    }
+
+
+def test_fig5_of_a_box_has_an_orientation_panel_after_the_pose_errors(box_results):
+    stats = pairwise_tests(box_results)
+    fig, panels = figure5(box_results, stats)
+    assert len(fig.axes) == 4
+    assert [p.metric.label for p in panels] == [
+        "Avg. pose error",
+        "Avg. orientation error",
+        "Goal dist",
+        "Exec. time",
+    ]
+    theta = panels[1]
+    assert theta.ax.get_title() == "b) Avg. orientation error"
+    assert theta.ax.get_ylabel() == "Avg. orientation error [deg]"
+    assert theta.groups == ["proximity", "tactile"]  # fiducial has no estimate
+    logged = logged_theta_errors(box_results)
+    assert len(logged["fiducial"]) == 0
+    heights = [bar.get_height() for bar in theta.bars.patches]
+    assert heights == pytest.approx([logged["proximity"].mean(), logged["tactile"].mean()])
+    low, high = theta.bars.errorbar.lines[2][0].get_segments()[1][:, 1]
+    assert high - low == pytest.approx(2 * logged["tactile"].std(ddof=1))
+    expected = stats[stats.metric == "Avg. orientation error"]
+    (row,) = expected.itertuples()  # proximity against tactile
+    assert theta.brackets == [(row.group_1, row.group_2, row.stars)]
+    assert row.stars in {t.get_text() for t in theta.ax.texts}
+    assert [p.ax.get_title()[:2] for p in panels] == ["a)", "b)", "c)", "d)"]
+
+
+def test_fig5_of_a_cylinder_has_no_orientation_panel(results):
+    fig, panels = figure5(results, pairwise_tests(results))
+    assert len(fig.axes) == 3
+    assert all("orientation" not in ax.get_title() + ax.get_ylabel() for ax in fig.axes)
 
 
 def test_fig5_drops_non_significant_brackets_when_crowded(results):

@@ -27,7 +27,14 @@ from omegaconf import DictConfig
 
 from proxexp.analysis.dataset import Problem, Results, Trial
 from proxexp.analysis.loading import read_steps
-from proxexp.analysis.stats import METRICS, Metric, metric_values
+from proxexp.analysis.stats import (
+    METRICS,
+    POSE_ERROR,
+    THETA_ERROR,
+    Metric,
+    has_values,
+    metric_values,
+)
 from proxexp.config import HandConfig, TaskConfig, object_config_of, task_node_of, to_dataclass
 from proxexp.hand import HandDescription
 from proxexp.objects import ObjectShape, shape_from_config
@@ -116,7 +123,9 @@ class BarPanel:
 def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
     """Fig. 5: mean ± 1 std bars per group, one panel per metric, with U-test brackets.
 
-    Individual trials are drawn as dots over the bars, so n and spread are visible.
+    Individual trials are drawn as dots over the bars, so n and spread are visible. Where
+    some trial has an orientation error (a box), a panel of it follows the pose error's, as
+    in Table I; a cylinder's figure has the paper's three panels.
 
     Args:
         results: the loaded trials.
@@ -129,11 +138,14 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
     """
     frame = results.frame()
     groups = results.groups()
+    metrics = METRICS
+    if has_values(frame, THETA_ERROR):
+        metrics = (POSE_ERROR, THETA_ERROR, *(m for m in METRICS if m is not POSE_ERROR))
     panel_width = max(4.0, 0.8 * len(groups) + 1.2)
-    fig = Figure(figsize=(panel_width * len(METRICS), 4.4))
-    axes = fig.subplots(1, len(METRICS))
+    fig = Figure(figsize=(panel_width * len(metrics), 4.4))
+    axes = fig.subplots(1, len(metrics))
     panels = []
-    for i, (ax, metric) in enumerate(zip(np.atleast_1d(axes), METRICS, strict=True)):
+    for i, (ax, metric) in enumerate(zip(np.atleast_1d(axes), metrics, strict=True)):
         present = [g for g in groups if len(metric_values(frame, metric, g))]
         panel = BarPanel(ax=ax, metric=metric, groups=present, bars=None)
         panels.append(panel)

@@ -109,6 +109,16 @@ def metric_values(frame: pd.DataFrame, metric: Metric, group: str) -> np.ndarray
     return values[np.isfinite(values)]
 
 
+def has_values(frame: pd.DataFrame, metric: Metric) -> bool:
+    """Whether any trial has a value of ``metric`` (a cylinder's have no orientation error).
+
+    Args:
+        frame: :meth:`Results.frame`.
+        metric: which metric.
+    """
+    return bool(np.isfinite(frame[metric.key].to_numpy(dtype=float)).any())
+
+
 def stars(p: float) -> str:
     """``***`` p < 0.001, ``**`` p < 0.01, ``*`` p < 0.05, else ``n.s.`` (NaN: ``n/a``)."""
     if not math.isfinite(p):

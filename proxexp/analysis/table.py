@@ -31,6 +31,7 @@ from proxexp.analysis.stats import (
     POSE_ERROR_FID,
     THETA_ERROR,
     format_interval,
+    has_values,
     metric_values,
 )
 
@@ -138,7 +139,7 @@ def table1(results: Results, confidence: ConfidenceSettings | None = None) -> pd
     """
     confidence = ConfidenceSettings() if confidence is None else confidence
     frame = results.frame()
-    oriented = bool(np.isfinite(frame[THETA_ERROR.key].to_numpy(dtype=float)).any())
+    oriented = has_values(frame, THETA_ERROR)
     metrics = (*METRICS, POSE_ERROR_FID, *((THETA_ERROR,) if oriented else ()))
     rows = []
     for group in results.groups():
