@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from analysis_fixtures import turn_into_box, write_run, write_sweep
 
-from proxexp.analysis.dataset import Problem, Trial
+from proxexp.analysis.dataset import Problem, Results, Run, Trial
 from proxexp.analysis.figures import (
     figure4_strip,
     figure5,
@@ -159,6 +159,49 @@ def test_fig6_has_one_line_per_filter_modality(results):
     track = art.tracks["tactile"]
     np.testing.assert_allclose(art.lines["tactile"].get_ydata(), track.mean * 1e3)
     assert track.count[0] == N
+
+
+def test_fig6_of_a_cylinder_has_no_orientation_panel(results):
+    fig, art = figure6(results)
+    assert len(fig.axes) == 2 and art.theta_ax is None and art.theta_lines == {}
+
+
+def test_fig6_of_a_box_draws_its_orientation_error_between_pose_error_and_count(box_results):
+    fig, art = figure6(box_results)
+    assert fig.axes == [art.ax, art.theta_ax, art.count_ax]  # top to bottom
+    assert "[deg]" in art.theta_ax.get_ylabel()
+    assert "Orientation error over time" in art.theta_ax.get_title()
+    assert sorted(art.theta_lines) == ["proximity", "tactile"]  # fiducial has no estimate
+    assert len(art.theta_ax.get_lines()) == 2 and len(art.theta_bands) == 2
+    for group, line in art.theta_lines.items():
+        assert line.get_color() == art.lines[group].get_color()
+        track = art.theta_tracks[group]
+        np.testing.assert_allclose(line.get_ydata(), np.degrees(track.mean))
+    # At first contact every trial runs: the line is the mean |theta_err_deg| of their
+    # first control rows, as steps.csv has them (degrees, not radians).
+    first = [
+        abs(pd.read_csv(t.steps_path).query("phase == 'control'").theta_err_deg.iloc[0])
+        for t in box_results.trials
+        if t.modality == "tactile"
+    ]
+    line = art.theta_lines["tactile"]
+    assert line.get_xdata()[0] == pytest.approx(0.0)
+    assert line.get_ydata()[0] == pytest.approx(np.mean(first), rel=1e-6)
+    assert art.theta_tracks["tactile"].count[0] == N
+
+
+def test_fig6_orientation_line_is_the_mean_of_the_trials_series():
+    def trial(theta_deg: list[float]) -> Trial:
+        t = trial_with_track(np.array([0.0, 1.0]), np.array([0.002, 0.002]))
+        t.theta_err_t, t.theta_err = np.array([0.0, 1.0]), np.radians(theta_deg)
+        return t
+
+    run = Run(Path("r"), None, [trial([2.0, 4.0]), trial([4.0, 8.0])])
+    _, art = figure6(Results([run], [], [Path("r")]), dt=0.5)
+    line = art.theta_lines["proximity"]
+    np.testing.assert_allclose(line.get_xdata(), [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(line.get_ydata(), [3.0, 4.5, 6.0])
+    np.testing.assert_allclose(np.degrees(art.theta_tracks["proximity"].std[0]), np.sqrt(2))
 
 
 def test_fig4_strip_shows_start_contact_and_later_snapshots(results):

@@ -216,12 +216,13 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
 
 @dataclass
 class PoseErrorTrack:
-    """Pose error of one group's trials on a common time grid.
+    """Pose error (or another logged series) of one group's trials on a common time grid.
 
     Attributes:
         t: ``(G,)`` time since first contact [s].
-        mean: ``(G,)`` mean error over the trials still running at ``t`` [m].
-        std: ``(G,)`` sample std over them [m], NaN where fewer than two run.
+        mean: ``(G,)`` mean error over the trials still running at ``t`` [m; for another
+            series, its unit: rad for the orientation error].
+        std: ``(G,)`` sample std over them (same unit), NaN where fewer than two run.
         count: ``(G,)`` number of trials still running at ``t``.
     """
 
@@ -280,21 +281,27 @@ def resample_series(
 
 @dataclass
 class Fig6Artists:
-    """What Fig. 6 drew: per group its mean line, its ±1 std band and its count line."""
+    """What Fig. 6 drew: per group its mean line, its ±1 std band and its count line, and
+    for a box the same of its orientation error (``theta_ax`` is None for a cylinder)."""
 
     ax: Axes
     count_ax: Axes
+    theta_ax: Axes | None = None
     lines: dict[str, Line2D] = field(default_factory=dict)
     bands: dict[str, object] = field(default_factory=dict)
     counts: dict[str, Line2D] = field(default_factory=dict)
     tracks: dict[str, PoseErrorTrack] = field(default_factory=dict)
+    theta_lines: dict[str, Line2D] = field(default_factory=dict)
+    theta_bands: dict[str, object] = field(default_factory=dict)
+    theta_tracks: dict[str, PoseErrorTrack] = field(default_factory=dict)
 
 
 def figure6(results: Results, dt: float = 0.1):
     """Fig. 6: pose error over time since first contact, mean ± std, one line per group.
 
-    A lower panel shows how many trials are still running, since late parts of the curves
-    rest on fewer trials (successful ones end early).
+    Where the trials logged an orientation error (a box), a panel below shows its absolute
+    value the same way. A lower panel shows how many trials are still running, since late
+    parts of the curves rest on fewer trials (successful ones end early).
 
     Args:
         results: the loaded trials.
@@ -304,32 +311,38 @@ def figure6(results: Results, dt: float = 0.1):
         ``(figure, artists)``; only groups with a logged estimate (filter modalities) get a
         line.
     """
-    fig = Figure(figsize=(7.0, 5.0))
-    ax, count_ax = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    art = Fig6Artists(ax=ax, count_ax=count_ax)
+    oriented = any(t.theta_err_t is not None for t in results.trials)
+    if oriented:
+        fig = Figure(figsize=(7.0, 7.6))
+        ax, theta_ax, count_ax = fig.subplots(
+            3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 1]}
+        )
+    else:
+        fig = Figure(figsize=(7.0, 5.0))
+        ax, count_ax = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+        theta_ax = None
+    art = Fig6Artists(ax=ax, count_ax=count_ax, theta_ax=theta_ax)
     for group in results.groups():
-        track = resample_tracks([t for t in results.trials if t.group == group], dt)
-        if track is None:
-            continue
+        trials = [t for t in results.trials if t.group == group]
         color = group_color(group, results)
-        n = int(track.count.max())
-        (art.lines[group],) = ax.plot(
-            track.t, track.mean * 1e3, color=color, lw=1.6, label=f"{group} (n={n})"
+        track = resample_tracks(trials, dt)
+        if track is not None:
+            n = int(track.count.max())
+            art.lines[group], art.bands[group] = _draw_track(
+                ax, track, 1e3, color, f"{group} (n={n})"
+            )
+            (art.counts[group],) = count_ax.step(
+                track.t, track.count, where="post", color=color, lw=1.2
+            )
+            art.tracks[group] = track
+        theta = resample_series(
+            [(t.theta_err_t, t.theta_err) for t in trials if t.theta_err_t is not None], dt
         )
-        band = np.isfinite(track.std)
-        art.bands[group] = ax.fill_between(
-            track.t,
-            (track.mean - np.where(band, track.std, 0.0)) * 1e3,
-            (track.mean + np.where(band, track.std, 0.0)) * 1e3,
-            where=band,
-            color=color,
-            alpha=0.2,
-            linewidth=0,
-        )
-        (art.counts[group],) = count_ax.step(
-            track.t, track.count, where="post", color=color, lw=1.2
-        )
-        art.tracks[group] = track
+        if theta_ax is not None and theta is not None:
+            art.theta_lines[group], art.theta_bands[group] = _draw_track(
+                theta_ax, theta, 180.0 / math.pi, color, group
+            )
+            art.theta_tracks[group] = theta
     ax.set_title("Pose error over time (mean ± 1 std across trials)", fontsize=10)
     ax.set_ylabel("pose error ‖estimate − truth‖ [mm]")
     ax.set_ylim(bottom=0)
@@ -339,12 +352,35 @@ def figure6(results: Results, dt: float = 0.1):
     else:
         ax.text(0.5, 0.5, "no modality logged a pose estimate", ha="center",
                 transform=ax.transAxes)  # fmt: skip
+    if theta_ax is not None:
+        theta_ax.set_title("Orientation error over time (mean ± 1 std across trials)", fontsize=10)
+        theta_ax.set_ylabel("orientation error\n|estimate − truth| [deg]")
+        theta_ax.set_ylim(bottom=0)
+        theta_ax.grid(linewidth=0.3, alpha=0.6)
     count_ax.set_ylabel("trials\nrunning")
     count_ax.set_xlabel("time since first contact [s]")
     count_ax.set_ylim(bottom=0)
     count_ax.grid(linewidth=0.3, alpha=0.6)
     fig.tight_layout()
     return fig, art
+
+
+def _draw_track(ax: Axes, track: PoseErrorTrack, scale: float, color, label: str):
+    """The track's mean line and ±1 std band (where two or more trials run), times ``scale``
+    (SI to the axis' unit); returns ``(line, band)``."""
+    (line,) = ax.plot(track.t, track.mean * scale, color=color, lw=1.6, label=label)
+    spread = np.isfinite(track.std)
+    half = np.where(spread, track.std, 0.0)
+    band = ax.fill_between(
+        track.t,
+        (track.mean - half) * scale,
+        (track.mean + half) * scale,
+        where=spread,
+        color=color,
+        alpha=0.2,
+        linewidth=0,
+    )
+    return line, band
 
 
 # ------------------------------------------------------------------------ Fig. 4 strips
