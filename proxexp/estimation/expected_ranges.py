@@ -220,8 +220,7 @@ def _robot_hits(
     """:func:`robot_ranges` on rays ``(8, R, 2)`` already cast, against ``caps`` of one pose."""
     t = _ray_capsule(origins[..., None, :], dirs[..., None, :], caps.start, caps.end, caps.radius)
     # A module sits inside its own fingertip's transparent PDMS: that disc is invisible to it.
-    own_tip = caps.is_fingertip[None, :] & (caps.finger[None, :] == hand.sensor_finger()[:, None])
-    t = np.where(own_tip[:, None, :], np.inf, t)
+    np.copyto(t, np.inf, where=hand.own_fingertip)
     return np.clip(t.min(axis=-1), hand.tof_min_range, hand.tof_max_range)
 
 
@@ -288,9 +287,10 @@ class ExpectedRanges:
         ``(P, 8)``.
         """
         t = self._object(np.asarray(object_xy, dtype=float), theta)
-        t = np.minimum(t, self._robot_beam[:, None])  # the hand's part is capped at max range
+        # The hand's part is capped at max range.
+        np.minimum(t, self._robot_beam[:, None], out=t)
         # The module reports nearer returns as its minimum range (as the world does).
-        return np.maximum(t, self.hand.tof_min_range)
+        return np.maximum(t, self.hand.tof_min_range, out=t)
 
 
 def expected_ranges(

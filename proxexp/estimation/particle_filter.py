@@ -297,14 +297,18 @@ class ParticleFilter:
         if self.truncate is not None:
             z = np.minimum(z, self.truncate)
             np.minimum(expected, self.truncate, out=expected)
-        r = (expected - z[:, None]) / self.sigma
+        r = np.subtract(expected, z[:, None], out=expected)
+        r /= self.sigma
         if self._rand > 0.0:
             # The uniform floor keeps every beam's density >= w2 / z_max, so the log of the
-            # plain mixture cannot reach -inf: no log-sum-exp needed per beam.
-            density = np.exp(-0.5 * r * r)
+            # plain mixture cannot reach -inf: no log-sum-exp needed per beam. In place: this
+            # runs on (8, 1000) at 30 Hz.
+            density = np.multiply(-0.5, r)
+            density *= r
+            np.exp(density, out=density)
             density *= self._hit
             density += self._rand
-            return np.log(density).sum(axis=0)
+            return np.log(density, out=density).sum(axis=0)
         return self._log_hit * r.shape[0] - 0.5 * np.sum(r * r, axis=0)
 
     def overlap_penalty(self, q: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ leading batch shape ``...``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -40,6 +41,11 @@ def joint_order(values: np.ndarray) -> np.ndarray:
     """``(3, 2, ...)`` joint values back in hand order, ``(..., 6)``."""
     n = np.ndim(values)
     return np.transpose(values, (*range(2, n), 1, 0)).reshape(*np.shape(values)[2:], N_JOINTS)
+
+
+# The six links' (finger, joint) in the capsules' order: left joints 0-2, then right.
+_LINK_FINGER = np.repeat(np.arange(N_FINGERS), JOINTS_PER_FINGER)
+_LINK_JOINT = np.tile(np.arange(JOINTS_PER_FINGER), N_FINGERS)
 
 
 @dataclass(frozen=True)
@@ -212,6 +218,14 @@ class HandDescription:
         shape = (*beam.shape[:-2], self.n_sensors, 2)
         return origins.reshape(shape), directions.reshape(shape)
 
+    @cached_property
+    def own_fingertip(self) -> np.ndarray:
+        """``(8, 1, S)`` bool, broadcasting over rays: the fingertip disc each sensor
+        sits inside (its own finger's, of the capsules' order), which it cannot see."""
+        _, _, _, finger, is_tip = self._capsule_constants
+        mask = is_tip[None, :] & (finger[None, :] == self.sensor_finger()[:, None])
+        return mask[:, None, :]
+
     def pose_geometry(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, Capsules]:
         """:meth:`sensor_poses` and :meth:`capsules` of one pose, from one forward kinematics.
 
@@ -234,20 +248,34 @@ class HandDescription:
         return self._capsules(self.joint_points(q))
 
     def _capsules(self, pts: np.ndarray) -> Capsules:
+        # Picked out of the points with one index each (the filter builds these every update).
         batch = pts.shape[:-3]
-        starts = [pts[..., f, k, :] for f in range(N_FINGERS) for k in range(3)]
-        ends = [pts[..., f, k + 1, :] for f in range(N_FINGERS) for k in range(3)]
-        tips = [pts[..., f, 3, :] for f in range(N_FINGERS)]
+        palm_a, palm_b, radius, finger, is_tip = self._capsule_constants
+        tips = pts[..., :, 3, :]
+        starts = pts[..., _LINK_FINGER, _LINK_JOINT, :]
+        ends = pts[..., _LINK_FINGER, _LINK_JOINT + 1, :]
+        palm_a = np.broadcast_to(palm_a, (*batch, 1, 2))
+        palm_b = np.broadcast_to(palm_b, (*batch, 1, 2))
+        start = np.concatenate([starts, tips, palm_a], axis=-2)
+        end = np.concatenate([ends, tips, palm_b], axis=-2)
+        return Capsules(start, end, radius, finger, is_tip)
+
+    @cached_property
+    def _capsule_constants(self) -> tuple[np.ndarray, ...]:
+        """What every pose's capsules share: the palm's ends ``(1, 2)``, and per capsule its
+        radius, finger and whether it is a fingertip (read-only)."""
         r_palm = self.palm_thickness / 2
         palm_y = self.palm_surface_y - r_palm
-        palm_a = np.broadcast_to(self.base_xy[0] + [0.0, palm_y], (*batch, 2))
-        palm_b = np.broadcast_to(self.base_xy[1] + [0.0, palm_y], (*batch, 2))
-        start = np.stack(starts + tips + [palm_a], axis=-2)
-        end = np.stack(ends + tips + [palm_b], axis=-2)
-        radius = np.array([self.link_radius] * 6 + [self.fingertip_radius] * 2 + [r_palm])
-        finger = np.array([0, 0, 0, 1, 1, 1, 0, 1, -1])
-        is_tip = np.array([False] * 6 + [True, True, False])
-        return Capsules(start, end, radius, finger, is_tip)
+        constants = (
+            (self.base_xy[0] + [0.0, palm_y])[None],
+            (self.base_xy[1] + [0.0, palm_y])[None],
+            np.array([self.link_radius] * 6 + [self.fingertip_radius] * 2 + [r_palm]),
+            np.array([0, 0, 0, 1, 1, 1, 0, 1, -1]),
+            np.array([False] * 6 + [True, True, False]),
+        )
+        for a in constants:
+            a.flags.writeable = False
+        return constants
 
     def clip_joints(self, q: np.ndarray) -> np.ndarray:
         """Clamp joint angles to the limits."""
