@@ -401,3 +401,47 @@ def test_a_box_pressed_onto_the_palm_does_not_turn_under_a_torque_that_turns_it_
         turns[name] = run(model, state, action, 2)[0, OBJ_THETA]
     assert abs(turns["free"]) > np.radians(2.0)
     assert abs(turns["on palm"]) < 0.1 * abs(turns["free"])
+
+
+def test_link_push_out_skips_only_links_no_object_comes_near(model):
+    # The filter's case: one hand, a cloud of objects near some links and far from the others.
+    # The skipped links must be exactly ones no object touches, so the result is unchanged.
+    q = np.radians([0.0, 40.0, 30.0, 20.0, 30.0, 40.0])
+    px, py = model._points(model._joint_major(q.reshape(1, 6)))
+    rng = np.random.default_rng(5)
+    ox = px[1, 0, 0] + rng.uniform(-0.05, 0.05, 300)  # around the left finger's first joint
+    oy = py[1, 0, 0] + rng.uniform(-0.05, 0.05, 300)
+    near = model._links_near(px, py, ox, oy)
+    assert 0 < near.sum() < 6  # some links were skipped, some looked at
+    want_x, want_y = _push_out_every_object(model, px, py, ox, oy)
+    moved = (want_x != ox) | (want_y != oy)
+    assert moved.sum() > 20  # the near links did push objects out
+    got_x, got_y = model._push_out_of_links(px, py, ox, oy, ALIGNED, near)
+    np.testing.assert_allclose(got_x, want_x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got_y, want_y, rtol=0, atol=1e-12)
+    # ...and exactly what looking at all six gives.
+    every_x, every_y = model._push_out_of_links(px, py, ox, oy, ALIGNED, np.ones((3, 2), bool))
+    np.testing.assert_array_equal(got_x, every_x)
+    np.testing.assert_array_equal(got_y, every_y)
+    # A skipped link really is beyond reach of every object.
+    caps_x, caps_y = px[:, :, 0], py[:, :, 0]
+    for k, f in zip(*np.nonzero(~near), strict=True):
+        a = np.array([caps_x[k, f], caps_y[k, f]])
+        b = np.array([caps_x[k + 1, f], caps_y[k + 1, f]])
+        gap = segment_point_distance(a, b, np.stack([ox, oy], axis=-1))
+        assert gap.min() > model.link_radius + model.shape.radius
+
+
+def test_links_every_pose_shares_get_the_same_numbers_as_computed_per_pose(model):
+    # The filter's hypotheses share the hand's braked joints: those links' cosines are taken
+    # once. The points must be those of computing every pose on its own, bit for bit.
+    rng = np.random.default_rng(6)
+    q = np.tile(rng.uniform(0.0, np.pi / 2, 6), (200, 1))
+    q[:, 2] += rng.uniform(-0.01, 0.01, 200)  # only the left distal joint differs per pose
+    joint_major = model._joint_major(q)
+    px, py = model._points(joint_major)
+    for k in (0, 57, 199):
+        one_x, one_y = model._points(joint_major[..., k : k + 1])
+        np.testing.assert_array_equal(px[..., k], one_x[..., 0])
+        np.testing.assert_array_equal(py[..., k], one_y[..., 0])
+    np.testing.assert_allclose(px.transpose(2, 1, 0), HAND.joint_points(q)[..., 0], atol=1e-12)

@@ -240,3 +240,27 @@ def test_a_run_saved_before_the_object_group_reads_as_its_cylinder():
     assert "object_radius_mm" not in task_node_of(old)
     new = OmegaConf.create({"task": {"name": "paper"}, "object": {"name": "box", "width_mm": 50}})
     assert object_config_of(new) == BoxConfig(width_mm=50.0)
+
+
+def test_a_box_against_a_disc_is_its_capsule_test_with_a_zero_segment():
+    # The model asks a disc's penetration of both fingertips of every rollout: the box answers
+    # it with the terms that vanish left out, and must give the same numbers bit for bit.
+    rng = np.random.default_rng(7)
+    for name in ("box", "long box"):
+        shape = SHAPES[name]
+        cx, cy = rng.uniform(-0.1, 0.1, (2, 2, 300))
+        x, y = rng.uniform(-0.02, 0.02, (2, 300))
+        cx[0, :5], cy[0, :5] = x[:5], y[:5]  # discs centred on the box's centre
+        for theta in (0.0, rng.uniform(-np.pi, np.pi, 300)):
+            fast = shape.disc_penetration(cx, cy, 0.011, x, y, theta)
+            zero = np.zeros(cx.shape)
+            slow = shape.capsule_penetration(cx, cy, zero, zero, 0.011, x, y, theta)
+            for got, want in zip(fast, slow, strict=True):
+                np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_reach_is_the_farthest_point_of_the_outline(name):
+    shape = SHAPES[name]
+    pts = _boundary(shape, np.zeros(2), 0.3)
+    assert shape.reach() == pytest.approx(np.hypot(*pts.T).max(), abs=1e-6)

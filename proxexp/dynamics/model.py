@@ -70,6 +70,9 @@ CONTACT = slice(18, 20)
 OBJ_THETA = 20
 NX = 21
 
+# Every (joint, finger) pair of the joint-major arrays, in their order.
+_JOINT_FINGER = tuple(np.ndindex(JOINTS_PER_FINGER, N_FINGERS))
+
 # Action layout (nu = 8): [motor targets (2) [rad] | brakes (6), 1.0 where engaged].
 A_MOTOR = slice(0, 2)
 A_BRAKES = slice(2, 8)
@@ -191,6 +194,9 @@ class HandDynamics:
         self.palm_surface = hand.palm_surface_y
         self.palm_friction = float(cfg.palm_friction)
         self.palm_tolerance = self.contact_tolerance
+        self._below = shape.support(0.0, -1.0, ALIGNED)
+        # A link farther than this from an object's centre cannot touch it (1 mm to spare).
+        self._link_reach = hand.link_radius + shape.reach() + 1e-3
         # Constants shaped to broadcast against joint-major arrays (3, 2, B).
         self.flex_jm = hand.flex_sign[None, :, None]
         self.zero_headings_jm = np.ascontiguousarray(hand.zero_headings.T[:, :, None])
@@ -216,8 +222,7 @@ class HandDynamics:
         np.add(phi[1], q[2], out=phi[2])
         phi *= self.flex_jm
         phi += self.zero_headings_jm  # +y turned by the mounts and zero offsets
-        dx = self.lengths_jm * np.cos(phi)
-        dy = self.lengths_jm * np.sin(phi)
+        dx, dy = self._link_vectors(phi)
         px = np.empty((4, *q.shape[1:]))
         py = np.empty_like(px)
         px[0] = self.base_x
@@ -227,6 +232,25 @@ class HandDynamics:
             np.add(py[k], dy[k], out=py[k + 1])
         return px, py
 
+    def _link_vectors(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each link's x and y extent ``(3, 2, B)``: its length along its heading ``phi``.
+
+        The filter's hypotheses share one hand, and a sub-step moves only the joints a
+        contact or the tendon moves; a link whose heading every pose shares gets its cosine
+        and sine once (the same numbers: the trigonometry dominates this at batch 1000).
+        """
+        if phi.shape[-1] > 1:
+            shared = phi.min(axis=-1) == phi.max(axis=-1)  # (3, 2)
+            if shared.any():
+                dx, dy = np.empty_like(phi), np.empty_like(phi)
+                for k, f in _JOINT_FINGER:
+                    heading = phi[k, f, :1] if shared[k, f] else phi[k, f]
+                    length = self.lengths_jm[k, 0, 0]
+                    dx[k, f] = length * np.cos(heading)
+                    dy[k, f] = length * np.sin(heading)
+                return dx, dy
+        return self.lengths_jm * np.cos(phi), self.lengths_jm * np.sin(phi)
+
     def _tip_contact(self, px, py, ox, oy, ot):
         """Penetration ``(2, B)`` and unit normal (tip -> object) of both fingertips."""
         pen = self.shape.disc_penetration(px[3], py[3], self.tip_radius, ox, oy, ot)
@@ -234,18 +258,39 @@ class HandDynamics:
 
     def _push_out_of_rigid(self, px, py, ox, oy, ot):
         """Project the object ``(B,)`` (orientations ``ot``) out of the six links and the palm."""
+        # Only the links that come near any object can push one (the others' penetration is
+        # nowhere positive); most sub-steps of the filter's motion model have none.
+        near = self._links_near(px, py, ox, oy)
+        if near.any():
+            ox, oy = self._push_out_of_links(px, py, ox, oy, ot, near)
+        # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
+        a, e = self.palm_a, self.palm_e
+        palm = self.shape.floor_penetration(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
+        pen = np.maximum(palm.depth, 0.0)
+        return ox + pen * palm.dx / palm.norm, oy + pen * palm.dy / palm.norm
+
+    def _push_out_of_links(self, px, py, ox, oy, ot, near):
+        """Project the objects ``(B,)`` out of the six links; ``near`` ``(3, 2)`` the links
+        the first pass need look at."""
         ax, ay = px[:3], py[:3]
         ex, ey = px[1:] - ax, py[1:] - ay
-        shapes = (ax, ay, ex, ey)
         ox, oy = ox.copy(), oy.copy()
         idx = np.arange(len(ox))
         for p in range(2):  # links meet at joints; two passes settle a corner
-            # The second pass looks only at the objects the first pushed: the rest are clear.
             if p == 0:
-                pen, dist, dx, dy = self._link_penetration(*shapes, ox, oy, ot)
-            else:
                 pen, dist, dx, dy = self._link_penetration(
-                    *(a[..., idx] if a.shape[-1] > 1 else a for a in shapes),
+                    ax[near], ay[near], ex[near], ey[near], ox, oy, ot
+                )
+            else:
+                # The second pass looks only at the objects the first pushed (the rest are
+                # clear), against the links near where they now are.
+                pushed = tuple(a[..., idx] if a.shape[-1] > 1 else a for a in (px, py))
+                near = self._links_near(*pushed, ox[idx], oy[idx])
+                if not near.any():
+                    break
+                parts = (a[..., idx] if a.shape[-1] > 1 else a for a in (ax, ay, ex, ey))
+                pen, dist, dx, dy = self._link_penetration(
+                    *(a[near] for a in parts),
                     ox[idx],
                     oy[idx],
                     ot[idx] if np.ndim(ot) else ot,
@@ -259,18 +304,39 @@ class HandDynamics:
             idx = idx[hit]
             ox[idx] += scale * dx[k, hit]
             oy[idx] += scale * dy[k, hit]
-        # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
-        a, e = self.palm_a, self.palm_e
-        palm = self.shape.floor_penetration(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
-        pen = np.maximum(palm.depth, 0.0)
-        return ox + pen * palm.dx / palm.norm, oy + pen * palm.dy / palm.norm
+        return ox, oy
+
+    def _links_near(self, px, py, ox, oy) -> np.ndarray:
+        """``(3, 2)`` bool: may link ``(joint, finger)`` of any pose touch any object ``(B,)``?
+
+        Compares bounding boxes over the batch: a link whose box lies farther than the
+        object's reach plus the link's radius from the objects' box touches none of them.
+        """
+        lo_x, hi_x = px.min(axis=-1), px.max(axis=-1)  # (4, 2): each joint point's range
+        lo_y, hi_y = py.min(axis=-1), py.max(axis=-1)
+        gap_x = np.maximum(
+            np.maximum(np.minimum(lo_x[:3], lo_x[1:]) - ox.max(), 0.0),
+            ox.min() - np.maximum(hi_x[:3], hi_x[1:]),
+        )
+        gap_y = np.maximum(
+            np.maximum(np.minimum(lo_y[:3], lo_y[1:]) - oy.max(), 0.0),
+            oy.min() - np.maximum(hi_y[:3], hi_y[1:]),
+        )
+        return gap_x * gap_x + gap_y * gap_y <= self._link_reach * self._link_reach
 
     def _link_penetration(self, ax, ay, ex, ey, ox, oy, ot):
-        """Depth ``(6, n)`` of objects ``(n,)`` in each link, and the push-out direction."""
+        """Depth ``(L, n)`` of objects ``(n,)`` in each of the links ``(L, n)`` (joint-major,
+        or ``(3, 2, n)`` for all six), and the push-out direction."""
         pen = self.shape.capsule_penetration(ax, ay, ex, ey, self.link_radius, ox, oy, ot)
-        depth = pen.depth.reshape(6, -1)
+        links = int(np.prod(np.shape(ax)[:-1]))
+        depth = pen.depth.reshape(links, -1)
         np.maximum(depth, 0.0, out=depth)
-        return depth, pen.norm.reshape(6, -1), pen.dx.reshape(6, -1), pen.dy.reshape(6, -1)
+        return (
+            depth,
+            pen.norm.reshape(links, -1),
+            pen.dx.reshape(links, -1),
+            pen.dy.reshape(links, -1),
+        )
 
     # ------------------------------------------------------------------ dynamics
     def _substep(self, q, motor, ox, oy, ot, target, braked, h):
@@ -290,7 +356,13 @@ class HandDynamics:
         cx = px[3] + self.tip_radius * nx
         cy = py[3] + self.tip_radius * ny
         # Flexion torque per unit push at each joint: lever (contact - joint) x n.
-        moment = self.flex_jm * ((cx - px[:3]) * ny - (cy - py[:3]) * nx)  # (3, 2, B)
+        # (3, 2, B), computed in place: the filter runs this on 1000 hypotheses at 30 Hz.
+        moment = np.subtract(cx, px[:3])
+        moment *= ny
+        lever_y = np.subtract(cy, py[:3])
+        lever_y *= nx
+        moment -= lever_y
+        moment *= self.flex_jm
 
         stretch = actuation.stretch(motor, q)
         tau = actuation.joint_torque(actuation.tension(stretch), q) - force * moment
@@ -309,7 +381,8 @@ class HandDynamics:
         fy = force[0] * ny[0] + force[1] * ny[1]
         # An object resting on the palm and pushed into it: the palm carries the push's normal
         # part, and its Coulomb friction resists the object sliding along it.
-        below = self.shape.support(0.0, -1.0, ot)  # how far the object reaches below its centre
+        # How far the object reaches below its centre: one number for a shape that never turns.
+        below = self.shape.support(0.0, -1.0, ot) if self.turns else self._below
         on_palm = oy - self.palm_surface <= below + self.palm_tolerance
         palm_load = np.where(on_palm, np.maximum(-fy, 0.0), 0.0)
         fy = fy + palm_load
@@ -318,13 +391,16 @@ class HandDynamics:
         # Stiffness of the contacts along the push direction: moving by excess / k_dir brings
         # the net force down to the friction limit.
         align = nx * ux + ny * uy
-        k_dir = self.k_contact * np.sum((pen > 0.0) * align * align, axis=0)
+        along = (pen > 0.0) * align
+        along *= align
+        k_dir = self.k_contact * (along[0] + along[1])
         # Resistance: the support's Coulomb friction plus the fingertips' friction against
         # the object sliding across them (the tangential part of the motion at each contact).
         slide = np.sqrt(np.maximum(1.0 - align * align, 0.0))
+        slide *= force
         resist = (
             self.support_force
-            + self.tip_friction * np.sum(force * slide, axis=0)
+            + self.tip_friction * (slide[0] + slide[1])
             + self.palm_friction * palm_load
         )
         if self.turns:

@@ -161,6 +161,10 @@ class ObjectShape(ABC):
     def support(self, nx, ny, theta) -> np.ndarray:
         """How far the shape reaches from its centre along the unit direction ``(nx, ny)``."""
 
+    def reach(self) -> float:
+        """How far [m] the shape's farthest point lies from its centre (at any orientation)."""
+        return float(np.max(np.hypot(*self.outline(np.zeros(2), ALIGNED).T)))
+
     def extent(self, theta) -> np.ndarray:
         """``(2,)`` half extents of the shape's bounding box along x and y [m]."""
         return np.array([self.support(1.0, 0.0, theta), self.support(0.0, 1.0, theta)], float)
@@ -399,6 +403,35 @@ class Box(ObjectShape):
         inside = move > 0.0
         signed = np.where(inside, -move, dist)
         # Push-out direction in the box's frame (from the segment toward the box), turned back.
+        norm = np.maximum(dist, 1e-30)
+        ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
+        uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
+        return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(shape))
+
+    def disc_penetration(self, cx, cy, radius, x, y, theta) -> Penetration:
+        # The capsule test above for a segment of zero length, with the terms that vanish left
+        # out (the same numbers, at a third of the work: the model asks it of both fingertips
+        # of every rollout twice a sub-step). Apart, the nearest point is the box's nearest to
+        # the centre (a corner can only tie with it); overlapping, only the box's own axes
+        # separate (a point has no normal of its own).
+        c, s = np.cos(theta), np.sin(theta)
+        hx, hy = self.half
+        rx, ry = np.subtract(cx, x), np.subtract(cy, y)
+        px, py = c * rx + s * ry, c * ry - s * rx
+        shape = np.broadcast_shapes(np.shape(px), np.shape(radius))
+        px, py = np.broadcast_to(px, shape), np.broadcast_to(py, shape)
+        gx, gy = px - np.clip(px, -hx, hx), py - np.clip(py, -hy, hy)
+        dist = np.sqrt(gx * gx + gy * gy)
+        move = np.full(shape, np.inf)
+        mx, my = np.zeros(shape), np.zeros(shape)
+        for along, half, ux, uy in ((px, hx, 1.0, 0.0), (py, hy, 0.0, 1.0)):
+            for amount, sign in ((along + half, 1.0), (half - along, -1.0)):
+                smaller = amount < move
+                np.copyto(move, amount, where=smaller)
+                np.copyto(mx, sign * ux, where=smaller)
+                np.copyto(my, sign * uy, where=smaller)
+        inside = move > 0.0
+        signed = np.where(inside, -move, dist)
         norm = np.maximum(dist, 1e-30)
         ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
         uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
