@@ -239,9 +239,13 @@ class HandDynamics:
         contact or the tendon moves; a link whose heading every pose shares gets its cosine
         and sine once (the same numbers: the trigonometry dominates this at batch 1000).
         """
-        if phi.shape[-1] > 1:
+        # One call per link is worth it only where at least half the links are shared (the
+        # filter's hypotheses with a distal free joint); MPPI's rollouts share few, and the
+        # first and last pose tell cheaply that they do not.
+        half = phi.shape[0] * phi.shape[1] // 2
+        if phi.shape[-1] > 1 and np.count_nonzero(phi[..., 0] == phi[..., -1]) >= half:
             shared = phi.min(axis=-1) == phi.max(axis=-1)  # (3, 2)
-            if shared.any():
+            if np.count_nonzero(shared) >= half:
                 dx, dy = np.empty_like(phi), np.empty_like(phi)
                 for k, f in _JOINT_FINGER:
                     heading = phi[k, f, :1] if shared[k, f] else phi[k, f]
