@@ -411,3 +411,22 @@ def test_fig4_of_a_box_draws_it_and_its_estimate_at_their_logged_orientations(tm
     assert sum(len(art.hypotheses) > 0 for art in strip.scenes) >= 2
     degrees = math.degrees(trial.avg_theta_err)
     assert f"avg orientation error {degrees:.1f} deg" in fig._suptitle.get_text()
+
+
+def test_the_report_captions_fig6_with_the_orientation_only_for_a_box(tmp_path):
+    from rich.console import Console
+
+    from proxexp.analysis import analyze
+
+    captions = {}
+    for name in ("cylinder", "box"):
+        sweep = write_sweep(tmp_path / name, n_trials=2, seed=3, modalities=("proximity",))
+        if name == "box":
+            for run in (p for p in sweep.iterdir() if p.is_dir()):
+                turn_into_box(run, np.random.default_rng(4))
+        result = analyze([sweep], console=Console(file=io.StringIO()))
+        report = (result.out_dir / "report.md").read_text()
+        (captions[name],) = re.findall(r"\*\*(Fig\. 6:[^*]*)\*\*", report)
+    assert "orientation" in captions["box"]
+    assert "orientation" not in captions["cylinder"]
+    assert captions["cylinder"].startswith("Fig. 6: pose error over time")

@@ -105,7 +105,12 @@ def report_markdown(
     ]
     captions = {
         "fig5": "Fig. 5: mean ± 1 std per modality with significance brackets.",
-        "fig6": "Fig. 6: pose error over time since first contact, mean ± 1 std shaded.",
+        "fig6": (
+            "Fig. 6: pose error and orientation error over time since first contact, "
+            "mean ± 1 std shaded."
+            if any(t.theta_err_t is not None for t in results.trials)
+            else "Fig. 6: pose error over time since first contact, mean ± 1 std shaded."
+        ),
         "fig6_cloud": "Fig. 6's companion: the particle cloud's spread across and along the "
         "contact line (mean ± 1 std) and the share of trials with a split cloud, over time.",
     }
