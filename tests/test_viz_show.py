@@ -376,9 +376,47 @@ def test_the_configured_object_is_the_one_a_run_builds():
     [
         (["--object-config", "sphere"], "'sphere' is not an object config; choose from box"),
         (["--run", "somewhere", "--object-config", "box"], "cannot be combined with --run"),
+        (["--run", "somewhere", "--theta", "0"], "--theta cannot be combined with --run"),
+        (["--theta", "10"], "looks the same at every orientation; --theta is for an object"),
     ],
 )
 def test_a_bad_object_config_exits_2_naming_the_problem(args, message, tmp_path):
     res = invoke_show(*args, "--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2
     assert message in unframed(res.output)
+
+
+def test_a_box_typed_turned_is_drawn_grasped_and_read_turned(tmp_path):
+    from proxexp.world.sim import SimWorld
+
+    box = configured_object("box")
+    task, backend = TaskConfig(), SimBackendConfig()
+    args = ("contact", None, None, HandConfig(), box, task, backend, ToFModel.line)
+    turned, aligned = pose_scene(*args, theta_deg=-10.0), pose_scene(*args)
+    assert turned.object_theta == pytest.approx(np.radians(-10.0)) and aligned.object_theta == 0
+    assert "turned -10.0 deg" in turned.title
+    # The preset grasp is searched for the box as it is turned: both fingertips press on it.
+    tips = HAND.fingertip_centers(turned.q)
+    depth = box.disc_penetration(
+        tips[:, 0], tips[:, 1], HAND.fingertip_radius, *START, turned.object_theta
+    ).depth
+    np.testing.assert_allclose(depth, 1e-3, atol=0.75e-3)
+    assert not np.allclose(turned.q, aligned.q)
+    # The readings are the world's with the box turned.
+    world = SimWorld(HAND, box, task, backend, np.random.default_rng(1))
+    try:
+        world.set_state(turned.q, START, turned.object_theta)
+        np.testing.assert_allclose(turned.ranges, world.noise_free_ranges(ToFModel.line))
+    finally:
+        world.close()
+    # ...and the picture shows it turned: it no longer fills its bounding box.
+    out = tmp_path / "turned.png"
+    res = invoke_show("--object-config", "box", "--theta=-10", "--q", "contact", "--out", str(out))
+    assert res.exit_code == 0, res.output
+    assert _green_fill(out) < 0.85
+    # Turned the other way the right fingertip cannot reach it: the refusal says so.
+    res = invoke_show(
+        "--object-config", "box", "--theta", "10", "--q", "contact", "--out", str(out)
+    )
+    assert res.exit_code == 2
+    assert "right fingertip touch a box of 80.0 x 60.0 mm turned 10.0 deg" in unframed(res.output)

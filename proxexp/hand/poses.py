@@ -56,6 +56,7 @@ def finger_contacts(
     tolerance: float = 0.75e-3,
     step_deg: float = 2.0,
     approach_margin: float = 2e-3,
+    theta: float = ALIGNED,
 ) -> FingerContacts:
     """All grid configurations of ``finger`` that touch the object with no link inside it.
 
@@ -63,12 +64,13 @@ def finger_contacts(
         hand: the hand description.
         finger: 0 (left) or 1 (right).
         object_xy: ``(2,)`` object centre [m].
-        shape: the object's shape (at orientation :data:`proxexp.objects.ALIGNED`).
+        shape: the object's shape.
         penetration: how far the PDMS surface should press into the object [m].
         tolerance: accepted deviation from that penetration [m].
         step_deg: grid resolution.
         approach_margin: the gap [m] the approach's path must keep from the object until
             the last joint closes in (room for the object's placement error).
+        theta: the object's orientation [rad] (a box's; the task's nominal is aligned).
     """
     grid = _joint_grid(step_deg, hand.joint_min, hand.joint_max)
     q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
@@ -77,12 +79,12 @@ def finger_contacts(
     center = np.asarray(object_xy, dtype=float)
     tip = hand.fingertip_centers(q)[:, finger, :]
     press = shape.disc_penetration(
-        tip[:, 0], tip[:, 1], hand.fingertip_radius, center[0], center[1], ALIGNED
+        tip[:, 0], tip[:, 1], hand.fingertip_radius, center[0], center[1], theta
     )
     towards = np.stack([press.dx, press.dy], axis=-1) / press.norm[:, None]  # tip -> object
     touching = np.abs(press.depth - penetration) <= tolerance
     links = np.flatnonzero((capsules.finger == finger) & ~capsules.is_fingertip)
-    clearance = np.min([-_depth(shape, capsules, k, center) for k in links], axis=0)
+    clearance = np.min([-_depth(shape, capsules, k, center, theta) for k in links], axis=0)
     origins, directions = hand.sensor_poses(q)
     sensors = hand.sensor_finger() == finger
     mean_dir = directions[:, sensors].mean(axis=1)
@@ -95,7 +97,8 @@ def finger_contacts(
         tip[:, 1] >= floor + hand.fingertip_radius
     )
     keep = touching & (clearance >= 0.0) & above_palm
-    keep[keep] = approach_clearance(hand, finger, grid[keep], center, shape) >= approach_margin
+    gaps = approach_clearance(hand, finger, grid[keep], center, shape, theta=theta)
+    keep[keep] = gaps >= approach_margin
     return FingerContacts(
         q=grid[keep],
         normal=-towards[keep],
@@ -112,6 +115,7 @@ def approach_clearance(
     shape: ObjectShape,
     samples: int = 10,
     final_fraction: float = 0.8,
+    theta: float = ALIGNED,
 ) -> np.ndarray:
     """Smallest gap between the finger and the object on the way to each target pose.
 
@@ -121,6 +125,7 @@ def approach_clearance(
 
     Args:
         targets: ``(C, 3)`` target joint angles of ``finger`` [rad].
+        theta: the object's orientation [rad].
 
     Returns:
         ``(C,)`` the smallest gap [m] (negative where the finger would sweep into the object).
@@ -144,15 +149,16 @@ def approach_clearance(
     capsules = hand.capsules(q_full)
     own = np.flatnonzero(capsules.finger == finger)
     center = np.asarray(object_xy, dtype=float)
-    gaps = np.min([-_depth(shape, capsules, k, center) for k in own], axis=0)
+    gaps = np.min([-_depth(shape, capsules, k, center, theta) for k in own], axis=0)
     return gaps.reshape(-1, c).min(axis=0)
 
 
-def _depth(shape: ObjectShape, caps, k: int, center: np.ndarray) -> np.ndarray:
-    """``(C,)`` how deep capsule ``k`` of every pose in ``caps`` is in the object at ``center``."""
+def _depth(shape: ObjectShape, caps, k: int, center: np.ndarray, theta: float) -> np.ndarray:
+    """``(C,)`` how deep capsule ``k`` of every pose in ``caps`` is in the object at ``center``
+    turned by ``theta``."""
     a, e = caps.start[:, k], caps.end[:, k] - caps.start[:, k]
     return shape.capsule_depth(
-        a[:, 0], a[:, 1], e[:, 0], e[:, 1], caps.radius[k], center[0], center[1], ALIGNED
+        a[:, 0], a[:, 1], e[:, 0], e[:, 1], caps.radius[k], center[0], center[1], theta
     )
 
 
@@ -162,6 +168,7 @@ def contact_pose(
     shape: ObjectShape,
     penetration: float = 1e-3,
     step_deg: float = 2.0,
+    theta: float = ALIGNED,
 ) -> np.ndarray:
     """A pose in which both fingertips touch the object: the approach's preset pose.
 
@@ -177,6 +184,8 @@ def contact_pose(
         shape: the object's shape.
         penetration: how far each PDMS surface presses into the object [m].
         step_deg: grid resolution.
+        theta: the object's orientation [rad]; the task's is aligned (0), and only a shape
+            whose orientation matters (a box) sees it.
 
     Returns:
         ``(6,)`` joint angles [rad].
@@ -193,9 +202,12 @@ def contact_pose(
         shape,
         penetration,
         step_deg,
+        float(theta),
     )
     if key not in _CONTACT_POSES:
-        _CONTACT_POSES[key] = _search_contact_pose(hand, object_xy, shape, penetration, step_deg)
+        _CONTACT_POSES[key] = _search_contact_pose(
+            hand, object_xy, shape, penetration, step_deg, theta
+        )
     pose = _CONTACT_POSES[key]
     if isinstance(pose, str):
         raise ValueError(pose)
@@ -220,16 +232,18 @@ def _search_contact_pose(
     shape: ObjectShape,
     penetration: float,
     step_deg: float,
+    theta: float,
 ) -> np.ndarray | str:
     left, right = (
-        finger_contacts(hand, f, object_xy, shape, penetration, step_deg=step_deg)
+        finger_contacts(hand, f, object_xy, shape, penetration, step_deg=step_deg, theta=theta)
         for f in range(N_FINGERS)
     )
     if len(left.q) == 0 or len(right.q) == 0:
         which = "left" if len(left.q) == 0 else "right"
+        turned = f" turned {np.degrees(theta):.1f} deg" if shape.oriented and theta else ""
         return (
             f"no pose within the joint limits lets the {which} fingertip touch "
-            f"{shape.describe()} at ({object_xy[0] * 1e3:.1f}, "
+            f"{shape.describe()}{turned} at ({object_xy[0] * 1e3:.1f}, "
             f"{object_xy[1] * 1e3:.1f}) mm without a link inside it"
         )
     opposition = -left.normal @ right.normal.T  # (L, R): 1 when the normals are opposed

@@ -158,6 +158,7 @@ def ray_cast_ranges(
     q: np.ndarray,
     object_xy: np.ndarray,
     model: ToFModel,
+    theta: float = ALIGNED,
 ) -> tuple[np.ndarray, str]:
     """Noise-free readings of the eight modules with the hand at ``q`` and the object at xy.
 
@@ -173,6 +174,7 @@ def ray_cast_ranges(
         q: ``(6,)`` joint angles [rad].
         object_xy: ``(2,)`` object centre [m].
         model: ``line`` (one ray along each normal, drawn exactly) or ``cone``.
+        theta: the object's orientation [rad].
 
     Returns:
         ``(8,)`` readings [m] capped at max range, and the name of the caster used.
@@ -188,7 +190,7 @@ def ray_cast_ranges(
         # the world's constructor, so give it a fixed one.
         world = SimWorld(hand, shape, task, backend, np.random.default_rng(0))
         try:
-            world.set_state(q, object_xy)
+            world.set_state(q, object_xy, theta)
             ranges = np.asarray(world.noise_free_ranges(model), dtype=float)
         finally:
             world.close()
@@ -203,6 +205,7 @@ def ray_cast_ranges(
         model=model,
         cone_half_angle=hand.cone_half_angle,
         cone_rays=hand.cone_rays,
+        theta=theta,
     )[0]
     return ranges, "numpy ray cast (expected_ranges)"
 
@@ -248,14 +251,19 @@ def pose_scene(
     task: TaskConfig,
     backend: SimBackendConfig,
     model: ToFModel,
+    theta_deg: float = 0.0,
 ) -> Scene:
     """The scene of mode (a): a pose typed in degrees, the object and goal in mm.
+
+    ``theta_deg`` turns an object whose orientation matters (a box) about its centre; the
+    preset grasp (``contact``) is then searched for it turned.
 
     ``q_text`` None means all joints at zero (the trial's start); ``"contact"`` means the
     approach's preset grasp of the object (:func:`proxexp.hand.poses.contact_pose`).
     ``object_text`` None puts the object at the task's start, ``goal_text`` None at its goal.
     """
     hand = HandDescription.from_config(hand_cfg)
+    theta = float(np.radians(theta_deg)) if shape.oriented else ALIGNED
     if object_text is None:
         object_xy = np.asarray(task.start_mm, dtype=float) * MM
     else:
@@ -267,24 +275,25 @@ def pose_scene(
         from proxexp.hand.poses import contact_pose
 
         try:
-            q = contact_pose(hand, object_xy, shape)
+            q = contact_pose(hand, object_xy, shape, theta=theta)
         except ValueError as err:
             raise typer.BadParameter(str(err), param_hint="--q") from None
     else:
         q = parse_joint_angles_deg(q_text, hand)
-    ranges, caster = ray_cast_ranges(hand, shape, task, backend, q, object_xy, model)
+    ranges, caster = ray_cast_ranges(hand, shape, task, backend, q, object_xy, model, theta)
     q_deg = ", ".join(f"{v:.0f}" for v in np.degrees(q))
+    turned = f" turned {np.degrees(theta):.1f} deg" if shape.oriented else ""
     title = (
-        f"q = [{q_deg}] deg, object ({object_xy[0] / MM:.1f}, {object_xy[1] / MM:.1f}) mm\n"
-        f"readings: {caster}, {model.value} model"
+        f"q = [{q_deg}] deg, object ({object_xy[0] / MM:.1f}, {object_xy[1] / MM:.1f}) mm"
+        f"{turned}\nreadings: {caster}, {model.value} model"
     )
-    overlap = overlapping_parts(hand, q, object_xy, shape)
+    overlap = overlapping_parts(hand, q, object_xy, shape, theta)
     if overlap:
         # Still drawn (seeing the clash is the point), but the readings of a beam that
         # starts inside the object are not physical, so say so where the person looks.
         typer.echo(f"warning: the object overlaps the {', '.join(overlap)}", err=True)
         title += f"\nobject overlaps the {', '.join(overlap)}"
-    return Scene(q, object_xy, shape, ranges, goal_xy, title=title)
+    return Scene(q, object_xy, shape, ranges, goal_xy, title=title, object_theta=theta)
 
 
 PDMS_CONTACT_DEPTH = 3e-3
@@ -292,7 +301,11 @@ RIGID_CONTACT_DEPTH = 0.5e-3
 
 
 def overlapping_parts(
-    hand: HandDescription, q: np.ndarray, object_xy: np.ndarray, shape: ObjectShape
+    hand: HandDescription,
+    q: np.ndarray,
+    object_xy: np.ndarray,
+    shape: ObjectShape,
+    theta: float = ALIGNED,
 ) -> list[str]:
     """Names of the hand's shapes that the object penetrates in pose ``q``.
 
@@ -302,9 +315,7 @@ def overlapping_parts(
     caps = hand.capsules(q)
     xy = np.asarray(object_xy, dtype=float)
     a, e = caps.start, caps.end - caps.start
-    gap = -shape.capsule_depth(
-        a[:, 0], a[:, 1], e[:, 0], e[:, 1], caps.radius, xy[0], xy[1], ALIGNED
-    )
+    gap = -shape.capsule_depth(a[:, 0], a[:, 1], e[:, 0], e[:, 1], caps.radius, xy[0], xy[1], theta)
     names = []
     tolerance = np.where(caps.is_fingertip, PDMS_CONTACT_DEPTH, RIGID_CONTACT_DEPTH)
     for i in np.flatnonzero(gap < -tolerance):
@@ -624,6 +635,12 @@ def show_command(
         help="For a pose: the object config group to draw (a file of proxexp/conf/object, "
         "e.g. 'box', as 'proxexp run object=box'). Default: the paper's cylinder.",
     ),
+    theta_deg: float | None = typer.Option(
+        None,
+        "--theta",
+        help="For a pose of an object whose orientation matters (--object-config box): "
+        "its orientation in degrees, counter-clockwise. Default: 0, the task's.",
+    ),
     tof_model: ToFModel = typer.Option(
         ToFModel.line,
         "--tof-model",
@@ -658,8 +675,9 @@ def show_command(
                 ("--object", object_mm),
                 ("--goal", goal_mm),
                 ("--object-config", object_config),
+                ("--theta", theta_deg),
             )
-            if v
+            if v is not None
         ]
         if typed:
             raise typer.BadParameter(
@@ -674,7 +692,15 @@ def show_command(
             shape = shape_from_config(CylinderConfig())
         else:
             shape = configured_object(object_config)
-        scene = pose_scene(q, object_mm, goal_mm, hand_cfg, shape, task, backend, tof_model)
+        if theta_deg is not None and not shape.oriented:
+            raise typer.BadParameter(
+                f"{shape.describe()} looks the same at every orientation; --theta is for an "
+                "object whose orientation matters (--object-config box)",
+                param_hint="--theta",
+            )
+        scene = pose_scene(
+            q, object_mm, goal_mm, hand_cfg, shape, task, backend, tof_model, theta_deg or 0.0
+        )
         hand = HandDescription.from_config(hand_cfg)
     render(scene, hand, out)
     typer.echo(f"wrote {out}")
