@@ -400,13 +400,7 @@ class Box(ObjectShape):
                 np.copyto(move, np.broadcast_to(amount, shape), where=smaller)
                 np.copyto(mx, np.broadcast_to(sign * ux, shape), where=smaller)
                 np.copyto(my, np.broadcast_to(sign * uy, shape), where=smaller)
-        inside = move > 0.0
-        signed = np.where(inside, -move, dist)
-        # Push-out direction in the box's frame (from the segment toward the box), turned back.
-        norm = np.maximum(dist, 1e-30)
-        ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
-        uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
-        return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(shape))
+        return _box_penetration(radius, dist, gx, gy, move, mx, my, c, s)
 
     def disc_penetration(self, cx, cy, radius, x, y, theta) -> Penetration:
         # The capsule test above for a segment of zero length, with the terms that vanish left
@@ -430,12 +424,7 @@ class Box(ObjectShape):
                 np.copyto(move, amount, where=smaller)
                 np.copyto(mx, sign * ux, where=smaller)
                 np.copyto(my, sign * uy, where=smaller)
-        inside = move > 0.0
-        signed = np.where(inside, -move, dist)
-        norm = np.maximum(dist, 1e-30)
-        ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
-        uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
-        return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(shape))
+        return _box_penetration(radius, dist, gx, gy, move, mx, my, c, s)
 
     def support(self, nx, ny, theta) -> np.ndarray:
         c, s = np.cos(theta), np.sin(theta)
@@ -453,6 +442,25 @@ class Box(ObjectShape):
         corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
         c, s = np.cos(theta), np.sin(theta)
         return np.asarray(xy, float) + corners @ np.array([[c, s], [-s, c]])
+
+
+def _box_penetration(radius, dist, gx, gy, move, mx, my, c, s) -> Penetration:
+    """A part's penetration into a box from what the box's tests found, in its frame.
+
+    Args:
+        radius: the part's radius [m].
+        dist, gx, gy: apart, the distance from the part's axis to the box and the offset
+            box -> part that spans it.
+        move, mx, my: overlapping, the shortest way out (positive) and its direction.
+        c, s: cosine and sine of the box's orientation, to turn the direction back.
+    """
+    inside = move > 0.0
+    signed = np.where(inside, -move, dist)
+    # Push-out direction in the box's frame (from the part toward the box), turned back.
+    norm = np.maximum(dist, 1e-30)
+    ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
+    uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
+    return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(np.shape(move)))
 
 
 def _slab(o: np.ndarray, d: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
