@@ -143,6 +143,11 @@ class Results:
     def trials(self) -> list[Trial]:
         return [t for run in self.runs for t in run.trials]
 
+    @property
+    def tracks_orientation(self) -> bool:
+        """Whether some trial logged an orientation error over time (a box's filter)."""
+        return any(t.theta_err_t is not None for t in self.trials)
+
     def modalities(self) -> list[str]:
         """Modalities present, in the paper's order (fiducial, proximity, tactile), then others."""
         return order_modalities({t.modality for t in self.trials})

@@ -311,8 +311,7 @@ def figure6(results: Results, dt: float = 0.1):
         ``(figure, artists)``; only groups with a logged estimate (filter modalities) get a
         line.
     """
-    oriented = any(t.theta_err_t is not None for t in results.trials)
-    if oriented:
+    if results.tracks_orientation:
         fig = Figure(figsize=(7.0, 7.6))
         ax, theta_ax, count_ax = fig.subplots(
             3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 1]}

@@ -108,7 +108,7 @@ def report_markdown(
         "fig6": (
             "Fig. 6: pose error and orientation error over time since first contact, "
             "mean ± 1 std shaded."
-            if any(t.theta_err_t is not None for t in results.trials)
+            if results.tracks_orientation
             else "Fig. 6: pose error over time since first contact, mean ± 1 std shaded."
         ),
         "fig6_cloud": "Fig. 6's companion: the particle cloud's spread across and along the "

@@ -270,8 +270,8 @@ class HandDescription:
             (self.base_xy[0] + [0.0, palm_y])[None],
             (self.base_xy[1] + [0.0, palm_y])[None],
             np.array([self.link_radius] * 6 + [self.fingertip_radius] * 2 + [r_palm]),
-            np.array([0, 0, 0, 1, 1, 1, 0, 1, -1]),
-            np.array([False] * 6 + [True, True, False]),
+            np.concatenate([_LINK_FINGER, np.arange(N_FINGERS), [-1]]),
+            np.array([False] * 6 + [True] * N_FINGERS + [False]),
         )
         for a in constants:
             a.flags.writeable = False
