@@ -114,6 +114,31 @@ def test_a_fan_returns_its_nearest_ray_for_every_shape(name):
     assert np.isfinite(fan).mean() > 0.3  # rays that hit are compared, not only misses
 
 
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_a_fan_reads_its_nearest_ray_with_the_object_anywhere_around_the_module(name):
+    # Beside the fan, behind the module or around it: the readings (nearer returns read as
+    # the minimum range, as the world and the filter report them) are the nearest ray's.
+    shape = SHAPES[name]
+    rng = np.random.default_rng(5)
+    origins, dirs = _random_rays(rng, 8, np.zeros(2))
+    offsets = np.linspace(-0.05, 0.05, 5)
+    poses = origins[0] + rng.uniform(-0.12, 0.12, (2000, 2))
+    min_range = 0.002
+    fan = shape.beam_caster(_fans(origins, dirs, offsets))(poses, 0.3)
+    rays = _fans(origins, dirs, offsets).ray_directions
+    one_by_one = np.stack(
+        [
+            shape.beam_caster(_fans(origins, rays[:, r], np.zeros(1)))(poses, 0.3)
+            for r in range(len(offsets))
+        ]
+    ).min(axis=0)
+    np.testing.assert_allclose(
+        np.maximum(fan, min_range), np.maximum(one_by_one, min_range), atol=1e-12
+    )
+    inside = one_by_one <= 0.0
+    assert inside[0].any() and np.isinf(fan[0]).any()  # the module inside it, and misses
+
+
 def _boundary(shape, xy, theta) -> np.ndarray:
     """Dense points on the object's boundary [m]."""
     if isinstance(shape, Cylinder):

@@ -211,16 +211,24 @@ class Cylinder(ObjectShape):
         origin_across = np.sum(fans.origins * beam_normal, axis=-1)[:, None]
         offsets, cos_off, sin_off = fans.offsets, fans.cos_offsets, fans.sin_offsets
         radius2 = self.radius**2
+        # The angles half-way between neighbouring rays (the fan is evenly spaced).
+        halfway = offsets[:-1] + 0.5 * np.diff(offsets)
+        cos_half, sin_half = np.cos(halfway), np.sin(halfway)
 
         def cast(xy: np.ndarray, theta) -> np.ndarray:
             # Centre of each pose in each beam's frame: along the normal and across it.
             along = beam_dir @ xy.T - origin_along  # (B, P)
             across = beam_normal @ xy.T - origin_across
             if len(offsets) > 1:
-                # The fan's ray nearest in angle to the centre (evenly spaced, clipped to it).
-                angle = np.arctan2(across, along)
-                lo, step = offsets[0], offsets[1] - offsets[0]
-                k = np.clip(np.rint((angle - lo) / step), 0, len(offsets) - 1).astype(np.intp)
+                # The fan's ray nearest in angle to the centre: the number of half-way angles
+                # the centre's direction lies counter-clockwise of (a cross product's sign;
+                # an arctan2 per pose and beam cost more than the rest of the cast). Beside
+                # the fan this picks its edge ray, as clipping the angle would; a centre behind
+                # the module is inside the circle (read as minimum range) or missed, whichever
+                # ray is picked.
+                k = np.zeros(along.shape, dtype=np.intp)
+                for c, s in zip(cos_half, sin_half, strict=True):
+                    k += across * c > along * s
                 cos_k, sin_k = cos_off[k], sin_off[k]
                 along, across = along * cos_k + across * sin_k, across * cos_k - along * sin_k
             elif offsets[0] != 0.0:
