@@ -211,7 +211,7 @@ class Cylinder(ObjectShape):
         origin_across = np.sum(fans.origins * beam_normal, axis=-1)[:, None]
         offsets, cos_off, sin_off = fans.offsets, fans.cos_offsets, fans.sin_offsets
         radius2 = self.radius**2
-        # The angles half-way between neighbouring rays (the fan is evenly spaced).
+        # The angles half-way between neighbouring rays.
         halfway = offsets[:-1] + 0.5 * np.diff(offsets)
         cos_half, sin_half = np.cos(halfway), np.sin(halfway)
 
@@ -222,7 +222,7 @@ class Cylinder(ObjectShape):
             if len(offsets) > 1:
                 # The fan's ray nearest in angle to the centre: the number of half-way angles
                 # the centre's direction lies counter-clockwise of (a cross product's sign;
-                # an arctan2 per pose and beam cost more than the rest of the cast). Beside
+                # an arctan2 per pose and beam took about half of the cast). Beside
                 # the fan this picks its edge ray, as clipping the angle would; a centre behind
                 # the module is inside the circle (read as minimum range) or missed, whichever
                 # ray is picked.
