@@ -549,12 +549,3 @@ def task_node_of(cfg: Any) -> Any:
     """A run's ``task`` node without the keys that moved to other groups (old run folders)."""
     moved = {old.split(".")[1] for old in MOVED_KEYS if old.startswith("task.")}
     return {k: v for k, v in cfg.task.items() if k not in moved}
-
-
-def __getattr__(name: str) -> type[ObjectConfig]:
-    # A shape's schema lives beside its shape (proxexp.objects); an import of one from here,
-    # from before it moved, still finds it.
-    for option in OBJECT_OPTIONS.values():
-        if option.schema.__name__ == name:
-            return option.schema
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -112,12 +112,3 @@ def test_the_moved_radius_key_is_refused_naming_every_option(square_search_path)
 def test_an_option_registered_twice_is_refused():
     with pytest.raises(ValueError, match="'box' is registered twice"):
         object_shape(type("AnotherBoxConfig", (ObjectConfig,), {"name": "box"}))
-
-
-def test_a_shapes_schema_imported_from_the_config_module_is_the_objects_packages():
-    # proxexp.viz.show (and any code from before the schemas moved) still imports it there.
-    from proxexp import config, objects
-
-    assert config.BoxConfig is objects.BoxConfig
-    with pytest.raises(AttributeError, match="SphereConfig"):
-        config.SphereConfig  # noqa: B018

@@ -1,6 +1,8 @@
 """The per-step log of a trial: the fiducial modality's Kalman estimate has its own columns;
 a box's orientation, its estimate and their wrapped error are logged, a cylinder's are not."""
 
+import math
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,7 +12,7 @@ from proxexp.objects import ALIGNED, Box, Cylinder
 from proxexp.trial.build import Components
 from proxexp.trial.log import StepLog, logged_step, read_particles
 from proxexp.trial.trial import run_trial
-from proxexp.world import Action, Observation
+from proxexp.world import Action, Observation, WorldFault
 
 FID_EST = ["fid_est_x_mm", "fid_est_y_mm", "fid_est_err_mm"]
 
@@ -209,3 +211,21 @@ def test_a_step_of_an_old_or_cylinder_log_is_drawn_aligned(tmp_path):
     assert logged.object_theta == ALIGNED
     assert logged.estimate_theta is None and logged.particles_theta is None
     assert logged.particles is not None
+
+
+def test_a_box_trial_a_fault_ends_reports_where_the_box_was_turned_and_no_theta_error():
+    cfg = compose_config("controller=scripted", "object=box", "modality=proximity")
+    components = Components.from_config(cfg)
+    seen = []
+
+    def fault_after_a_second_of_control(obs):
+        seen.append(obs)
+        if obs.t >= seen[0].t + 1.0 and obs.contacts.any():
+            raise WorldFault("the tracker", "no pose for 0.5 s")
+
+    record = run_trial(components, trial=0, seed=0, on_tick=fault_after_a_second_of_control)
+    summary = record.summary
+    assert summary["status"] == "aborted"
+    assert record.fault == "the tracker: no pose for 0.5 s"
+    assert np.isnan(summary["avg_theta_err_deg"])
+    assert summary["final_theta_deg"] == pytest.approx(math.degrees(seen[-1].true_theta))

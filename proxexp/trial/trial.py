@@ -159,8 +159,7 @@ def run_trial(
         else "no_contact",
     }
     if shape.oriented:
-        summary["avg_theta_err_deg"] = _mean_or_nan(control["theta_err_deg"].abs())
-        summary["final_theta_deg"] = math.degrees(obs.true_theta)
+        summary |= _theta_columns(_mean_or_nan(control["theta_err_deg"].abs()), obs)
     snapshots = (
         {key: np.stack(values) for key, values in particles.items()} if particles["t_s"] else None
     )
@@ -196,9 +195,14 @@ def _aborted_record(
         "status": "aborted",
     }
     if components.shape.oriented:
-        summary["avg_theta_err_deg"] = math.nan
-        summary["final_theta_deg"] = math.degrees(obs.true_theta) if obs is not None else math.nan
+        summary |= _theta_columns(math.nan, obs)
     return TrialRecord(summary=summary, steps=steps, fault=str(fault))
+
+
+def _theta_columns(avg_err_deg: float, obs: Observation | None) -> dict:
+    """The orientation columns of ``trials.csv``, for a shape whose orientation matters."""
+    final = math.degrees(obs.true_theta) if obs is not None else math.nan
+    return {"avg_theta_err_deg": avg_err_deg, "final_theta_deg": final}
 
 
 def _summary_head(cfg, trial: int, seed: int) -> dict:
