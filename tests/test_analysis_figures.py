@@ -80,18 +80,20 @@ def logged_theta_errors(results) -> dict[str, np.ndarray]:
     }
 
 
-def test_fig5_of_a_box_has_an_orientation_panel_after_the_pose_errors(box_results):
+def test_fig5_of_a_box_keeps_the_papers_three_panels_and_adds_orientation_as_the_fourth(
+    box_results,
+):
     stats = pairwise_tests(box_results)
     fig, panels = figure5(box_results, stats)
     assert len(fig.axes) == 4
     assert [p.metric.label for p in panels] == [
         "Avg. pose error",
-        "Avg. orientation error",
         "Goal dist",
         "Exec. time",
+        "Avg. orientation error",
     ]
-    theta = panels[1]
-    assert theta.ax.get_title() == "b) Avg. orientation error"
+    theta = panels[3]
+    assert theta.ax.get_title() == "d) Avg. orientation error"
     assert theta.ax.get_ylabel() == "Avg. orientation error [deg]"
     assert theta.groups == ["proximity", "tactile"]  # fiducial has no estimate
     logged = logged_theta_errors(box_results)

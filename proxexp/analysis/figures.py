@@ -29,7 +29,6 @@ from proxexp.analysis.dataset import Problem, Results, Trial
 from proxexp.analysis.loading import read_steps
 from proxexp.analysis.stats import (
     METRICS,
-    POSE_ERROR,
     THETA_ERROR,
     Metric,
     has_values,
@@ -124,8 +123,8 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
     """Fig. 5: mean ± 1 std bars per group, one panel per metric, with U-test brackets.
 
     Individual trials are drawn as dots over the bars, so n and spread are visible. Where
-    some trial has an orientation error (a box), a panel of it follows the pose error's, as
-    in Table I; a cylinder's figure has the paper's three panels.
+    some trial has an orientation error (a box), a fourth panel shows it, after the paper's
+    three, so that a), b) and c) stay the paper's; a cylinder's figure has those three only.
 
     Args:
         results: the loaded trials.
@@ -140,7 +139,7 @@ def figure5(results: Results, stats: pd.DataFrame, all_brackets_up_to: int = 3):
     groups = results.groups()
     metrics = METRICS
     if has_values(frame, THETA_ERROR):
-        metrics = (POSE_ERROR, THETA_ERROR, *(m for m in METRICS if m is not POSE_ERROR))
+        metrics = (*METRICS, THETA_ERROR)
     panel_width = max(4.0, 0.8 * len(groups) + 1.2)
     fig = Figure(figsize=(panel_width * len(metrics), 4.4))
     axes = fig.subplots(1, len(metrics))
