@@ -447,6 +447,10 @@ class MPPIConfig(ControllerConfig):
     lambda_: float = 0.1
     c_contact: float = 0.1
     c_goal: float = 200.0
+    # The weight of the squared height error in c_goal's distance. 1: the paper's Euclidean
+    # distance (its object rests on the palm, so only the distance across the hand varies).
+    # 0: the distance across the hand alone, which is what success measures.
+    goal_height_weight: float = 1.0
     switch_threshold: float = 0.25
     rate_hz: float = 5.0
     motor_noise_sigma_rad: float = 0.3

@@ -169,6 +169,19 @@ def test_paper_cost_on_hand_made_states():
     np.testing.assert_allclose(terminal(s), [0.0, 200 * 0.005, 200 * 0.09])
 
 
+def test_goal_height_weight_scales_only_the_heights_part_of_the_goal_distance():
+    goal = np.array([0.045, 0.045])
+    s = np.zeros((2, NX))
+    s[:, OBJ_XY] = [goal + [0.003, 0.004], goal - [0.0, 0.02]]
+    paper = paper_cost(goal, c_contact=0.1, c_goal=200.0)[1](s)
+    across = paper_cost(goal, c_contact=0.1, c_goal=200.0, height_weight=0.0)[1](s)
+    quarter = paper_cost(goal, c_contact=0.1, c_goal=200.0, height_weight=0.25)[1](s)
+    np.testing.assert_allclose(paper, [200 * 0.005, 200 * 0.02])
+    np.testing.assert_allclose(across, [200 * 0.003, 0.0])
+    np.testing.assert_allclose(quarter, [200 * np.hypot(0.003, 0.002), 200 * 0.01])
+    np.testing.assert_array_equal(s[:, OBJ_XY], [goal + [0.003, 0.004], goal - [0.0, 0.02]])
+
+
 def test_goal_defaults_to_mirrored_start():
     np.testing.assert_allclose(goal_of(TASK), [0.045, 0.045])
     task = TaskConfig(goal_mm=[10.0, 60.0])

@@ -216,7 +216,7 @@ class HybridMPPI:
 
 
 def paper_cost(
-    goal_xy: np.ndarray, c_contact: float, c_goal: float
+    goal_xy: np.ndarray, c_contact: float, c_goal: float, height_weight: float = 1.0
 ) -> tuple[RunningCost, TerminalCost]:
     """The paper's cost (3): ``c1 * sum_tau I(s_tau) + c2 * |x_goal - x_{t+T}|``.
 
@@ -224,10 +224,13 @@ def paper_cost(
         goal_xy: ``(2,)`` goal position of the object [m].
         c_contact: ``c1``, per fingertip not in contact per step.
         c_goal: ``c2``, per metre of final distance to the goal.
+        height_weight: the weight of the squared height error (y) in that distance: 1 is
+            the paper's Euclidean distance, 0 the distance across the hand alone (what
+            success measures).
 
     Returns:
         running cost (fingertips not in contact, from the state's contact flags) and
-        terminal cost (Euclidean distance of the object to the goal), both ``(K,)``.
+        terminal cost (the weighted distance of the object to the goal), both ``(K,)``.
     """
     goal = np.asarray(goal_xy, dtype=float)
 
@@ -236,6 +239,8 @@ def paper_cost(
 
     def terminal(state: np.ndarray) -> np.ndarray:
         d = state[:, OBJ_XY] - goal
+        if height_weight != 1.0:
+            d[:, 1] *= np.sqrt(height_weight)
         return c_goal * np.sqrt(np.sum(d * d, axis=1))
 
     return running, terminal
@@ -307,7 +312,9 @@ class HandMPPI:
         if goal_xy is None:
             goal_xy = goal_of(task)
         self.goal_xy = np.asarray(goal_xy, dtype=float)
-        running, terminal = paper_cost(self.goal_xy, cfg.c_contact, cfg.c_goal)
+        running, terminal = paper_cost(
+            self.goal_xy, cfg.c_contact, cfg.c_goal, cfg.goal_height_weight
+        )
         self.mppi = HybridMPPI(
             dynamics=self.model.step,
             running_cost=running,

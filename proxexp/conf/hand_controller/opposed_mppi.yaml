@@ -2,5 +2,11 @@
 # MPPI on hand=opposed. Its fingertips alone hold the object, and with the paper hand's
 # 0.3 rad most failures were pushes that squeezed the object out between them; a wider
 # search of the motor targets keeps it more often (measurements: docs/tuning.md).
+# The goal distance across the hand only (goal_height_weight 0), which is what success
+# measures: this hand holds the object off the palm, so unlike the paper's its height varies,
+# and even its successes end 4 mm below the goal's height in the median. Fiducial on tuning
+# seeds 100-219: 102 of 120 against the Euclidean distance's 85 (docs/tuning.md).
+# hand=paper keeps the paper's Euclidean distance.
 controller:
   motor_noise_sigma_rad: 0.7
+  goal_height_weight: 0.0
