@@ -151,6 +151,11 @@ def validate(cfg: DictConfig) -> None:
         _require(ctrl.horizon >= 1, "controller.horizon", "must be >= 1")
         _require(ctrl.lambda_ > 0, "controller.lambda_", "must be > 0")
         _require(
+            ctrl.goal_height_weight >= 0,
+            "controller.goal_height_weight",
+            f"must be >= 0 (1: the paper's Euclidean goal distance), got {ctrl.goal_height_weight}",
+        )
+        _require(
             0 <= ctrl.switch_threshold < 1,
             "controller.switch_threshold",
             "must be in [0, 1)",

@@ -67,6 +67,11 @@ REFUSALS = [
     ),
     (["controller.horizon=0"], "controller.horizon", "must be >= 1"),
     (["controller.lambda_=0"], "controller.lambda_", "must be > 0"),
+    (
+        ["controller.goal_height_weight=-1"],
+        "controller.goal_height_weight",
+        "must be >= 0 (1: the paper's Euclidean goal distance), got -1.0",
+    ),
     (["controller.switch_threshold=1"], "controller.switch_threshold", "must be in [0, 1)"),
     (["controller.switch_threshold=-0.1"], "controller.switch_threshold", "must be in [0, 1)"),
     (["backend.timestep_s=0"], "backend.timestep_s", "must be > 0"),
