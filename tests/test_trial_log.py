@@ -218,12 +218,14 @@ def test_a_box_trial_a_fault_ends_reports_where_the_box_was_turned_and_no_theta_
     components = Components.from_config(cfg)
     seen = []
 
-    def fault_after_a_second_of_control(obs):
+    def fault_a_second_in_once_a_fingertip_touches(obs):
         seen.append(obs)
         if obs.t >= seen[0].t + 1.0 and obs.contacts.any():
             raise WorldFault("the tracker", "no pose for 0.5 s")
 
-    record = run_trial(components, trial=0, seed=0, on_tick=fault_after_a_second_of_control)
+    record = run_trial(
+        components, trial=0, seed=0, on_tick=fault_a_second_in_once_a_fingertip_touches
+    )
     summary = record.summary
     assert summary["status"] == "aborted"
     assert record.fault == "the tracker: no pose for 0.5 s"

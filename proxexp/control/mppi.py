@@ -233,14 +233,15 @@ def paper_cost(
         terminal cost (the weighted distance of the object to the goal), both ``(K,)``.
     """
     goal = np.asarray(goal_xy, dtype=float)
+    height_scale = np.sqrt(height_weight)
 
     def running(state: np.ndarray, action: np.ndarray) -> np.ndarray:
         return c_contact * (2.0 - state[:, CONTACT].sum(axis=1))
 
     def terminal(state: np.ndarray) -> np.ndarray:
         d = state[:, OBJ_XY] - goal
-        if height_weight != 1.0:
-            d[:, 1] *= np.sqrt(height_weight)
+        if height_scale != 1.0:  # the paper's distance untouched, to the last bit
+            d[:, 1] *= height_scale
         return c_goal * np.sqrt(np.sum(d * d, axis=1))
 
     return running, terminal
