@@ -24,12 +24,14 @@ from proxexp.config import (
     object_config_of,
     to_dataclass,
 )
+from proxexp.control.brakes import searched_configs
 from proxexp.hand import N_FINGERS, HandDescription
 from proxexp.hand.poses import contact_pose
 from proxexp.objects import shape_from_config
 from proxexp.world.sim import MAX_RAYS_PER_BATCH
 
 MM = 1e-3
+_BRAKES_HELP = "index 3 * left free joint + right free joint, or null for all nine"
 
 
 class ConfigError(ValueError):
@@ -142,11 +144,15 @@ def validate(cfg: DictConfig) -> None:
     ctrl = cfg.controller
     _require(ctrl.rate_hz > 0, "controller.rate_hz", "must be > 0")
     if ctrl.name == "mppi":
+        try:
+            n_configs = len(searched_configs(ctrl.brake_configs))
+        except ValueError as err:
+            raise ConfigError("controller.brake_configs", f"{err} ({_BRAKES_HELP})") from None
         _require(
-            ctrl.rollouts >= 9 and ctrl.rollouts % 9 == 0,
+            ctrl.rollouts >= n_configs and ctrl.rollouts % n_configs == 0,
             "controller.rollouts",
-            f"must be a positive multiple of 9 (rollouts per braking configuration x 9), "
-            f"got {ctrl.rollouts}",
+            f"must be a positive multiple of {n_configs} (rollouts per braking configuration "
+            f"x the {n_configs} configurations searched), got {ctrl.rollouts}",
         )
         _require(ctrl.horizon >= 1, "controller.horizon", "must be >= 1")
         _require(ctrl.lambda_ > 0, "controller.lambda_", "must be > 0")

@@ -182,6 +182,36 @@ def test_goal_height_weight_scales_only_the_heights_part_of_the_goal_distance():
     np.testing.assert_array_equal(s[:, OBJ_XY], [goal + [0.003, 0.004], goal - [0.0, 0.02]])
 
 
+def test_brake_configs_limits_the_search_to_the_listed_configurations():
+    obj = np.array([-0.045, 0.045])
+    q = contact_pose(HAND, obj, CYLINDER)
+    state = make_state(q, HAND.actuation.slack_motor(joint_first(q)), obj, contacts=[1, 1])
+    every = HandMPPI(
+        HAND, CYLINDER, TASK, MPPIConfig(rollouts=27, horizon=3), np.random.default_rng(0)
+    )
+    corners = HandMPPI(
+        HAND,
+        CYLINDER,
+        TASK,
+        MPPIConfig(rollouts=6, horizon=3, brake_configs=[8, 0]),
+        np.random.default_rng(0),
+    )
+    assert every.mppi.rollouts == 27
+    assert corners.mppi.rollouts == 6  # 3 per searched configuration, as in every.mppi
+    np.testing.assert_array_equal(
+        corners.motor_bounds(state)[1], every.motor_bounds(state)[1][[8, 0]]
+    )
+    corners.reset()
+    chosen = set()
+    for _ in range(5):
+        cmd = corners.command(state)
+        chosen.add(cmd.brake_config)
+        assert BRAKE_CONFIGS[cmd.brake_config].tolist() == cmd.brakes.tolist()
+        assert np.isfinite(cmd.mode_costs[[0, 8]]).all()
+        assert np.isnan(np.delete(cmd.mode_costs, [0, 8])).all()
+    assert chosen <= {0, 8}
+
+
 def test_goal_defaults_to_mirrored_start():
     np.testing.assert_allclose(goal_of(TASK), [0.045, 0.045])
     task = TaskConfig(goal_mm=[10.0, 60.0])

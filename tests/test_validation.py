@@ -58,12 +58,14 @@ REFUSALS = [
     (
         ["controller.rollouts=100"],
         "controller.rollouts",
-        "must be a positive multiple of 9 (rollouts per braking configuration x 9), got 100",
+        "must be a positive multiple of 9 (rollouts per braking configuration x the 9 "
+        "configurations searched), got 100",
     ),
     (
         ["controller.rollouts=0"],
         "controller.rollouts",
-        "must be a positive multiple of 9 (rollouts per braking configuration x 9), got 0",
+        "must be a positive multiple of 9 (rollouts per braking configuration x the 9 "
+        "configurations searched), got 0",
     ),
     (["controller.horizon=0"], "controller.horizon", "must be >= 1"),
     (["controller.lambda_=0"], "controller.lambda_", "must be > 0"),
@@ -71,6 +73,30 @@ REFUSALS = [
         ["controller.goal_height_weight=-1"],
         "controller.goal_height_weight",
         "must be >= 0 (1: the paper's Euclidean goal distance), got -1.0",
+    ),
+    (
+        ["controller.brake_configs=[0,2,6,8]", "controller.rollouts=297"],
+        "controller.rollouts",
+        "must be a positive multiple of 4 (rollouts per braking configuration x the 4 "
+        "configurations searched), got 297",
+    ),
+    (
+        ["controller.brake_configs=[0,9]"],
+        "controller.brake_configs",
+        "braking configurations [0, 9]: indices must be 0-8"
+        " (index 3 * left free joint + right free joint, or null for all nine)",
+    ),
+    (
+        ["controller.brake_configs=[2,2]"],
+        "controller.brake_configs",
+        "braking configurations [2, 2]: give distinct indices"
+        " (index 3 * left free joint + right free joint, or null for all nine)",
+    ),
+    (
+        ["controller.brake_configs=[]"],
+        "controller.brake_configs",
+        "braking configurations []: give distinct indices"
+        " (index 3 * left free joint + right free joint, or null for all nine)",
     ),
     (["controller.switch_threshold=1"], "controller.switch_threshold", "must be in [0, 1)"),
     (["controller.switch_threshold=-0.1"], "controller.switch_threshold", "must be in [0, 1)"),

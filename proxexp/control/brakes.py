@@ -8,6 +8,8 @@ left joint ``a`` and right joint ``b``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from proxexp.hand import JOINTS_PER_FINGER, N_JOINTS
@@ -56,3 +58,25 @@ def config_index(brakes: np.ndarray) -> int:
             f"brakes {np.asarray(brakes).tolist()} free not exactly one joint per finger"
         )
     return int(match[0])
+
+
+def searched_configs(brake_configs: Sequence[int] | None) -> np.ndarray:
+    """Indices into :data:`BRAKE_CONFIGS` that MPPI searches, in the order given.
+
+    Args:
+        brake_configs: ``controller.brake_configs``; None for all nine (the paper's).
+
+    Raises:
+        ValueError: for an empty list, a repeated index or one outside 0-8.
+    """
+    n_all = len(BRAKE_CONFIGS)
+    if brake_configs is None:
+        return np.arange(n_all)
+    configs = np.asarray(list(brake_configs), dtype=int)
+    if configs.size == 0 or len(set(configs.tolist())) != configs.size:
+        raise ValueError(f"braking configurations {list(brake_configs)}: give distinct indices")
+    if configs.min() < 0 or configs.max() >= n_all:
+        raise ValueError(
+            f"braking configurations {list(brake_configs)}: indices must be 0-{n_all - 1}"
+        )
+    return configs

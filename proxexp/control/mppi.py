@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from proxexp.config import DynamicsConfig, MPPIConfig, TaskConfig, goal_of
-from proxexp.control.brakes import BRAKE_CONFIGS
+from proxexp.control.brakes import BRAKE_CONFIGS, searched_configs
 from proxexp.dynamics.model import CONTACT, MOTOR, OBJ_XY, HandDynamics, Q
 from proxexp.hand import HandDescription
 from proxexp.objects import ObjectShape
@@ -256,7 +256,8 @@ class HandCommand:
         brakes: ``(6,)`` bool, True where engaged.
         brake_config: index into :data:`proxexp.control.brakes.BRAKE_CONFIGS`.
         action: the same as a :class:`proxexp.world.Action`.
-        mode_costs: ``(9,)`` candidate cost of every braking configuration.
+        mode_costs: ``(9,)`` candidate cost of every braking configuration; NaN for those
+            ``controller.brake_configs`` leaves out.
     """
 
     motor_targets: np.ndarray
@@ -282,7 +283,9 @@ class HandMPPI:
         hand: the hand description.
         shape: the object's shape.
         task: object and goal; the goal is ``task.goal_mm`` or the start mirrored in x.
-        cfg: rollouts (a multiple of 9), horizon, lambda, costs, threshold, rate, noise.
+        cfg: rollouts (a multiple of the number of braking configurations searched, which
+            share them equally), horizon, lambda, costs, threshold, rate, noise, and those
+            configurations (``brake_configs``; all nine if None).
         rng: the generator for the perturbations.
         model: the dynamics model; built from hand, task and ``dynamics`` with the controller
             period if None.
@@ -301,7 +304,8 @@ class HandMPPI:
         goal_xy: np.ndarray | None = None,
         dynamics: DynamicsConfig | None = None,
     ) -> None:
-        n_modes = len(BRAKE_CONFIGS)
+        self.configs = searched_configs(cfg.brake_configs)
+        n_modes = len(self.configs)
         if cfg.rollouts % n_modes:
             raise ValueError(f"controller.rollouts={cfg.rollouts} must be a multiple of {n_modes}")
         self.hand = hand
@@ -320,7 +324,7 @@ class HandMPPI:
             dynamics=self.model.step,
             running_cost=running,
             terminal_cost=terminal,
-            modes=BRAKE_CONFIGS.astype(float),
+            modes=BRAKE_CONFIGS[self.configs].astype(float),
             noise_sigma=np.full(2, cfg.motor_noise_sigma_rad),
             samples_per_mode=cfg.rollouts // n_modes,
             horizon=cfg.horizon,
@@ -332,10 +336,9 @@ class HandMPPI:
         )
 
     def motor_bounds(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(9, 2)`` lower and upper motor targets per braking configuration (joint limits)."""
-        limits = self.model.motor_limits(
-            np.broadcast_to(state[Q], (len(BRAKE_CONFIGS), 6)), BRAKE_CONFIGS
-        )
+        """``(C, 2)`` lower and upper motor targets per searched configuration (joint limits)."""
+        brakes = BRAKE_CONFIGS[self.configs]
+        limits = self.model.motor_limits(np.broadcast_to(state[Q], (len(brakes), 6)), brakes)
         return limits[..., 0], limits[..., 1]
 
     def reset(self) -> None:
@@ -352,12 +355,15 @@ class HandMPPI:
         Returns:
             the motor targets, brakes and configuration to hold until the next call.
         """
-        targets, index = self.mppi.command(state)
+        targets, mode = self.mppi.command(state)
+        index = int(self.configs[mode])
         brakes = BRAKE_CONFIGS[index].copy()
+        mode_costs = np.full(len(BRAKE_CONFIGS), np.nan)
+        mode_costs[self.configs] = self.mppi.mode_costs
         return HandCommand(
             motor_targets=targets,
             brakes=brakes,
             brake_config=index,
             action=Action(motor_targets=targets.copy(), brakes=brakes.copy()),
-            mode_costs=self.mppi.mode_costs.copy(),
+            mode_costs=mode_costs,
         )
