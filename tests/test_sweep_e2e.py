@@ -9,10 +9,12 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from proxexp.cli import CONF_DIR
 
 # A tuning seed (100 and up, never reported) that is easy under the defaults: proximity and
-# tactile reach the goal in 2.8 and 2.7 s (seeds 100-109 measured with a 10 s timeout), so
-# a sweep that runs but does not manipulate fails here, inside TIMEOUT_S.
+# tactile reach the goal in 2.8 and 2.7 s on one machine (seeds 100-109 measured with a 10 s
+# timeout) and in 4.5 and 4.2 s on another with the same library versions (the CPU's
+# floating-point paths differ), so a sweep that runs but does not manipulate fails here,
+# inside TIMEOUT_S, and one on either machine passes.
 EASY_SEED = 103
-TIMEOUT_S = 4.0
+TIMEOUT_S = 10.0
 # The README's Table I: filter errors of 1-2 mm; a tracking filter stays well below this.
 POSE_ERR_BOUND_MM = 3.0
 

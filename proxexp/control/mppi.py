@@ -3,7 +3,8 @@
 :class:`HybridMPPI` is generic: plain callables for the dynamics and costs, a set of discrete
 modes (rows of values appended to the continuous action), so a toy 2-D point mass drives it
 in the tests. :class:`HandMPPI` wires it to the hand: the batched model of
-:mod:`proxexp.dynamics`, the nine braking configurations and the paper's cost.
+:mod:`proxexp.dynamics`, the nine braking configurations (or the subset that
+``controller.brake_configs`` lists) and the paper's cost.
 
 One step of :meth:`HybridMPPI.command`:
 
