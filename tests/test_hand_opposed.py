@@ -85,7 +85,39 @@ def test_mppi_noise_follows_the_hand_unless_the_command_line_sets_it(overrides, 
     assert cfg.controller.motor_noise_sigma_rad == sigma
 
 
-def test_a_controller_without_a_hand_specific_file_composes_on_the_opposed_hand():
-    cfg = compose_config("hand=opposed", "controller=scripted")
+@pytest.mark.parametrize(
+    ("overrides", "configs", "rollouts"),
+    [
+        (["hand=paper"], None, 297),
+        (["hand=paper", "object=box"], None, 297),
+        (["hand=opposed"], [0, 2, 6, 8], 296),
+        # hand_object_controller/opposed_box_mppi.yaml: the cylinder's four cost the box
+        (["hand=opposed", "object=box"], None, 297),
+        (
+            [
+                "hand=opposed",
+                "object=box",
+                "controller.brake_configs=[0,8]",
+                "controller.rollouts=66",
+            ],
+            [0, 8],
+            66,
+        ),
+    ],
+)
+def test_mppi_braking_configurations_follow_hand_and_object_unless_the_command_line_sets_them(
+    overrides, configs, rollouts
+):
+    cfg = compose_config(*overrides)
+    assert (
+        None if cfg.controller.brake_configs is None else list(cfg.controller.brake_configs)
+    ) == configs
+    assert cfg.controller.rollouts == rollouts
+
+
+@pytest.mark.parametrize("objects", [[], ["object=box"]])
+def test_a_controller_without_a_hand_specific_file_composes_on_the_opposed_hand(objects):
+    cfg = compose_config("hand=opposed", "controller=scripted", *objects)
     assert cfg.controller.name == "scripted"
     assert "motor_noise_sigma_rad" not in cfg.controller
+    assert "brake_configs" not in cfg.controller
