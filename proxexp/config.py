@@ -453,8 +453,8 @@ class MPPIConfig(ControllerConfig):
     goal_height_weight: float = 1.0
     # The braking configurations MPPI searches, as indices into
     # proxexp.control.brakes.BRAKE_CONFIGS (3 * left free joint + right free joint). None: all
-    # nine, the paper's. They share the rollouts equally (the paper's 33 each of 297), so
-    # rollouts must be a multiple of their number.
+    # nine, the paper's. Searched in ascending order; they share the rollouts equally (the
+    # paper's 33 each of 297), so rollouts must be a multiple of their number.
     brake_configs: list[int] | None = None
     switch_threshold: float = 0.25
     rate_hz: float = 5.0

@@ -193,13 +193,16 @@ def test_brake_configs_limits_the_search_to_the_listed_configurations():
         HAND,
         CYLINDER,
         TASK,
-        MPPIConfig(rollouts=6, horizon=3, brake_configs=[8, 0]),
+        MPPIConfig(rollouts=6, horizon=3, brake_configs=[8, 4]),
         np.random.default_rng(0),
     )
     assert every.mppi.rollouts == 27
     assert corners.mppi.rollouts == 6  # 3 per searched configuration, as in every.mppi
+    # Searched in ascending order, whatever the order written: [8, 4] is the search [4, 8]
+    # (neither at its own position, so a mode index passed off as a configuration fails).
+    np.testing.assert_array_equal(corners.configs, [4, 8])
     np.testing.assert_array_equal(
-        corners.motor_bounds(state)[1], every.motor_bounds(state)[1][[8, 0]]
+        corners.motor_bounds(state)[1], every.motor_bounds(state)[1][[4, 8]]
     )
     corners.reset()
     chosen = set()
@@ -207,9 +210,9 @@ def test_brake_configs_limits_the_search_to_the_listed_configurations():
         cmd = corners.command(state)
         chosen.add(cmd.brake_config)
         assert BRAKE_CONFIGS[cmd.brake_config].tolist() == cmd.brakes.tolist()
-        assert np.isfinite(cmd.mode_costs[[0, 8]]).all()
-        assert np.isnan(np.delete(cmd.mode_costs, [0, 8])).all()
-    assert chosen <= {0, 8}
+        np.testing.assert_array_equal(cmd.mode_costs[[4, 8]], corners.mppi.mode_costs)
+        assert np.isnan(np.delete(cmd.mode_costs, [4, 8])).all()
+    assert chosen <= {4, 8}
 
 
 def test_goal_defaults_to_mirrored_start():

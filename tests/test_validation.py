@@ -95,7 +95,7 @@ REFUSALS = [
     (
         ["controller.brake_configs=[]"],
         "controller.brake_configs",
-        "braking configurations []: give distinct indices"
+        "braking configurations []: give at least one index"
         " (index 3 * left free joint + right free joint, or null for all nine)",
     ),
     (["controller.switch_threshold=1"], "controller.switch_threshold", "must be in [0, 1)"),
@@ -152,7 +152,9 @@ def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrid
     assert str(err).startswith(f"{key}: {NOT_FIT.format(where)}")
 
 
-@pytest.mark.parametrize("overrides", [[], ["object=box"], ["object=box", "hand=opposed"]])
+@pytest.mark.parametrize(
+    "overrides", [[], ["object=box"], ["hand=opposed"], ["object=box", "hand=opposed"]]
+)
 def test_the_shipped_defaults_pass(overrides):
     validate(compose_config(*overrides))
 

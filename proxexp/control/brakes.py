@@ -61,7 +61,10 @@ def config_index(brakes: np.ndarray) -> int:
 
 
 def searched_configs(brake_configs: Sequence[int] | None) -> np.ndarray:
-    """Indices into :data:`BRAKE_CONFIGS` that MPPI searches, in the order given.
+    """Indices into :data:`BRAKE_CONFIGS` that MPPI searches, ascending.
+
+    Sorted, so that a set names one search whatever order it is written in (the order would
+    change which random draws go to which configuration).
 
     Args:
         brake_configs: ``controller.brake_configs``; None for all nine (the paper's).
@@ -72,8 +75,10 @@ def searched_configs(brake_configs: Sequence[int] | None) -> np.ndarray:
     n_all = len(BRAKE_CONFIGS)
     if brake_configs is None:
         return np.arange(n_all)
-    configs = np.asarray(list(brake_configs), dtype=int)
-    if configs.size == 0 or len(set(configs.tolist())) != configs.size:
+    configs = np.sort(np.asarray(list(brake_configs), dtype=int))
+    if configs.size == 0:
+        raise ValueError("braking configurations []: give at least one index")
+    if len(set(configs.tolist())) != configs.size:
         raise ValueError(f"braking configurations {list(brake_configs)}: give distinct indices")
     if configs.min() < 0 or configs.max() >= n_all:
         raise ValueError(
