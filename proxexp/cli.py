@@ -65,8 +65,8 @@ def _group_options() -> dict[str, tuple[list[str], str | None]]:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    # hand_controller/ and hand_object_controller/ are not picked: Hydra adds their file when
-    # that hand (and object) meet that controller (conf/config.yaml).
+    # hand_controller/ is not picked: Hydra adds its file when that hand meets that controller
+    # (conf/config.yaml).
     picked = lambda name: name != "hydra" and not name.endswith("_controller")  # noqa: E731
     folders = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and picked(p.name))
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

@@ -89,29 +89,22 @@ def test_mppi_noise_follows_the_hand_unless_the_command_line_sets_it(overrides, 
     ("overrides", "configs", "rollouts"),
     [
         (["hand=paper"], None, 297),
-        (["hand=paper", "object=box"], None, 297),
-        (["hand=opposed"], [0, 2, 6, 8], 296),
-        # hand_object_controller/opposed_box_mppi.yaml: the cylinder's four cost the box
+        # hand_controller/opposed_mppi.yaml leaves the braking configurations the paper's
+        (["hand=opposed"], None, 297),
         (["hand=opposed", "object=box"], None, 297),
         (
-            [
-                "hand=opposed",
-                "object=box",
-                "controller.brake_configs=[0,8]",
-                "controller.rollouts=66",
-            ],
-            [0, 8],
-            66,
+            ["hand=opposed", "controller.brake_configs=[0,2,6,8]", "controller.rollouts=296"],
+            [0, 2, 6, 8],
+            296,
         ),
     ],
 )
-def test_mppi_braking_configurations_follow_hand_and_object_unless_the_command_line_sets_them(
+def test_mppi_searches_all_nine_braking_configurations_unless_the_command_line_says(
     overrides, configs, rollouts
 ):
     cfg = compose_config(*overrides)
-    assert (
-        None if cfg.controller.brake_configs is None else list(cfg.controller.brake_configs)
-    ) == configs
+    searched = cfg.controller.brake_configs
+    assert (None if searched is None else list(searched)) == configs
     assert cfg.controller.rollouts == rollouts
 
 

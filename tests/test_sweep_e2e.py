@@ -11,8 +11,8 @@ from proxexp.cli import CONF_DIR
 # A tuning seed (100 and up, never reported) that is easy under the defaults: proximity and
 # tactile reach the goal in 2.8 and 2.7 s on one machine (seeds 100-109 measured with a 10 s
 # timeout) and in 4.5 and 4.2 s on another with the same library versions (why is not known;
-# different floating-point code paths on the two CPUs would do it), so a sweep that runs but does not manipulate fails here,
-# inside TIMEOUT_S, and one on either machine passes.
+# different floating-point code paths on the two CPUs would do it), so a sweep that runs but
+# does not manipulate fails here, inside TIMEOUT_S, and one on either machine passes.
 EASY_SEED = 103
 TIMEOUT_S = 10.0
 # The README's Table I: filter errors of 1-2 mm; a tracking filter stays well below this.

@@ -14,8 +14,6 @@ defaults:
   # when that file exists (Hydra's "specializing configuration" pattern); the command line
   # still overrides them.
   - optional hand_controller: ${hand}_${controller}
-  # The same for a hand, an object and a controller together (hand_object_controller/).
-  - optional hand_object_controller: ${hand}_${object}_${controller}
   # Sweeps use every core of this machine; see hydra/launcher/ for a Slurm cluster.
   - override hydra/launcher: joblib
   # The terminal and the run folder's log file show the same lines (proxexp/logs.py).

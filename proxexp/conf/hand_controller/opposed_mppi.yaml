@@ -6,14 +6,10 @@
 # measures: this hand holds the object off the palm, so unlike the paper's its height varies,
 # and even its successes end 4 mm below the goal's height in the median. Fiducial on tuning
 # seeds 100-219: 102 of 120 against the Euclidean distance's 85 (docs/tuning.md).
-# Only the four braking configurations whose free joints are a proximal or a distal one
-# (0, 2, 6, 8: 3 * left free joint + right free joint), never a middle joint: a freed middle
-# joint curls its fingertip down and presses the object toward the palm, where no fingertip
-# reaches it again. The paper's budget of rollouts, shared by four (74 each): fiducial on
-# tuning seeds 100-399 succeeded in 279 of 300 trials against 240 with all nine
-# (docs/tuning.md). hand=paper keeps the paper's Euclidean distance and all nine.
+# hand=paper keeps the paper's Euclidean distance. Both hands search all nine braking
+# configurations: on hand=opposed the four with no middle joint free (controller.brake_configs
+# [0, 2, 6, 8], rollouts 296) won at the paper's pose but lost across the workspace, on tuning
+# seeds (docs/tuning.md, 2026-12-20).
 controller:
   motor_noise_sigma_rad: 0.7
   goal_height_weight: 0.0
-  brake_configs: [0, 2, 6, 8]
-  rollouts: 296
