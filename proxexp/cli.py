@@ -67,8 +67,11 @@ def _group_options() -> dict[str, tuple[list[str], str | None]]:
 
     # hand_controller/ is not picked: Hydra adds its file when that hand meets that controller
     # (conf/config.yaml).
-    picked = lambda name: name != "hydra" and not name.endswith("_controller")  # noqa: E731
-    folders = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and picked(p.name))
+    folders = sorted(
+        p.name
+        for p in CONF_DIR.iterdir()
+        if p.is_dir() and p.name not in ("hydra", "hand_controller")
+    )
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         loader = GlobalHydra.instance().config_loader()
         defaults = compose(config_name="config", return_hydra_config=True).hydra.runtime.choices

@@ -78,7 +78,7 @@ def searched_configs(brake_configs: Sequence[int] | None) -> np.ndarray:
     configs = np.sort(np.asarray(list(brake_configs), dtype=int))
     if configs.size == 0:
         raise ValueError("braking configurations []: give at least one index")
-    if len(set(configs.tolist())) != configs.size:
+    if np.unique(configs).size != configs.size:
         raise ValueError(f"braking configurations {list(brake_configs)}: give distinct indices")
     if configs.min() < 0 or configs.max() >= n_all:
         raise ValueError(

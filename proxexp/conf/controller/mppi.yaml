@@ -1,4 +1,5 @@
-# Hybrid MPPI of SPEC §4: 297 rollouts (33 per braking configuration, all nine searched), T = 10, 5 Hz.
+# Hybrid MPPI of SPEC §4: 297 rollouts (33 for each of the nine braking configurations),
+# T = 10, 5 Hz.
 defaults:
   - mppi_schema
   - _self_
