@@ -162,12 +162,17 @@ class TrackerConfig:
 
     # Its measurement noise: the sim's tracker draws it, the fiducial Kalman filter assumes it.
     sigma_mm: float = 0.5
+    # How late a reading arrives after the pose it measured [s]: the sim's tracker holds each
+    # sample this long; the fiducial Kalman filter predicts its estimate this far ahead when
+    # the modality's kf_compensate_latency is on. A real tracker's must be measured (0: none).
+    latency_s: float = 0.0
 
 
 @dataclass
 class FiducialConfig(TrackerConfig):
     """The simulated fiducial tracker: true pose plus noise, late by a fixed latency."""
 
+    # Ours: a camera tracker's frame plus processing, about one and a half 30 Hz frames.
     latency_s: float = 0.05
     rate_hz: float = 30.0
     # The tag's orientation noise, for objects whose orientation matters (a box): a tag of a
@@ -356,6 +361,10 @@ class ModalityConfig:
     # [m/s^2]. Small values smooth the tracker's noise but lag and overshoot when the object
     # snaps across the hand; unused by the filter modalities. README: how it was chosen.
     kf_accel_sigma_mps2: float = 0.05
+    # Predict the Kalman filter's estimate ahead by the tracker's latency (backend.fiducial.
+    # latency_s) along its velocity, so the controller acts on where the object is now rather
+    # than where it was when the tracker saw it. Off: the estimate is the tracker's past.
+    kf_compensate_latency: bool = False
 
 
 @dataclass

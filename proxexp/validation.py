@@ -220,6 +220,7 @@ def _validate_sim_backend(sim: SimBackendConfig, hand: HandDescription) -> None:
     for key in ("outlier_prob", "dropout_prob"):
         _require(0 <= getattr(sim.tof, key) <= 1, f"backend.tof.{key}", "must be in [0, 1]")
     _require(sim.fiducial.sigma_mm >= 0, "backend.fiducial.sigma_mm", "must be >= 0")
+    _require(sim.fiducial.latency_s >= 0, "backend.fiducial.latency_s", "must be >= 0")
 
 
 # The rates pyserial and the SDK's PortHandler accept.
@@ -300,6 +301,7 @@ def _validate_real_backend(real: RealBackendConfig, hand: HandDescription) -> No
     _require(real.stale_ticks >= 1, "backend.stale_ticks", "must be >= 1")
     _require(real.fiducial.sigma_mm > 0, "backend.fiducial.sigma_mm", "must be > 0")
     _require(real.fiducial.timeout_s > 0, "backend.fiducial.timeout_s", "must be > 0")
+    _require(real.fiducial.latency_s >= 0, "backend.fiducial.latency_s", "must be >= 0")
     _require(
         1 <= real.fiducial.udp_port <= 65535, "backend.fiducial.udp_port", "must be in 1..65535"
     )

@@ -2,9 +2,12 @@
 
 import numpy as np
 import pytest
+from cli_fixtures import compose_config
 
-from proxexp.config import HandConfig, ModalityConfig, TrackerConfig
+from proxexp.config import FiducialConfig, HandConfig, ModalityConfig, TrackerConfig
 from proxexp.estimation.fiducial import FiducialEstimator
+from proxexp.trial.build import Components
+from proxexp.world import Action, Observation
 
 DT = 1.0 / HandConfig().tof_rate_hz  # the tracker is fused once per 30 Hz tick, as in a trial
 SIGMA_Z = TrackerConfig().sigma_mm * 1e-3  # the tracker's default noise, 0.5 mm
@@ -76,3 +79,93 @@ def test_filter_tracks_a_constant_velocity_push_within_its_steady_state_sigma(ax
     rms = np.sqrt(np.mean(errors**2, axis=0))
     assert rms[axis] < bound, f"RMS {rms[axis] * 1e3:.2f} mm along the push"
     assert rms[1 - axis] < bound, f"RMS {rms[1 - axis] * 1e3:.2f} mm across the push"
+
+
+LATENCY_S = FiducialConfig().latency_s  # the simulated tracker's, 50 ms
+
+
+def delayed_push(rng: np.random.Generator, lead_s: float) -> np.ndarray:
+    """``(ticks, 2)`` estimate - present truth [m] over the steady part of one long push.
+
+    The tracker's readings are the truth ``LATENCY_S`` ago (as the simulated tracker delivers
+    them, in whole ticks) plus its noise; the filter predicts ``lead_s`` ahead of them.
+    """
+    lag = round(LATENCY_S / DT)
+    n_rest, n_push = round(REST_S / DT), round(8 * PUSH_S / DT)
+    t = np.arange(n_rest + n_push + 1) * DT
+    truth = np.zeros((len(t), 2))
+    truth[:, 0] = PUSH_SPEED * np.maximum(t - REST_S, 0.0)
+    seen = np.vstack([np.repeat(truth[:1], lag, axis=0), truth[:-lag]])
+    readings = seen + rng.normal(0.0, SIGMA_Z, truth.shape)
+    kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA, lead_s=lead_s)
+    kf.update(readings[0])
+    est = np.empty_like(truth)
+    est[0] = kf.estimate()
+    for k in range(1, len(t)):
+        kf.update(readings[k])
+        est[k] = kf.estimate()
+    steady = t >= REST_S + SETTLE_S
+    return est[steady] - truth[steady]
+
+
+def test_predicting_ahead_by_the_latency_removes_the_trackers_lag():
+    """A reading 50 ms late puts an uncompensated estimate ``v * latency`` (0.5 mm at 10 mm/s)
+    behind a pushed object; predicted ahead by the latency along its velocity, the estimate
+    is where the object is now, to within a tenth of that lag.
+
+    The delay is whole ticks (2 of 33 ms: 67 ms), as the simulated tracker releases samples.
+    """
+    lag_m = PUSH_SPEED * round(LATENCY_S / DT) * DT
+    behind = delayed_push(np.random.default_rng(5), lead_s=0.0).mean(axis=0)
+    ahead = delayed_push(np.random.default_rng(5), lead_s=round(LATENCY_S / DT) * DT).mean(axis=0)
+    assert behind[0] == pytest.approx(-lag_m, abs=0.1 * lag_m)
+    assert abs(ahead[0]) < 0.1 * lag_m, f"{ahead[0] * 1e3:.3f} mm along the push"
+    assert abs(ahead[1]) < 0.1 * lag_m
+
+
+def test_the_predicted_estimates_covariance_adds_the_velocitys_uncertainty():
+    kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA, lead_s=LATENCY_S)
+    plain = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA)
+    for est in (kf, plain):
+        est.initialize(np.zeros(2))
+        for k in range(30):
+            est.update(np.array([PUSH_SPEED * k * DT, 0.0]))
+    p = plain._kf.P
+    expected = p[:2, :2] + LATENCY_S * (p[:2, 2:] + p[2:, :2]) + LATENCY_S**2 * p[2:, 2:]
+    np.testing.assert_allclose(kf.covariance(), expected, rtol=1e-12)
+    assert np.all(np.linalg.eigvalsh(kf.covariance() - plain.covariance()) > 0)
+    np.testing.assert_array_equal(plain.covariance(), p[:2, :2])
+
+
+def test_a_negative_lead_is_refused():
+    with pytest.raises(ValueError, match="lead_s"):
+        FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA, lead_s=-0.01)
+
+
+@pytest.mark.parametrize("compensate", [False, True], ids=["off", "on"])
+def test_the_fiducial_modality_predicts_ahead_by_the_backends_latency_only_when_asked(compensate):
+    """The run's estimator, built from the config, fed a tracker 50 ms late on a steady push:
+    with the key off it trails the object by the lag, with it on it is where the object is."""
+    cfg = compose_config("modality=fiducial", f"modality.kf_compensate_latency={compensate}")
+    estimator = Components.from_config(cfg).make_estimator(np.random.default_rng(0))
+    lag = cfg.backend.fiducial.latency_s
+    start = np.array([-0.045, 0.045])
+
+    def at(t: float) -> np.ndarray:
+        return start + [PUSH_SPEED * max(t, 0.0), 0.0]
+
+    def obs(t: float) -> Observation:
+        """What the world reports at ``t``: only the tracker's reading matters here."""
+        zeros = np.zeros(6)
+        return Observation(
+            t, zeros, np.zeros(2), np.zeros(8), at(t - lag), at(t), zeros, np.ones(2, bool)
+        )
+
+    estimator.initialize(obs(0.0))
+    t = 0.0
+    for _ in range(round(3.0 / DT)):
+        t += DT
+        estimator.step(obs(t - DT), obs(t), Action(np.zeros(2), np.ones(6, bool)))
+    error = estimator.estimate()[0] - at(t)[0]
+    expected = 0.0 if compensate else -PUSH_SPEED * lag
+    assert error == pytest.approx(expected, abs=0.1 * PUSH_SPEED * lag)

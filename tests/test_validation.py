@@ -106,6 +106,12 @@ REFUSALS = [
     (["backend.tof.sigma_mm=-1"], "backend.tof.sigma_mm", "must be >= 0"),
     (["backend.tof.offset_sigma_mm=-1"], "backend.tof.offset_sigma_mm", "must be >= 0"),
     (["backend.fiducial.sigma_mm=-1"], "backend.fiducial.sigma_mm", "must be >= 0"),
+    (["backend.fiducial.latency_s=-0.01"], "backend.fiducial.latency_s", "must be >= 0"),
+    (
+        ["backend=real", "backend.fiducial.latency_s=-0.01"],
+        "backend.fiducial.latency_s",
+        "must be >= 0",
+    ),
     (
         ["backend=real", "backend.fiducial.sigma_mm=0"],
         "backend.fiducial.sigma_mm",

@@ -18,11 +18,18 @@ class FiducialEstimator:
         dt: time between tracker readings [s].
         measurement_sigma: the tracker's position noise [m].
         accel_sigma: the object's assumed acceleration noise [m/s^2].
+        lead_s: how far ahead of the filter's state the estimate is predicted [s]: the
+            tracker's latency, so the estimate is the object's present position (0: none).
     """
 
-    def __init__(self, dt: float, measurement_sigma: float, accel_sigma: float):
+    def __init__(
+        self, dt: float, measurement_sigma: float, accel_sigma: float, lead_s: float = 0.0
+    ):
         self.dt = dt
         self.accel_sigma = accel_sigma
+        self.lead_s = float(lead_s)
+        if self.lead_s < 0:
+            raise ValueError(f"lead_s must be >= 0, got {lead_s}")
         kf = KalmanFilter(dim_x=4, dim_z=2)
         kf.F = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]], float)
         kf.H = np.array([[1, 0, 0, 0], [0, 1, 0, 0]], float)
@@ -54,13 +61,18 @@ class FiducialEstimator:
             self._kf.update(np.asarray(reading_xy, dtype=float))
 
     def estimate(self) -> np.ndarray:
-        """``(2,)`` position estimate [m]."""
-        return self._kf.x[:2].copy()
+        """``(2,)`` position estimate [m], ``lead_s`` ahead of the last reading's time."""
+        if self.lead_s == 0.0:
+            return self._kf.x[:2].copy()
+        return self._kf.x[:2] + self.lead_s * self._kf.x[2:]
 
     def velocity(self) -> np.ndarray:
         """``(2,)`` velocity estimate [m/s]."""
         return self._kf.x[2:].copy()
 
     def covariance(self) -> np.ndarray:
-        """``(2, 2)`` position covariance [m^2]."""
-        return self._kf.P[:2, :2].copy()
+        """``(2, 2)`` covariance [m^2] of :meth:`estimate` (the velocity's share included)."""
+        if self.lead_s == 0.0:
+            return self._kf.P[:2, :2].copy()
+        ahead = np.hstack([np.eye(2), self.lead_s * np.eye(2)])
+        return ahead @ self._kf.P @ ahead.T

@@ -157,6 +157,7 @@ class FiducialTracking:
             dt=1.0 / parts.hand.config.tof_rate_hz,
             measurement_sigma=tracker.sigma_mm * MM,
             accel_sigma=float(parts.cfg.modality.kf_accel_sigma_mps2),
+            lead_s=tracker.latency_s if parts.cfg.modality.kf_compensate_latency else 0.0,
         )
         self._nominal = parts.nominal_start
         self._theta: float | None = None
