@@ -143,6 +143,21 @@ def test_view_is_equal_aspect_in_mm_and_holds_the_hand():
     assert "mm" in ax.get_xlabel() and "mm" in ax.get_ylabel()
 
 
+def test_an_outlier_reading_runs_off_the_view_instead_of_stretching_it():
+    # The start of a trial: fingers at zero, nothing in front of the sensors, and one reading
+    # an outlier at 243 mm (the sensor's uniform outliers), which Fig. 4's start panel drew.
+    quiet = np.full(8, 0.255)
+    outlier = quiet.copy()
+    outlier[2] = 0.243
+    views = []
+    for ranges in (quiet, outlier):
+        ax = _axes()
+        art = draw_scene(ax, HAND, np.zeros(6), OBJECT, CYLINDER, ranges=ranges)
+        views.append((ax.get_xlim(), ax.get_ylim()))
+    assert art.beam_hits[2] and not art.beam_hits[3]  # still drawn as the hit it reports
+    assert views[1] == views[0]
+
+
 def test_bad_shapes_are_refused():
     with pytest.raises(ValueError, match="q must have shape"):
         draw_scene(_axes(), HAND, np.zeros(5), OBJECT, CYLINDER)

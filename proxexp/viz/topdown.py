@@ -353,7 +353,7 @@ def draw_scene(
         (estimate_xy, estimate_theta),
         (goal_xy, ALIGNED),
     ]
-    _frame(ax, hand, q, art, ranges, poses, shape)
+    _frame(ax, hand, q, poses, shape)
     ax.set_xlabel("x across the hand [mm]")
     ax.set_ylabel("y along the fingers [mm]")
     if title:
@@ -396,15 +396,14 @@ def _frame(
     ax: Axes,
     hand: HandDescription,
     q: np.ndarray,
-    art: SceneArtists,
-    ranges: np.ndarray | None,
     poses: list[tuple[np.ndarray | None, float]],
     shape: ObjectShape,
 ) -> None:
-    """Fit the view to the hand, the objects and the beams that hit something.
+    """Fit the view to the hand and the objects (true, estimated, goal); beams may run off it.
 
-    Beams with no return would stretch the view to 255 mm and shrink the hand to a corner,
-    so they are left to run off the edge of the frame.
+    A beam that hits the hand or the object ends inside this frame already. The others, no
+    return (255 mm) or an outlier reading anywhere up to it, would stretch the view and shrink
+    the hand to a corner, so they are left to run off the edge.
     """
     caps = hand.capsules(q)
     pts = [caps.start - caps.radius[:, None], caps.start + caps.radius[:, None]]
@@ -414,9 +413,6 @@ def _frame(
             c = np.asarray(xy, dtype=float)
             reach = shape.extent(theta)
             pts.append(np.stack([c - reach, c + reach]))
-    for line, hit in zip(art.beams, art.beam_hits, strict=True):
-        if hit:
-            pts.append(np.asarray(line.get_xydata()) / M_TO_MM)
     allp = np.concatenate([np.reshape(p, (-1, 2)) for p in pts]) * M_TO_MM
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     margin = 10.0
