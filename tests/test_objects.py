@@ -284,6 +284,43 @@ def test_a_box_against_a_disc_is_its_capsule_test_with_a_zero_segment():
                 np.testing.assert_array_equal(got, want)
 
 
+def _batched_parts(rng, parts, poses):
+    """Links ``(parts, poses)`` near boxes at ``poses``: some of no length, some level (a palm)."""
+    ax, ay = rng.uniform(-0.08, 0.08, (2, parts, poses))
+    ex, ey = rng.uniform(-0.07, 0.07, (2, parts, poses))
+    ex[:, :4], ey[:, :4] = 0.0, 0.0
+    ey[:, 4:8] = 0.0
+    x, y = rng.uniform(-0.02, 0.02, (2, poses))
+    theta = rng.uniform(-np.pi, np.pi, poses)
+    theta[:3] = 0.0
+    return ax, ay, ex, ey, x, y, theta
+
+
+@pytest.mark.parametrize("name", ["box", "long box"])
+def test_a_box_answers_a_batch_as_it_answers_each_part_and_pose_alone(name):
+    # The box stacks its candidates and picks each element's first smallest from the stack:
+    # the model's (links, rollouts) batches must get, bit for bit, what each pair gets alone
+    # (which the dense-sampling test checks), and its depth alone must be the same depth.
+    shape = SHAPES[name]
+    rng = np.random.default_rng(13)
+    ax, ay, ex, ey, x, y, theta = _batched_parts(rng, 3, 40)
+    r = 0.008
+    batch = shape.capsule_penetration(ax, ay, ex, ey, r, x, y, theta)
+    np.testing.assert_array_equal(shape.capsule_depth(ax, ay, ex, ey, r, x, y, theta), batch.depth)
+    assert 10 < np.count_nonzero(batch.depth > 0.0) < batch.depth.size - 10
+    for k, i in np.ndindex(ax.shape):
+        one = shape.capsule_penetration(
+            ax[k, i], ay[k, i], ex[k, i], ey[k, i], r, x[i], y[i], theta[i]
+        )
+        for got, want in zip(batch, one, strict=True):
+            assert got[k, i] == want  # exact: the same arithmetic
+    # A level part as the palm is asked: scalars against every pose.
+    palm = shape.floor_penetration(ax[0, 0], ay[0, 0], ex[0, 0], r, x, y, theta)
+    level = shape.capsule_penetration(ax[0, 0], ay[0, 0], ex[0, 0], 0.0, r, x, y, theta)
+    for got, want in zip(palm, level, strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_reach_is_the_farthest_point_of_the_outline(name):
     shape = SHAPES[name]

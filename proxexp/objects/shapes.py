@@ -16,6 +16,7 @@ No stage asks which shape it holds. Arrays come with x and y apart and broadcast
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -357,82 +358,128 @@ class Box(ObjectShape):
         return cast
 
     def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
-        # x and y apart, candidates kept by np.where: no stacked (..., k, 2) temporaries, so
-        # the model's (6, 1000) batches stay a few numpy calls each.
         c, s = np.cos(theta), np.sin(theta)
-        hx, hy = self.half
-        # The segment in the box's frame.
-        rx, ry = np.subtract(ax, x), np.subtract(ay, y)
-        px, py = c * rx + s * ry, c * ry - s * rx
-        qx, qy = c * ex + s * ey, c * ey - s * ex
-        shape = np.broadcast_shapes(np.shape(px), np.shape(qx), np.shape(radius))
-        # Apart: the nearest pair has a vertex of one of them (a segment end to the box, or a
-        # box corner to the segment). Tracked as the offset box -> segment and its length.
-        best = np.full(shape, np.inf)
-        gx, gy = np.zeros(shape), np.zeros(shape)
+        v, d2, amounts, n = self._candidates(ax, ay, ex, ey, radius, x, y, c, s)
+        shape = d2.shape[1:]
+        box = _box_columns(*self.half, len(shape))
+        # The first of the nearest candidates and of the shortest ways out (np.argmin's ties,
+        # as a running strict minimum keeps them), picked from the stacks.
+        nearest = _flat_index(d2.argmin(axis=0))
+        dist = np.sqrt(d2.take(nearest))
+        gap = v.reshape(2, -1).take(nearest, axis=1)
+        out = _flat_index(amounts.argmin(axis=0))
+        ways = np.empty((2, 6, *shape))
+        ways[:, :4] = box.ways_out
+        ways[:, 4] = n
+        np.negative(n, out=ways[:, 5])
+        way = ways.reshape(2, -1).take(out, axis=1)
+        return _box_penetration(radius, dist, gap, amounts.take(out), way, c, s, box.x_axis)
 
-        def keep(vx, vy):
-            d2 = vx * vx + vy * vy
-            closer = d2 < best
-            np.copyto(best, d2, where=closer)
-            np.copyto(gx, np.broadcast_to(vx, shape), where=closer)
-            np.copyto(gy, np.broadcast_to(vy, shape), where=closer)
+    def capsule_depth(self, ax, ay, ex, ey, radius, x, y, theta) -> np.ndarray:
+        # Only the smallest candidates' values, not which they are: the filter's overlap
+        # asks no direction.
+        c, s = np.cos(theta), np.sin(theta)
+        _, d2, amounts, _ = self._candidates(ax, ay, ex, ey, radius, x, y, c, s)
+        move = amounts.min(axis=0)
+        return radius - np.where(move > 0.0, -move, np.sqrt(d2.min(axis=0)))
 
-        for ux, uy in ((px, py), (px + qx, py + qy)):
-            keep(ux - np.clip(ux, -hx, hx), uy - np.clip(uy, -hy, hy))
-        inv_len2 = 1.0 / np.maximum(qx * qx + qy * qy, 1e-30)
-        for kx, ky in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
-            t = np.clip(((kx - px) * qx + (ky - py) * qy) * inv_len2, 0.0, 1.0)
-            keep(px + t * qx - kx, py + t * qy - ky)
-        dist = np.sqrt(best)
-        # Overlapping: the separating-axis test over the box's axes and the segment's normal
-        # (for convex polygons the minimum translation lies along an edge normal of one).
-        length = np.sqrt(qx * qx + qy * qy)
-        flat = length > 0.0
+    def _candidates(self, ax, ay, ex, ey, radius, x, y, c, s):
+        """The candidates of both tests for capsules against the box, in the box's frame.
+
+        Apart, the nearest pair has a vertex of one of them: a segment end to the box
+        (candidates 0, 1) or a box corner to the segment (2-5); ``v`` holds their offsets
+        box -> segment, ``d2`` their squared lengths. Overlapping, the separating-axis test
+        over the box's axes and the segment's unit normal ``n`` (for convex polygons the
+        minimum translation lies along an edge normal of one): ``amounts`` are how far the
+        object must move along +x, -x, +y, -y, +n and -n to clear the segment.
+
+        Candidates lie along a stack's axis of 6, x and y along a leading axis of 2, the rest
+        at the arguments' broadcast shape: a few dozen numpy calls whatever the batch (the
+        model asks this of its links and palm, batch 297, every sub-step).
+
+        Args:
+            ax, ay, ex, ey, radius, x, y: as :meth:`capsule_penetration` has them.
+            c, s: cosine and sine of the box's orientation.
+
+        Returns:
+            ``(v, d2, amounts, n)``: ``(2, 6, ...)``, ``(6, ...)``, ``(6, ...)``, ``(2, ...)``.
+        """
+        shape = np.broadcast(ax, ay, ex, ey, x, y, c, radius).shape
+        box = _box_columns(*self.half, len(shape))
+        # The segment in the box's frame: its start p and its vector q.
+        p = np.empty((2, *shape))
+        np.subtract(ax, x, out=p[0, ...])
+        np.subtract(ay, y, out=p[1, ...])
+        p = _to_box_frame(p, c, s)
+        q = np.empty((2, *shape))
+        q[0], q[1] = ex, ey
+        q = _to_box_frame(q, c, s)
+        v = np.empty((2, 6, *shape))
+        ends = v[:, :2]
+        ends[:, 0] = p
+        np.add(p, q, out=ends[:, 1])
+        amounts = np.empty((6, *shape))
+        # Along the box's own axes the segment reaches as far as its ends: +x, -x, +y, -y.
+        along_axes = amounts[:4].reshape(2, 2, *shape)
+        np.add(ends.max(axis=1), box.half, out=along_axes[:, 0])
+        np.subtract(box.half, ends.min(axis=1), out=along_axes[:, 1])
+        ends -= ends.clip(box.half_neg[:, None], box.half[:, None])
+        # Each corner k's (k - p) . q, x and y parts from the corners' two coordinates each.
+        part = box.signed_half - p[:, None]
+        part *= q[:, None]
+        t = part[0].take((0, 1, 1, 0), axis=0)
+        t += part[1].take((0, 0, 1, 1), axis=0)
+        q2 = q * q
+        len2 = q2[0] + q2[1]
+        t *= 1.0 / np.maximum(len2, 1e-30)
+        t.clip(0.0, 1.0, out=t)
+        to_corner = v[:, 2:]
+        np.multiply(t, q[:, None], out=to_corner)
+        to_corner += p[:, None]
+        to_corner -= box.corners
+        v2 = v * v
+        d2 = v2[0] + v2[1]
+        length = np.sqrt(len2)
         inv = 1.0 / np.maximum(length, 1e-30)
-        nx, ny = np.where(flat, -qy * inv, 1.0), np.where(flat, qx * inv, 0.0)
-        move = np.full(shape, np.inf)
-        mx, my = np.zeros(shape), np.zeros(shape)
-        for ux, uy, half in (
-            (1.0, 0.0, hx),
-            (0.0, 1.0, hy),
-            (nx, ny, hx * np.abs(nx) + hy * np.abs(ny)),
-        ):
-            pa = px * ux + py * uy
-            pb = pa + qx * ux + qy * uy
-            for amount, sign in (
-                (np.maximum(pa, pb) + half, 1.0),
-                (half - np.minimum(pa, pb), -1.0),
-            ):
-                smaller = amount < move
-                np.copyto(move, np.broadcast_to(amount, shape), where=smaller)
-                np.copyto(mx, np.broadcast_to(sign * ux, shape), where=smaller)
-                np.copyto(my, np.broadcast_to(sign * uy, shape), where=smaller)
-        return _box_penetration(radius, dist, gx, gy, move, mx, my, c, s)
+        n = q[::-1] * inv
+        np.negative(n[0], out=n[0, ...])
+        n = np.where(length > 0.0, n, box.x_axis)
+        reach = np.abs(n)
+        reach *= box.half
+        half = reach[0] + reach[1]
+        pn = p * n
+        pa = pn[0] + pn[1]
+        qn = q * n
+        pb = pa + qn[0]
+        pb += qn[1]
+        np.add(np.maximum(pa, pb), half, out=amounts[4, ...])
+        np.subtract(half, np.minimum(pa, pb), out=amounts[5, ...])
+        return v, d2, amounts, n
 
     def disc_penetration(self, cx, cy, radius, x, y, theta) -> Penetration:
         # The capsule test above for a segment of zero length, with the terms that vanish left
-        # out (the same numbers, at a third of the work: the model asks it of both fingertips
-        # of every rollout twice a sub-step). Apart, the nearest point is the box's nearest to
-        # the centre (a corner can only tie with it); overlapping, only the box's own axes
-        # separate (a point has no normal of its own).
+        # out (the same numbers, at a fraction of the work: the model asks it of both
+        # fingertips of every rollout twice a sub-step). Apart, the nearest point is the box's
+        # nearest to the centre (a corner can only tie with it); overlapping, only the box's
+        # own axes separate (a point has no normal of its own).
         c, s = np.cos(theta), np.sin(theta)
-        hx, hy = self.half
-        rx, ry = np.subtract(cx, x), np.subtract(cy, y)
-        px, py = c * rx + s * ry, c * ry - s * rx
-        shape = np.broadcast_shapes(np.shape(px), np.shape(radius))
-        px, py = np.broadcast_to(px, shape), np.broadcast_to(py, shape)
-        gx, gy = px - np.clip(px, -hx, hx), py - np.clip(py, -hy, hy)
-        dist = np.sqrt(gx * gx + gy * gy)
-        move = np.full(shape, np.inf)
-        mx, my = np.zeros(shape), np.zeros(shape)
-        for along, half, ux, uy in ((px, hx, 1.0, 0.0), (py, hy, 0.0, 1.0)):
-            for amount, sign in ((along + half, 1.0), (half - along, -1.0)):
-                smaller = amount < move
-                np.copyto(move, amount, where=smaller)
-                np.copyto(mx, sign * ux, where=smaller)
-                np.copyto(my, sign * uy, where=smaller)
-        return _box_penetration(radius, dist, gx, gy, move, mx, my, c, s)
+        shape = np.broadcast(cx, cy, x, y, c, radius).shape
+        box = _box_columns(*self.half, len(shape))
+        p = np.empty((2, *shape))
+        np.subtract(cx, x, out=p[0, ...])
+        np.subtract(cy, y, out=p[1, ...])
+        p = _to_box_frame(p, c, s)
+        gap = p - p.clip(box.half_neg, box.half)
+        gap2 = gap * gap
+        dist = np.sqrt(gap2[0] + gap2[1])
+        amounts = np.empty((2, 2, *shape))  # out along +x, -x, +y, -y
+        np.add(p, box.half, out=amounts[:, 0])
+        np.subtract(box.half, p, out=amounts[:, 1])
+        amounts = amounts.reshape(4, *shape)
+        out = amounts.argmin(axis=0)
+        way = _BOX_WAYS_OUT.take(out, axis=1)
+        move = amounts.take(_flat_index(out))
+        return _box_penetration(radius, dist, gap, move, way, c, s, box.x_axis)
 
     def support(self, nx, ny, theta) -> np.ndarray:
         c, s = np.cos(theta), np.sin(theta)
@@ -452,23 +499,75 @@ class Box(ObjectShape):
         return np.asarray(xy, float) + corners @ np.array([[c, s], [-s, c]])
 
 
-def _box_penetration(radius, dist, gx, gy, move, mx, my, c, s) -> Penetration:
+# The ways out of a box along its own axes, +x, -x, +y, -y: x components, then y components.
+_BOX_WAYS_OUT = np.array([[1.0, -1.0, 0.0, -0.0], [0.0, -0.0, 1.0, -1.0]])
+
+
+class _BoxColumns(NamedTuple):
+    """A box's constants shaped to broadcast against ``(2, ...)`` stacks (x, then y)."""
+
+    half: np.ndarray  # (hx, hy)
+    half_neg: np.ndarray  # (-hx, -hy)
+    signed_half: np.ndarray  # ((hx, -hx), (hy, -hy)): the corners' coordinates
+    corners: np.ndarray  # the corners (hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)
+    ways_out: np.ndarray  # _BOX_WAYS_OUT
+    x_axis: np.ndarray  # (1, 0)
+
+
+@functools.lru_cache(maxsize=32)
+def _box_columns(hx: float, hy: float, ndim: int) -> _BoxColumns:
+    """The constants of a box of half extents ``(hx, hy)`` against stacks of ``ndim`` axes."""
+    trail = (1,) * ndim
+    columns = _BoxColumns(
+        half=np.reshape((hx, hy), (2, *trail)),
+        half_neg=np.reshape((-hx, -hy), (2, *trail)),
+        signed_half=np.reshape(((hx, -hx), (hy, -hy)), (2, 2, *trail)),
+        corners=np.reshape(((hx, -hx, -hx, hx), (hy, hy, -hy, -hy)), (2, 4, *trail)),
+        ways_out=_BOX_WAYS_OUT.reshape(2, 4, *trail),
+        x_axis=np.reshape((1.0, 0.0), (2, *trail)),
+    )
+    for column in columns:
+        column.flags.writeable = False
+    return columns
+
+
+def _to_box_frame(r: np.ndarray, c, s) -> np.ndarray:
+    """Vectors ``r`` ``(2, ...)`` (x, then y) turned by ``-theta``, ``(c, s)`` its cosine and
+    sine: ``(c rx + s ry, c ry - s rx)``."""
+    turned = c * r
+    across = s * r
+    turned[0] += across[1]
+    turned[1] -= across[0]
+    return turned
+
+
+def _flat_index(first: np.ndarray) -> np.ndarray:
+    """Flat indices into a stack of candidates (its leading axis) of the ``first`` of each.
+
+    ``stack.take`` of them picks each element's candidate, at ``first``'s shape.
+    """
+    n = first.size
+    return first * n + np.arange(n).reshape(first.shape)
+
+
+def _box_penetration(radius, dist, gap, move, way, c, s, x_axis) -> Penetration:
     """A part's penetration into a box from what the box's tests found, in its frame.
 
     Args:
         radius: the part's radius [m].
-        dist, gx, gy: apart, the distance from the part's axis to the box and the offset
-            box -> part that spans it.
-        move, mx, my: overlapping, the shortest way out (positive) and its direction.
+        dist, gap: apart, the distance from the part's axis to the box and the offset
+            box -> part that spans it, ``(2, ...)``.
+        move, way: overlapping, the shortest way out (positive) and its direction ``(2, ...)``.
         c, s: cosine and sine of the box's orientation, to turn the direction back.
+        x_axis: ``(1, 0)`` shaped as ``gap``'s columns, the direction where ``dist`` is 0.
     """
     inside = move > 0.0
     signed = np.where(inside, -move, dist)
     # Push-out direction in the box's frame (from the part toward the box), turned back.
     norm = np.maximum(dist, 1e-30)
-    ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
-    uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
-    return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(np.shape(move)))
+    u = np.where(inside, way, np.where(dist > 0.0, -gap / norm, x_axis))
+    cu, su = c * u, s * u
+    return Penetration(radius - signed, cu[0] - su[1], su[0] + cu[1], np.ones(np.shape(move)))
 
 
 def _slab(o: np.ndarray, d: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
