@@ -343,16 +343,17 @@ class HandDynamics:
         )
 
     # ------------------------------------------------------------------ dynamics
-    def _substep(self, q, motor, ox, oy, ot, target, braked, h):
+    def _substep(self, q, motor, ox, oy, ot, target, braked, h, points=None):
         """Advance joints ``(3, 2, B)``, motors ``(2, B)`` and object pose ``(B,)`` by ``h`` s.
 
         ``ot`` is the objects' orientations ``(B,)``, or :data:`ALIGNED` for a shape that does
-        not turn.
+        not turn. ``points`` are :meth:`_points` of ``q`` if already known (the previous
+        sub-step's last), else None.
         """
         actuation = self.actuation
         motor = actuation.motor_step(motor, target, h)
 
-        px, py = self._points(q)
+        px, py = self._points(q) if points is None else points
         pen, nx, ny = self._tip_contact(px, py, ox, oy, ot)
         touching = pen > 0.0
         force = self.k_contact * np.maximum(pen, 0.0)  # (2, B) on the object, along n
@@ -508,7 +509,11 @@ class HandDynamics:
         braked = self._joint_major(action[:, A_BRAKES] > 0.5)
         px = py = None
         for _ in range(n_sub):
-            q, motor, ox, oy, ot, px, py = self._substep(q, motor, ox, oy, ot, target, braked, h)
+            # A sub-step ends with the joint points of the joints it returns: the next one's.
+            known = None if px is None else (px, py)
+            q, motor, ox, oy, ot, px, py = self._substep(
+                q, motor, ox, oy, ot, target, braked, h, known
+            )
         return q, motor, ox, oy, ot, px, py
 
     @staticmethod
