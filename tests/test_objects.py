@@ -322,6 +322,34 @@ def test_a_box_answers_a_batch_as_it_answers_each_part_and_pose_alone(name):
 
 
 @pytest.mark.parametrize("name", list(SHAPES))
+@pytest.mark.parametrize("poses", [30, 300])
+def test_overlap_is_the_penetration_where_the_part_is_in_the_object(name, poses):
+    # The model's push-out asks only where a link or the palm is in the object; the box sorts
+    # out the pairs apart along its axes first (for a batch of 300 poses x 4 parts, not 30),
+    # and must agree bit for bit with its full test wherever the depth is positive.
+    shape = SHAPES[name]
+    rng = np.random.default_rng(17)
+    ax, ay, ex, ey, x, y, theta = _batched_parts(rng, 4, poses)
+    r = 0.008
+    palm = np.abs(ex[0]) + 0.02  # level parts of some length
+    for over, full in (
+        (
+            shape.capsule_overlap(ax, ay, ex, ey, r, x, y, theta),
+            shape.capsule_penetration(ax, ay, ex, ey, r, x, y, theta),
+        ),
+        (
+            shape.floor_overlap(ax[0], ay[0], palm, r, x, y, theta),
+            shape.floor_penetration(ax[0], ay[0], palm, r, x, y, theta),
+        ),
+    ):
+        np.testing.assert_array_equal(over.depth, np.maximum(full.depth, 0.0))
+        inside = full.depth > 0.0
+        assert 0 < np.count_nonzero(inside) < inside.size
+        for got, want in zip(over[1:], full[1:], strict=True):
+            np.testing.assert_array_equal(got[inside], want[inside])
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
 def test_reach_is_the_farthest_point_of_the_outline(name):
     shape = SHAPES[name]
     pts = _boundary(shape, np.zeros(2), 0.3)

@@ -269,9 +269,8 @@ class HandDynamics:
             ox, oy = self._push_out_of_links(px, py, ox, oy, ot, near)
         # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
         a, e = self.palm_a, self.palm_e
-        palm = self.shape.floor_penetration(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
-        pen = np.maximum(palm.depth, 0.0)
-        return ox + pen * palm.dx / palm.norm, oy + pen * palm.dy / palm.norm
+        palm = self.shape.floor_overlap(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
+        return ox + palm.depth * palm.dx / palm.norm, oy + palm.depth * palm.dy / palm.norm
 
     def _push_out_of_links(self, px, py, ox, oy, ot, near):
         """Project the objects ``(B,)`` out of the six links; ``near`` ``(3, 2)`` the links
@@ -330,13 +329,11 @@ class HandDynamics:
 
     def _link_penetration(self, ax, ay, ex, ey, ox, oy, ot):
         """Depth ``(L, n)`` of objects ``(n,)`` in each of the links ``(L, n)`` (joint-major,
-        or ``(3, 2, n)`` for all six), and the push-out direction."""
-        pen = self.shape.capsule_penetration(ax, ay, ex, ey, self.link_radius, ox, oy, ot)
+        or ``(3, 2, n)`` for all six), at least 0, and the push-out direction where positive."""
+        pen = self.shape.capsule_overlap(ax, ay, ex, ey, self.link_radius, ox, oy, ot)
         links = int(np.prod(np.shape(ax)[:-1]))
-        depth = pen.depth.reshape(links, -1)
-        np.maximum(depth, 0.0, out=depth)
         return (
-            depth,
+            pen.depth.reshape(links, -1),
             pen.norm.reshape(links, -1),
             pen.dx.reshape(links, -1),
             pen.dy.reshape(links, -1),

@@ -145,6 +145,21 @@ class ObjectShape(ABC):
         """Penetration by a horizontal capsule (the palm): from ``(ax, ay)`` along ``(ex, 0)``."""
         return self.capsule_penetration(ax, ay, ex, 0.0, radius, x, y, theta)
 
+    def capsule_overlap(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        """:meth:`capsule_penetration` only where the capsules overlap the object.
+
+        What a push-out asks (the model's links): the depth is at least 0, and the direction
+        is :meth:`capsule_penetration`'s where the depth is positive; elsewhere a shape may
+        leave it ``(0, 0)`` (shapes may answer this faster).
+        """
+        pen = self.capsule_penetration(ax, ay, ex, ey, radius, x, y, theta)
+        return pen._replace(depth=np.maximum(pen.depth, 0.0))
+
+    def floor_overlap(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
+        """:meth:`floor_penetration` only where the capsule overlaps, as :meth:`capsule_overlap`."""
+        pen = self.floor_penetration(ax, ay, ex, radius, x, y, theta)
+        return pen._replace(depth=np.maximum(pen.depth, 0.0))
+
     def friction_radius(self) -> float:
         """Mean distance [m] of the footprint's points from its centre.
 
@@ -359,7 +374,54 @@ class Box(ObjectShape):
 
     def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
         c, s = np.cos(theta), np.sin(theta)
-        v, d2, amounts, n = self._candidates(ax, ay, ex, ey, radius, x, y, c, s)
+        pq = self._segments(ax, ay, ex, ey, radius, x, y, c, s)
+        return self._picked(radius, *self._candidates(pq[:, 0], pq[:, 1]), c, s)
+
+    def capsule_depth(self, ax, ay, ex, ey, radius, x, y, theta) -> np.ndarray:
+        # Only the smallest candidates' values, not which they are: the filter's overlap
+        # asks no direction.
+        c, s = np.cos(theta), np.sin(theta)
+        pq = self._segments(ax, ay, ex, ey, radius, x, y, c, s)
+        _, d2, amounts, _ = self._candidates(pq[:, 0], pq[:, 1])
+        move = amounts.min(axis=0)
+        return radius - np.where(move > 0.0, -move, np.sqrt(d2.min(axis=0)))
+
+    def capsule_overlap(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        c, s = np.cos(theta), np.sin(theta)
+        pq = self._segments(ax, ay, ex, ey, radius, x, y, c, s)
+        shape = pq.shape[2:]
+        if pq[0, 0].size < _MANY_PAIRS:
+            pen = self._picked(radius, *self._candidates(pq[:, 0], pq[:, 1]), c, s)
+            return pen._replace(depth=np.maximum(pen.depth, 0.0))
+        # The model's links and palm lie apart from the box along one of its own axes by more
+        # than their radius in most pairs (nine in ten): those overlap nowhere, and the test
+        # looks only at the others. (A nanometre to spare for rounding: the full test's depth
+        # of a pair kept out is below zero by far more than its last bits.)
+        box = _box_columns(*self.half, len(shape))
+        p, q = pq[:, 0], pq[:, 1]
+        end = p + q
+        apart = np.maximum(np.minimum(p, end) - box.half, box.half_neg - np.maximum(p, end))
+        kept = np.flatnonzero(apart.max(axis=0) <= radius + 1e-9)
+        depth, dx, dy = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        if kept.size:
+
+            def at_kept(a):
+                return a if np.ndim(a) == 0 else np.broadcast_to(a, shape).reshape(-1)[kept]
+
+            some = pq.reshape(2, 2, -1)[..., kept]
+            candidates = self._candidates(some[:, 0], some[:, 1])
+            pen = self._picked(at_kept(radius), *candidates, at_kept(c), at_kept(s))
+            depth.reshape(-1)[kept] = pen.depth
+            dx.reshape(-1)[kept] = pen.dx
+            dy.reshape(-1)[kept] = pen.dy
+        np.maximum(depth, 0.0, out=depth)
+        return Penetration(depth, dx, dy, np.ones(shape))
+
+    def floor_overlap(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
+        return self.capsule_overlap(ax, ay, ex, 0.0, radius, x, y, theta)
+
+    def _picked(self, radius, v, d2, amounts, n, c, s) -> Penetration:
+        """The penetration :meth:`_candidates` gives, the box turned by ``(c, s)``."""
         shape = d2.shape[1:]
         box = _box_columns(*self.half, len(shape))
         # The first of the nearest candidates and of the shortest ways out (np.argmin's ties,
@@ -375,16 +437,18 @@ class Box(ObjectShape):
         way = ways.reshape(2, -1).take(out, axis=1)
         return _box_penetration(radius, dist, gap, amounts.take(out), way, c, s, box.x_axis)
 
-    def capsule_depth(self, ax, ay, ex, ey, radius, x, y, theta) -> np.ndarray:
-        # Only the smallest candidates' values, not which they are: the filter's overlap
-        # asks no direction.
-        c, s = np.cos(theta), np.sin(theta)
-        _, d2, amounts, _ = self._candidates(ax, ay, ex, ey, radius, x, y, c, s)
-        move = amounts.min(axis=0)
-        return radius - np.where(move > 0.0, -move, np.sqrt(d2.min(axis=0)))
+    def _segments(self, ax, ay, ex, ey, radius, x, y, c, s) -> np.ndarray:
+        """``(2, 2, ...)``: the segments' starts ``[:, 0]`` and vectors ``[:, 1]``, x then y, in
+        the box's frame (turned by ``(c, s)``), at all the arguments' broadcast shape."""
+        shape = np.broadcast(ax, ay, ex, ey, x, y, c, radius).shape
+        pq = np.empty((2, 2, *shape))
+        np.subtract(ax, x, out=pq[0, 0, ...])
+        np.subtract(ay, y, out=pq[1, 0, ...])
+        pq[0, 1], pq[1, 1] = ex, ey
+        return _to_box_frame(pq, c, s)
 
-    def _candidates(self, ax, ay, ex, ey, radius, x, y, c, s):
-        """The candidates of both tests for capsules against the box, in the box's frame.
+    def _candidates(self, p, q):
+        """The candidates of both tests for segments ``p + t q`` against the box, in its frame.
 
         Apart, the nearest pair has a vertex of one of them: a segment end to the box
         (candidates 0, 1) or a box corner to the segment (2-5); ``v`` holds their offsets
@@ -394,26 +458,17 @@ class Box(ObjectShape):
         object must move along +x, -x, +y, -y, +n and -n to clear the segment.
 
         Candidates lie along a stack's axis of 6, x and y along a leading axis of 2, the rest
-        at the arguments' broadcast shape: a few dozen numpy calls whatever the batch (the
-        model asks this of its links and palm, batch 297, every sub-step).
+        at the segments' shape: a few dozen numpy calls whatever the batch (the model asks
+        this of its links and palm, batch 297, every sub-step).
 
         Args:
-            ax, ay, ex, ey, radius, x, y: as :meth:`capsule_penetration` has them.
-            c, s: cosine and sine of the box's orientation.
+            p, q: ``(2, ...)`` the segments' starts and vectors (:meth:`_segments`).
 
         Returns:
             ``(v, d2, amounts, n)``: ``(2, 6, ...)``, ``(6, ...)``, ``(6, ...)``, ``(2, ...)``.
         """
-        shape = np.broadcast(ax, ay, ex, ey, x, y, c, radius).shape
+        shape = p.shape[1:]
         box = _box_columns(*self.half, len(shape))
-        # The segment in the box's frame: its start p and its vector q.
-        p = np.empty((2, *shape))
-        np.subtract(ax, x, out=p[0, ...])
-        np.subtract(ay, y, out=p[1, ...])
-        p = _to_box_frame(p, c, s)
-        q = np.empty((2, *shape))
-        q[0], q[1] = ex, ey
-        q = _to_box_frame(q, c, s)
         v = np.empty((2, 6, *shape))
         ends = v[:, :2]
         ends[:, 0] = p
@@ -499,6 +554,11 @@ class Box(ObjectShape):
         return np.asarray(xy, float) + corners @ np.array([[c, s], [-s, c]])
 
 
+# Below this many part-pose pairs the box's overlap test runs whole: sorting out the pairs
+# apart along its axes first costs about what it saves (the model's second pass over the
+# links has ~100, its first ~1100).
+_MANY_PAIRS = 512
+
 # The ways out of a box along its own axes, +x, -x, +y, -y: x components, then y components.
 _BOX_WAYS_OUT = np.array([[1.0, -1.0, 0.0, -0.0], [0.0, -0.0, 1.0, -1.0]])
 
@@ -533,7 +593,7 @@ def _box_columns(hx: float, hy: float, ndim: int) -> _BoxColumns:
 
 def _to_box_frame(r: np.ndarray, c, s) -> np.ndarray:
     """Vectors ``r`` ``(2, ...)`` (x, then y) turned by ``-theta``, ``(c, s)`` its cosine and
-    sine: ``(c rx + s ry, c ry - s rx)``."""
+    sine (broadcasting against ``r[0]``): ``(c rx + s ry, c ry - s rx)``."""
     turned = c * r
     across = s * r
     turned[0] += across[1]
