@@ -282,6 +282,9 @@ def test_a_box_against_a_disc_is_its_capsule_test_with_a_zero_segment():
             slow = shape.capsule_penetration(cx, cy, zero, zero, 0.011, x, y, theta)
             for got, want in zip(fast, slow, strict=True):
                 np.testing.assert_array_equal(got, want)
+            # ...and its depth alone (the model's contact flags) the same depth.
+            depth = shape.disc_depth(cx, cy, 0.011, x, y, theta)
+            np.testing.assert_array_equal(depth, fast.depth)
 
 
 def _batched_parts(rng, parts, poses):

@@ -476,7 +476,7 @@ class HandDynamics:
             action,
             dt,
         )
-        pen, _, _ = self._tip_contact(px, py, ox, oy, ot)
+        pen = self.shape.disc_depth(px[3], py[3], self.tip_radius, ox, oy, ot)
         out = np.empty_like(state)
         out[:, Q] = q.swapaxes(0, 1).reshape(N_JOINTS, -1).T
         out[:, QDOT] = (out[:, Q] - state[:, Q]) / dt
@@ -524,7 +524,7 @@ class HandDynamics:
         state = np.atleast_2d(state)
         px, py = self._points(self._joint_major(state))
         ot = self._orientations(state[:, OBJ_THETA])
-        pen, _, _ = self._tip_contact(px, py, state[:, 12], state[:, 13], ot)
+        pen = self.shape.disc_depth(px[3], py[3], self.tip_radius, state[:, 12], state[:, 13], ot)
         return (pen > -self.contact_tolerance).T
 
     def predict_object(

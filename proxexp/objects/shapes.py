@@ -141,6 +141,10 @@ class ObjectShape(ABC):
         zero = np.zeros(np.shape(cx))
         return self.capsule_penetration(cx, cy, zero, zero, radius, x, y, theta)
 
+    def disc_depth(self, cx, cy, radius, x, y, theta) -> np.ndarray:
+        """Only the depth of :meth:`disc_penetration` (shapes may answer it faster)."""
+        return self.disc_penetration(cx, cy, radius, x, y, theta).depth
+
     def floor_penetration(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
         """Penetration by a horizontal capsule (the palm): from ``(ax, ay)`` along ``(ex, 0)``."""
         return self.capsule_penetration(ax, ay, ex, 0.0, radius, x, y, theta)
@@ -518,6 +522,27 @@ class Box(ObjectShape):
         # nearest to the centre (a corner can only tie with it); overlapping, only the box's
         # own axes separate (a point has no normal of its own).
         c, s = np.cos(theta), np.sin(theta)
+        gap, dist, amounts = self._disc_candidates(cx, cy, radius, x, y, c, s)
+        # The first of the shortest ways out, as a running strict minimum keeps it: each axis's
+        # shorter way (its first if equal), then y's only if strictly shorter than x's (fewer
+        # numpy calls than an argmin over the four).
+        back = amounts[:, 1] < amounts[:, 0]
+        along = amounts.min(axis=1)
+        on_y = along[1] < along[0]
+        way = _BOX_WAYS_OUT.take(np.where(on_y, 2 + back[1], back[0]), axis=1)
+        x_axis = _box_columns(*self.half, np.ndim(dist)).x_axis
+        return _box_penetration(radius, dist, gap, along.min(axis=0), way, c, s, x_axis)
+
+    def disc_depth(self, cx, cy, radius, x, y, theta) -> np.ndarray:
+        c, s = np.cos(theta), np.sin(theta)
+        _, dist, amounts = self._disc_candidates(cx, cy, radius, x, y, c, s)
+        move = amounts.min(axis=(0, 1))
+        return radius - np.where(move > 0.0, -move, dist)
+
+    def _disc_candidates(self, cx, cy, radius, x, y, c, s):
+        """A disc test's candidates: apart, the offset ``(2, ...)`` box -> centre and its
+        length; overlapping, ``(2, 2, ...)`` how far the box must move to clear the centre,
+        along +x, -x (``[0]``) and +y, -y (``[1]``). The box turned by ``(c, s)``."""
         shape = np.broadcast(cx, cy, x, y, c, radius).shape
         box = _box_columns(*self.half, len(shape))
         p = np.empty((2, *shape))
@@ -527,14 +552,10 @@ class Box(ObjectShape):
         gap = p - p.clip(box.half_neg, box.half)
         gap2 = gap * gap
         dist = np.sqrt(gap2[0] + gap2[1])
-        amounts = np.empty((2, 2, *shape))  # out along +x, -x, +y, -y
+        amounts = np.empty((2, 2, *shape))
         np.add(p, box.half, out=amounts[:, 0])
         np.subtract(box.half, p, out=amounts[:, 1])
-        amounts = amounts.reshape(4, *shape)
-        out = amounts.argmin(axis=0)
-        way = _BOX_WAYS_OUT.take(out, axis=1)
-        move = amounts.take(_flat_index(out))
-        return _box_penetration(radius, dist, gap, move, way, c, s, box.x_axis)
+        return gap, dist, amounts
 
     def support(self, nx, ny, theta) -> np.ndarray:
         c, s = np.cos(theta), np.sin(theta)
