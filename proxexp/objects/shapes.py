@@ -152,9 +152,9 @@ class ObjectShape(ABC):
     def capsule_overlap(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
         """:meth:`capsule_penetration` only where the capsules overlap the object.
 
-        What a push-out asks (the model's links): the depth is at least 0, and the direction
-        is :meth:`capsule_penetration`'s where the depth is positive; elsewhere a shape may
-        leave it ``(0, 0)`` (shapes may answer this faster).
+        What a push-out asks (the model's links and palm): the depth is at least 0, and the
+        direction is :meth:`capsule_penetration`'s where the depth is positive; elsewhere a
+        shape may leave it ``(0, 0)`` with norm 1 (shapes may answer this faster).
         """
         pen = self.capsule_penetration(ax, ay, ex, ey, radius, x, y, theta)
         return pen._replace(depth=np.maximum(pen.depth, 0.0))
@@ -397,10 +397,10 @@ class Box(ObjectShape):
         if pq[0, 0].size < _MANY_PAIRS:
             pen = self._picked(radius, *self._candidates(pq[:, 0], pq[:, 1]), c, s)
             return pen._replace(depth=np.maximum(pen.depth, 0.0))
-        # The model's links and palm lie apart from the box along one of its own axes by more
-        # than their radius in most pairs (nine in ten): those overlap nowhere, and the test
-        # looks only at the others. (A nanometre to spare for rounding: the full test's depth
-        # of a pair kept out is below zero by far more than its last bits.)
+        # In the model's first pass over its links nine pairs in ten lie apart from the box
+        # along one of the box's own axes by more than the radius: those overlap nowhere, and
+        # the full test looks only at the others. (A nanometre to spare for rounding: the full
+        # test's depth of a pair left out is below zero by far more than its last bits.)
         box = _box_columns(*self.half, len(shape))
         p, q = pq[:, 0], pq[:, 1]
         end = p + q
@@ -576,8 +576,8 @@ class Box(ObjectShape):
 
 
 # Below this many part-pose pairs the box's overlap test runs whole: sorting out the pairs
-# apart along its axes first costs about what it saves (the model's second pass over the
-# links has ~100, its first ~1100).
+# apart along its axes first costs about what it saves (in MPPI's rollouts the model's second
+# pass over the links has ~100 pairs, the palm 297, the first pass ~1100).
 _MANY_PAIRS = 512
 
 # The ways out of a box along its own axes, +x, -x, +y, -y: x components, then y components.
