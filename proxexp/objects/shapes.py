@@ -482,12 +482,12 @@ class Box(ObjectShape):
         along_axes = amounts[:4].reshape(2, 2, *shape)
         np.add(ends.max(axis=1), box.half, out=along_axes[:, 0])
         np.subtract(box.half, ends.min(axis=1), out=along_axes[:, 1])
-        ends -= ends.clip(box.half_neg[:, None], box.half[:, None])
+        ends -= ends.clip(box.half_neg_ends, box.half_ends)
         # Each corner k's (k - p) . q, x and y parts from the corners' two coordinates each.
         part = box.signed_half - p[:, None]
         part *= q[:, None]
-        t = part[0].take((0, 1, 1, 0), axis=0)
-        t += part[1].take((0, 0, 1, 1), axis=0)
+        t = part[0].take(_CORNER_X, axis=0)
+        t += part[1].take(_CORNER_Y, axis=0)
         q2 = q * q
         len2 = q2[0] + q2[1]
         t *= 1.0 / np.maximum(len2, 1e-30)
@@ -583,12 +583,19 @@ _MANY_PAIRS = 512
 # The ways out of a box along its own axes, +x, -x, +y, -y: x components, then y components.
 _BOX_WAYS_OUT = np.array([[1.0, -1.0, 0.0, -0.0], [0.0, -0.0, 1.0, -1.0]])
 
+# The box's corners (hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy) by the sign of each coordinate:
+# which of (+h, -h) their x and their y take.
+_CORNER_X = np.array([0, 1, 1, 0])
+_CORNER_Y = np.array([0, 0, 1, 1])
+
 
 class _BoxColumns(NamedTuple):
     """A box's constants shaped to broadcast against ``(2, ...)`` stacks (x, then y)."""
 
     half: np.ndarray  # (hx, hy)
     half_neg: np.ndarray  # (-hx, -hy)
+    half_ends: np.ndarray  # (hx, hy) against (2, 2, ...) stacks (a segment's two ends)
+    half_neg_ends: np.ndarray
     signed_half: np.ndarray  # ((hx, -hx), (hy, -hy)): the corners' coordinates
     corners: np.ndarray  # the corners (hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)
     ways_out: np.ndarray  # _BOX_WAYS_OUT
@@ -602,6 +609,8 @@ def _box_columns(hx: float, hy: float, ndim: int) -> _BoxColumns:
     columns = _BoxColumns(
         half=np.reshape((hx, hy), (2, *trail)),
         half_neg=np.reshape((-hx, -hy), (2, *trail)),
+        half_ends=np.reshape((hx, hy), (2, 1, *trail)),
+        half_neg_ends=np.reshape((-hx, -hy), (2, 1, *trail)),
         signed_half=np.reshape(((hx, -hx), (hy, -hy)), (2, 2, *trail)),
         corners=np.reshape(((hx, -hx, -hx, hx), (hy, hy, -hy, -hy)), (2, 4, *trail)),
         ways_out=_BOX_WAYS_OUT.reshape(2, 4, *trail),
@@ -625,10 +634,20 @@ def _to_box_frame(r: np.ndarray, c, s) -> np.ndarray:
 def _flat_index(first: np.ndarray) -> np.ndarray:
     """Flat indices into a stack of candidates (its leading axis) of the ``first`` of each.
 
-    ``stack.take`` of them picks each element's candidate, at ``first``'s shape.
+    ``stack.take`` of them picks each element's candidate, at ``first``'s shape. ``first``
+    (an argmin's fresh result) is overwritten.
     """
-    n = first.size
-    return first * n + np.arange(n).reshape(first.shape)
+    first *= first.size
+    first += _positions(first.shape)
+    return first
+
+
+@functools.lru_cache(maxsize=64)
+def _positions(shape: tuple[int, ...]) -> np.ndarray:
+    """``(shape)`` each element's flat position, for :func:`_flat_index`."""
+    positions = np.arange(int(np.prod(shape))).reshape(shape)
+    positions.flags.writeable = False
+    return positions
 
 
 def _box_penetration(radius, dist, gap, move, way, c, s, x_axis) -> Penetration:
