@@ -282,6 +282,74 @@ def test_a_box_against_a_disc_is_its_capsule_test_with_a_zero_segment():
             slow = shape.capsule_penetration(cx, cy, zero, zero, 0.011, x, y, theta)
             for got, want in zip(fast, slow, strict=True):
                 np.testing.assert_array_equal(got, want)
+            # ...and its depth alone (the model's contact flags) the same depth.
+            depth = shape.disc_depth(cx, cy, 0.011, x, y, theta)
+            np.testing.assert_array_equal(depth, fast.depth)
+
+
+def _batched_parts(rng, parts, poses):
+    """Links ``(parts, poses)`` near boxes at ``poses``: some of no length, some level (a palm)."""
+    ax, ay = rng.uniform(-0.08, 0.08, (2, parts, poses))
+    ex, ey = rng.uniform(-0.07, 0.07, (2, parts, poses))
+    ex[:, :4], ey[:, :4] = 0.0, 0.0
+    ey[:, 4:8] = 0.0
+    x, y = rng.uniform(-0.02, 0.02, (2, poses))
+    theta = rng.uniform(-np.pi, np.pi, poses)
+    theta[:3] = 0.0
+    return ax, ay, ex, ey, x, y, theta
+
+
+@pytest.mark.parametrize("name", ["box", "long box"])
+def test_a_box_answers_a_batch_as_it_answers_each_part_and_pose_alone(name):
+    # The box stacks its candidates and picks each element's first smallest from the stack:
+    # the model's (links, rollouts) batches must get, bit for bit, what each pair gets alone
+    # (which the dense-sampling test checks), and its depth alone must be the same depth.
+    shape = SHAPES[name]
+    rng = np.random.default_rng(13)
+    ax, ay, ex, ey, x, y, theta = _batched_parts(rng, 3, 40)
+    r = 0.008
+    batch = shape.capsule_penetration(ax, ay, ex, ey, r, x, y, theta)
+    np.testing.assert_array_equal(shape.capsule_depth(ax, ay, ex, ey, r, x, y, theta), batch.depth)
+    assert 10 < np.count_nonzero(batch.depth > 0.0) < batch.depth.size - 10
+    for k, i in np.ndindex(ax.shape):
+        one = shape.capsule_penetration(
+            ax[k, i], ay[k, i], ex[k, i], ey[k, i], r, x[i], y[i], theta[i]
+        )
+        for got, want in zip(batch, one, strict=True):
+            assert got[k, i] == want  # exact: the same arithmetic
+    # A level part as the palm is asked: scalars against every pose.
+    palm = shape.floor_penetration(ax[0, 0], ay[0, 0], ex[0, 0], r, x, y, theta)
+    level = shape.capsule_penetration(ax[0, 0], ay[0, 0], ex[0, 0], 0.0, r, x, y, theta)
+    for got, want in zip(palm, level, strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+@pytest.mark.parametrize("poses", [30, 300])
+def test_overlap_is_the_penetration_where_the_part_is_in_the_object(name, poses):
+    # The model's push-out asks only where a link or the palm is in the object; the box sorts
+    # out the pairs apart along its axes first (for a batch of 300 poses x 4 parts, not 30),
+    # and must agree bit for bit with its full test wherever the depth is positive.
+    shape = SHAPES[name]
+    rng = np.random.default_rng(17)
+    ax, ay, ex, ey, x, y, theta = _batched_parts(rng, 4, poses)
+    r = 0.008
+    palm = np.abs(ex[0]) + 0.02  # level parts of some length
+    for over, full in (
+        (
+            shape.capsule_overlap(ax, ay, ex, ey, r, x, y, theta),
+            shape.capsule_penetration(ax, ay, ex, ey, r, x, y, theta),
+        ),
+        (
+            shape.floor_overlap(ax[0], ay[0], palm, r, x, y, theta),
+            shape.floor_penetration(ax[0], ay[0], palm, r, x, y, theta),
+        ),
+    ):
+        np.testing.assert_array_equal(over.depth, np.maximum(full.depth, 0.0))
+        inside = full.depth > 0.0
+        assert 0 < np.count_nonzero(inside) < inside.size
+        for got, want in zip(over[1:], full[1:], strict=True):
+            np.testing.assert_array_equal(got[inside], want[inside])
 
 
 @pytest.mark.parametrize("name", list(SHAPES))

@@ -269,9 +269,8 @@ class HandDynamics:
             ox, oy = self._push_out_of_links(px, py, ox, oy, ot, near)
         # The palm's upper surface is y = palm_surface between the bases (a capsule below it).
         a, e = self.palm_a, self.palm_e
-        palm = self.shape.floor_penetration(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
-        pen = np.maximum(palm.depth, 0.0)
-        return ox + pen * palm.dx / palm.norm, oy + pen * palm.dy / palm.norm
+        palm = self.shape.floor_overlap(a[0], a[1], e[0], self.palm_radius, ox, oy, ot)
+        return ox + palm.depth * palm.dx / palm.norm, oy + palm.depth * palm.dy / palm.norm
 
     def _push_out_of_links(self, px, py, ox, oy, ot, near):
         """Project the objects ``(B,)`` out of the six links; ``near`` ``(3, 2)`` the links
@@ -330,29 +329,28 @@ class HandDynamics:
 
     def _link_penetration(self, ax, ay, ex, ey, ox, oy, ot):
         """Depth ``(L, n)`` of objects ``(n,)`` in each of the links ``(L, n)`` (joint-major,
-        or ``(3, 2, n)`` for all six), and the push-out direction."""
-        pen = self.shape.capsule_penetration(ax, ay, ex, ey, self.link_radius, ox, oy, ot)
+        or ``(3, 2, n)`` for all six), at least 0, and the push-out direction where positive."""
+        pen = self.shape.capsule_overlap(ax, ay, ex, ey, self.link_radius, ox, oy, ot)
         links = int(np.prod(np.shape(ax)[:-1]))
-        depth = pen.depth.reshape(links, -1)
-        np.maximum(depth, 0.0, out=depth)
         return (
-            depth,
+            pen.depth.reshape(links, -1),
             pen.norm.reshape(links, -1),
             pen.dx.reshape(links, -1),
             pen.dy.reshape(links, -1),
         )
 
     # ------------------------------------------------------------------ dynamics
-    def _substep(self, q, motor, ox, oy, ot, target, braked, h):
+    def _substep(self, q, motor, ox, oy, ot, target, braked, h, points=None):
         """Advance joints ``(3, 2, B)``, motors ``(2, B)`` and object pose ``(B,)`` by ``h`` s.
 
         ``ot`` is the objects' orientations ``(B,)``, or :data:`ALIGNED` for a shape that does
-        not turn.
+        not turn. ``points`` are :meth:`_points` of ``q`` if already known (the previous
+        sub-step's last), else None.
         """
         actuation = self.actuation
         motor = actuation.motor_step(motor, target, h)
 
-        px, py = self._points(q)
+        px, py = self._points(q) if points is None else points
         pen, nx, ny = self._tip_contact(px, py, ox, oy, ot)
         touching = pen > 0.0
         force = self.k_contact * np.maximum(pen, 0.0)  # (2, B) on the object, along n
@@ -478,7 +476,7 @@ class HandDynamics:
             action,
             dt,
         )
-        pen, _, _ = self._tip_contact(px, py, ox, oy, ot)
+        pen = self.shape.disc_depth(px[3], py[3], self.tip_radius, ox, oy, ot)
         out = np.empty_like(state)
         out[:, Q] = q.swapaxes(0, 1).reshape(N_JOINTS, -1).T
         out[:, QDOT] = (out[:, Q] - state[:, Q]) / dt
@@ -508,7 +506,11 @@ class HandDynamics:
         braked = self._joint_major(action[:, A_BRAKES] > 0.5)
         px = py = None
         for _ in range(n_sub):
-            q, motor, ox, oy, ot, px, py = self._substep(q, motor, ox, oy, ot, target, braked, h)
+            # A sub-step ends with the joint points of the joints it returns: the next one's.
+            known = None if px is None else (px, py)
+            q, motor, ox, oy, ot, px, py = self._substep(
+                q, motor, ox, oy, ot, target, braked, h, known
+            )
         return q, motor, ox, oy, ot, px, py
 
     @staticmethod
@@ -522,7 +524,7 @@ class HandDynamics:
         state = np.atleast_2d(state)
         px, py = self._points(self._joint_major(state))
         ot = self._orientations(state[:, OBJ_THETA])
-        pen, _, _ = self._tip_contact(px, py, state[:, 12], state[:, 13], ot)
+        pen = self.shape.disc_depth(px[3], py[3], self.tip_radius, state[:, 12], state[:, 13], ot)
         return (pen > -self.contact_tolerance).T
 
     def predict_object(

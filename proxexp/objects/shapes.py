@@ -16,6 +16,7 @@ No stage asks which shape it holds. Arrays come with x and y apart and broadcast
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -140,9 +141,28 @@ class ObjectShape(ABC):
         zero = np.zeros(np.shape(cx))
         return self.capsule_penetration(cx, cy, zero, zero, radius, x, y, theta)
 
+    def disc_depth(self, cx, cy, radius, x, y, theta) -> np.ndarray:
+        """Only the depth of :meth:`disc_penetration` (shapes may answer it faster)."""
+        return self.disc_penetration(cx, cy, radius, x, y, theta).depth
+
     def floor_penetration(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
         """Penetration by a horizontal capsule (the palm): from ``(ax, ay)`` along ``(ex, 0)``."""
         return self.capsule_penetration(ax, ay, ex, 0.0, radius, x, y, theta)
+
+    def capsule_overlap(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        """:meth:`capsule_penetration` only where the capsules overlap the object.
+
+        What a push-out asks (the model's links and palm): the depth is at least 0, and the
+        direction is :meth:`capsule_penetration`'s where the depth is positive; elsewhere a
+        shape may leave it ``(0, 0)`` with norm 1 (shapes may answer this faster).
+        """
+        pen = self.capsule_penetration(ax, ay, ex, ey, radius, x, y, theta)
+        return pen._replace(depth=np.maximum(pen.depth, 0.0))
+
+    def floor_overlap(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
+        """:meth:`floor_penetration` only where the capsule overlaps, as :meth:`capsule_overlap`."""
+        pen = self.floor_penetration(ax, ay, ex, radius, x, y, theta)
+        return pen._replace(depth=np.maximum(pen.depth, 0.0))
 
     def friction_radius(self) -> float:
         """Mean distance [m] of the footprint's points from its centre.
@@ -357,82 +377,185 @@ class Box(ObjectShape):
         return cast
 
     def capsule_penetration(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
-        # x and y apart, candidates kept by np.where: no stacked (..., k, 2) temporaries, so
-        # the model's (6, 1000) batches stay a few numpy calls each.
         c, s = np.cos(theta), np.sin(theta)
-        hx, hy = self.half
-        # The segment in the box's frame.
-        rx, ry = np.subtract(ax, x), np.subtract(ay, y)
-        px, py = c * rx + s * ry, c * ry - s * rx
-        qx, qy = c * ex + s * ey, c * ey - s * ex
-        shape = np.broadcast_shapes(np.shape(px), np.shape(qx), np.shape(radius))
-        # Apart: the nearest pair has a vertex of one of them (a segment end to the box, or a
-        # box corner to the segment). Tracked as the offset box -> segment and its length.
-        best = np.full(shape, np.inf)
-        gx, gy = np.zeros(shape), np.zeros(shape)
+        pq = self._segments(ax, ay, ex, ey, radius, x, y, c, s)
+        return self._picked(radius, *self._candidates(pq[:, 0], pq[:, 1]), c, s)
 
-        def keep(vx, vy):
-            d2 = vx * vx + vy * vy
-            closer = d2 < best
-            np.copyto(best, d2, where=closer)
-            np.copyto(gx, np.broadcast_to(vx, shape), where=closer)
-            np.copyto(gy, np.broadcast_to(vy, shape), where=closer)
+    def capsule_depth(self, ax, ay, ex, ey, radius, x, y, theta) -> np.ndarray:
+        # Only the smallest candidates' values, not which they are: the filter's overlap
+        # asks no direction.
+        c, s = np.cos(theta), np.sin(theta)
+        pq = self._segments(ax, ay, ex, ey, radius, x, y, c, s)
+        _, d2, amounts, _ = self._candidates(pq[:, 0], pq[:, 1])
+        move = amounts.min(axis=0)
+        return radius - np.where(move > 0.0, -move, np.sqrt(d2.min(axis=0)))
 
-        for ux, uy in ((px, py), (px + qx, py + qy)):
-            keep(ux - np.clip(ux, -hx, hx), uy - np.clip(uy, -hy, hy))
-        inv_len2 = 1.0 / np.maximum(qx * qx + qy * qy, 1e-30)
-        for kx, ky in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
-            t = np.clip(((kx - px) * qx + (ky - py) * qy) * inv_len2, 0.0, 1.0)
-            keep(px + t * qx - kx, py + t * qy - ky)
-        dist = np.sqrt(best)
-        # Overlapping: the separating-axis test over the box's axes and the segment's normal
-        # (for convex polygons the minimum translation lies along an edge normal of one).
-        length = np.sqrt(qx * qx + qy * qy)
-        flat = length > 0.0
+    def capsule_overlap(self, ax, ay, ex, ey, radius, x, y, theta) -> Penetration:
+        c, s = np.cos(theta), np.sin(theta)
+        pq = self._segments(ax, ay, ex, ey, radius, x, y, c, s)
+        shape = pq.shape[2:]
+        if pq[0, 0].size < _MANY_PAIRS:
+            pen = self._picked(radius, *self._candidates(pq[:, 0], pq[:, 1]), c, s)
+            return pen._replace(depth=np.maximum(pen.depth, 0.0))
+        # In the model's first pass over its links nine pairs in ten lie apart from the box
+        # along one of the box's own axes by more than the radius: those overlap nowhere, and
+        # the full test looks only at the others. (A nanometre to spare for rounding: the full
+        # test's depth of a pair left out is below zero by far more than its last bits.)
+        box = _box_columns(*self.half, len(shape))
+        p, q = pq[:, 0], pq[:, 1]
+        end = p + q
+        apart = np.maximum(np.minimum(p, end) - box.half, box.half_neg - np.maximum(p, end))
+        kept = np.flatnonzero(apart.max(axis=0) <= radius + 1e-9)
+        depth, dx, dy = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        if kept.size:
+
+            def at_kept(a):
+                return a if np.ndim(a) == 0 else np.broadcast_to(a, shape).reshape(-1)[kept]
+
+            some = pq.reshape(2, 2, -1)[..., kept]
+            candidates = self._candidates(some[:, 0], some[:, 1])
+            pen = self._picked(at_kept(radius), *candidates, at_kept(c), at_kept(s))
+            depth.reshape(-1)[kept] = pen.depth
+            dx.reshape(-1)[kept] = pen.dx
+            dy.reshape(-1)[kept] = pen.dy
+        np.maximum(depth, 0.0, out=depth)
+        return Penetration(depth, dx, dy, np.ones(shape))
+
+    def floor_overlap(self, ax, ay, ex, radius, x, y, theta) -> Penetration:
+        return self.capsule_overlap(ax, ay, ex, 0.0, radius, x, y, theta)
+
+    def _picked(self, radius, v, d2, amounts, n, c, s) -> Penetration:
+        """The penetration :meth:`_candidates` gives, the box turned by ``(c, s)``."""
+        shape = d2.shape[1:]
+        box = _box_columns(*self.half, len(shape))
+        # The first of the nearest candidates and of the shortest ways out (np.argmin's ties,
+        # as a running strict minimum keeps them), picked from the stacks.
+        nearest = _flat_index(d2.argmin(axis=0))
+        dist = np.sqrt(d2.take(nearest))
+        gap = v.reshape(2, -1).take(nearest, axis=1)
+        out = _flat_index(amounts.argmin(axis=0))
+        ways = np.empty((2, 6, *shape))
+        ways[:, :4] = box.ways_out
+        ways[:, 4] = n
+        np.negative(n, out=ways[:, 5])
+        way = ways.reshape(2, -1).take(out, axis=1)
+        return _box_penetration(radius, dist, gap, amounts.take(out), way, c, s, box.x_axis)
+
+    def _segments(self, ax, ay, ex, ey, radius, x, y, c, s) -> np.ndarray:
+        """``(2, 2, ...)``: the segments' starts ``[:, 0]`` and vectors ``[:, 1]``, x then y, in
+        the box's frame (turned by ``(c, s)``), at all the arguments' broadcast shape."""
+        shape = np.broadcast(ax, ay, ex, ey, x, y, c, radius).shape
+        pq = np.empty((2, 2, *shape))
+        np.subtract(ax, x, out=pq[0, 0, ...])
+        np.subtract(ay, y, out=pq[1, 0, ...])
+        pq[0, 1], pq[1, 1] = ex, ey
+        return _to_box_frame(pq, c, s)
+
+    def _candidates(self, p, q):
+        """The candidates of both tests for segments ``p + t q`` against the box, in its frame.
+
+        Apart, the nearest pair has a vertex of one of them: a segment end to the box
+        (candidates 0, 1) or a box corner to the segment (2-5); ``v`` holds their offsets
+        box -> segment, ``d2`` their squared lengths. Overlapping, the separating-axis test
+        over the box's axes and the segment's unit normal ``n`` (for convex polygons the
+        minimum translation lies along an edge normal of one): ``amounts`` are how far the
+        object must move along +x, -x, +y, -y, +n and -n to clear the segment.
+
+        Candidates lie along a stack's axis of 6, x and y along a leading axis of 2, the rest
+        at the segments' shape: a few dozen numpy calls whatever the batch (the model asks
+        this of its links and palm, batch 297, every sub-step).
+
+        Args:
+            p, q: ``(2, ...)`` the segments' starts and vectors (:meth:`_segments`).
+
+        Returns:
+            ``(v, d2, amounts, n)``: ``(2, 6, ...)``, ``(6, ...)``, ``(6, ...)``, ``(2, ...)``.
+        """
+        shape = p.shape[1:]
+        box = _box_columns(*self.half, len(shape))
+        v = np.empty((2, 6, *shape))
+        ends = v[:, :2]
+        ends[:, 0] = p
+        np.add(p, q, out=ends[:, 1])
+        amounts = np.empty((6, *shape))
+        # Along the box's own axes the segment reaches as far as its ends: +x, -x, +y, -y.
+        along_axes = amounts[:4].reshape(2, 2, *shape)
+        np.add(ends.max(axis=1), box.half, out=along_axes[:, 0])
+        np.subtract(box.half, ends.min(axis=1), out=along_axes[:, 1])
+        ends -= ends.clip(box.half_neg_ends, box.half_ends)
+        # Each corner k's (k - p) . q, x and y parts from the corners' two coordinates each.
+        part = box.signed_half - p[:, None]
+        part *= q[:, None]
+        t = part[0].take(_CORNER_X, axis=0)
+        t += part[1].take(_CORNER_Y, axis=0)
+        q2 = q * q
+        len2 = q2[0] + q2[1]
+        t *= 1.0 / np.maximum(len2, 1e-30)
+        t.clip(0.0, 1.0, out=t)
+        to_corner = v[:, 2:]
+        np.multiply(t, q[:, None], out=to_corner)
+        to_corner += p[:, None]
+        to_corner -= box.corners
+        v2 = v * v
+        d2 = v2[0] + v2[1]
+        length = np.sqrt(len2)
         inv = 1.0 / np.maximum(length, 1e-30)
-        nx, ny = np.where(flat, -qy * inv, 1.0), np.where(flat, qx * inv, 0.0)
-        move = np.full(shape, np.inf)
-        mx, my = np.zeros(shape), np.zeros(shape)
-        for ux, uy, half in (
-            (1.0, 0.0, hx),
-            (0.0, 1.0, hy),
-            (nx, ny, hx * np.abs(nx) + hy * np.abs(ny)),
-        ):
-            pa = px * ux + py * uy
-            pb = pa + qx * ux + qy * uy
-            for amount, sign in (
-                (np.maximum(pa, pb) + half, 1.0),
-                (half - np.minimum(pa, pb), -1.0),
-            ):
-                smaller = amount < move
-                np.copyto(move, np.broadcast_to(amount, shape), where=smaller)
-                np.copyto(mx, np.broadcast_to(sign * ux, shape), where=smaller)
-                np.copyto(my, np.broadcast_to(sign * uy, shape), where=smaller)
-        return _box_penetration(radius, dist, gx, gy, move, mx, my, c, s)
+        n = q[::-1] * inv
+        np.negative(n[0], out=n[0, ...])
+        n = np.where(length > 0.0, n, box.x_axis)
+        reach = np.abs(n)
+        reach *= box.half
+        half = reach[0] + reach[1]
+        pn = p * n
+        pa = pn[0] + pn[1]
+        qn = q * n
+        pb = pa + qn[0]
+        pb += qn[1]
+        np.add(np.maximum(pa, pb), half, out=amounts[4, ...])
+        np.subtract(half, np.minimum(pa, pb), out=amounts[5, ...])
+        return v, d2, amounts, n
 
     def disc_penetration(self, cx, cy, radius, x, y, theta) -> Penetration:
         # The capsule test above for a segment of zero length, with the terms that vanish left
-        # out (the same numbers, at a third of the work: the model asks it of both fingertips
-        # of every rollout twice a sub-step). Apart, the nearest point is the box's nearest to
-        # the centre (a corner can only tie with it); overlapping, only the box's own axes
-        # separate (a point has no normal of its own).
+        # out (the same numbers, at a fraction of the work: the model asks it of both
+        # fingertips of every rollout twice a sub-step). Apart, the nearest point is the box's
+        # nearest to the centre (a corner can only tie with it); overlapping, only the box's
+        # own axes separate (a point has no normal of its own).
         c, s = np.cos(theta), np.sin(theta)
-        hx, hy = self.half
-        rx, ry = np.subtract(cx, x), np.subtract(cy, y)
-        px, py = c * rx + s * ry, c * ry - s * rx
-        shape = np.broadcast_shapes(np.shape(px), np.shape(radius))
-        px, py = np.broadcast_to(px, shape), np.broadcast_to(py, shape)
-        gx, gy = px - np.clip(px, -hx, hx), py - np.clip(py, -hy, hy)
-        dist = np.sqrt(gx * gx + gy * gy)
-        move = np.full(shape, np.inf)
-        mx, my = np.zeros(shape), np.zeros(shape)
-        for along, half, ux, uy in ((px, hx, 1.0, 0.0), (py, hy, 0.0, 1.0)):
-            for amount, sign in ((along + half, 1.0), (half - along, -1.0)):
-                smaller = amount < move
-                np.copyto(move, amount, where=smaller)
-                np.copyto(mx, sign * ux, where=smaller)
-                np.copyto(my, sign * uy, where=smaller)
-        return _box_penetration(radius, dist, gx, gy, move, mx, my, c, s)
+        gap, dist, amounts = self._disc_candidates(cx, cy, radius, x, y, c, s)
+        # The first of the shortest ways out, as a running strict minimum keeps it: each axis's
+        # shorter way (its first if equal), then y's only if strictly shorter than x's (fewer
+        # numpy calls than an argmin over the four).
+        back = amounts[:, 1] < amounts[:, 0]
+        along = amounts.min(axis=1)
+        on_y = along[1] < along[0]
+        way = _BOX_WAYS_OUT.take(np.where(on_y, 2 + back[1], back[0]), axis=1)
+        x_axis = _box_columns(*self.half, np.ndim(dist)).x_axis
+        return _box_penetration(radius, dist, gap, along.min(axis=0), way, c, s, x_axis)
+
+    def disc_depth(self, cx, cy, radius, x, y, theta) -> np.ndarray:
+        c, s = np.cos(theta), np.sin(theta)
+        _, dist, amounts = self._disc_candidates(cx, cy, radius, x, y, c, s)
+        move = amounts.min(axis=(0, 1))
+        return radius - np.where(move > 0.0, -move, dist)
+
+    def _disc_candidates(self, cx, cy, radius, x, y, c, s):
+        """A disc test's candidates: apart, the offset ``(2, ...)`` box -> centre and its
+        length; overlapping, ``(2, 2, ...)`` how far the box must move to clear the centre,
+        along +x, -x (``[0]``) and +y, -y (``[1]``). The box turned by ``(c, s)``."""
+        shape = np.broadcast(cx, cy, x, y, c, radius).shape
+        box = _box_columns(*self.half, len(shape))
+        p = np.empty((2, *shape))
+        np.subtract(cx, x, out=p[0, ...])
+        np.subtract(cy, y, out=p[1, ...])
+        p = _to_box_frame(p, c, s)
+        gap = p - p.clip(box.half_neg, box.half)
+        gap2 = gap * gap
+        dist = np.sqrt(gap2[0] + gap2[1])
+        amounts = np.empty((2, 2, *shape))
+        np.add(p, box.half, out=amounts[:, 0])
+        np.subtract(box.half, p, out=amounts[:, 1])
+        return gap, dist, amounts
 
     def support(self, nx, ny, theta) -> np.ndarray:
         c, s = np.cos(theta), np.sin(theta)
@@ -452,23 +575,99 @@ class Box(ObjectShape):
         return np.asarray(xy, float) + corners @ np.array([[c, s], [-s, c]])
 
 
-def _box_penetration(radius, dist, gx, gy, move, mx, my, c, s) -> Penetration:
+# Below this many part-pose pairs the box's overlap test runs whole: sorting out the pairs
+# apart along its axes first costs about what it saves (in MPPI's rollouts the model's second
+# pass over the links has ~100 pairs, the palm 297, the first pass ~1100).
+_MANY_PAIRS = 512
+
+# The ways out of a box along its own axes, +x, -x, +y, -y: x components, then y components.
+_BOX_WAYS_OUT = np.array([[1.0, -1.0, 0.0, -0.0], [0.0, -0.0, 1.0, -1.0]])
+
+# The box's corners (hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy) by the sign of each coordinate:
+# which of (+h, -h) their x and their y take.
+_CORNER_X = np.array([0, 1, 1, 0])
+_CORNER_Y = np.array([0, 0, 1, 1])
+
+
+class _BoxColumns(NamedTuple):
+    """A box's constants shaped to broadcast against ``(2, ...)`` stacks (x, then y)."""
+
+    half: np.ndarray  # (hx, hy)
+    half_neg: np.ndarray  # (-hx, -hy)
+    half_ends: np.ndarray  # (hx, hy) against (2, 2, ...) stacks (a segment's two ends)
+    half_neg_ends: np.ndarray
+    signed_half: np.ndarray  # ((hx, -hx), (hy, -hy)): the corners' coordinates
+    corners: np.ndarray  # the corners (hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)
+    ways_out: np.ndarray  # _BOX_WAYS_OUT
+    x_axis: np.ndarray  # (1, 0)
+
+
+@functools.lru_cache(maxsize=32)
+def _box_columns(hx: float, hy: float, ndim: int) -> _BoxColumns:
+    """The constants of a box of half extents ``(hx, hy)`` against stacks of ``ndim`` axes."""
+    trail = (1,) * ndim
+    columns = _BoxColumns(
+        half=np.reshape((hx, hy), (2, *trail)),
+        half_neg=np.reshape((-hx, -hy), (2, *trail)),
+        half_ends=np.reshape((hx, hy), (2, 1, *trail)),
+        half_neg_ends=np.reshape((-hx, -hy), (2, 1, *trail)),
+        signed_half=np.reshape(((hx, -hx), (hy, -hy)), (2, 2, *trail)),
+        corners=np.reshape(((hx, -hx, -hx, hx), (hy, hy, -hy, -hy)), (2, 4, *trail)),
+        ways_out=_BOX_WAYS_OUT.reshape(2, 4, *trail),
+        x_axis=np.reshape((1.0, 0.0), (2, *trail)),
+    )
+    for column in columns:
+        column.flags.writeable = False
+    return columns
+
+
+def _to_box_frame(r: np.ndarray, c, s) -> np.ndarray:
+    """Vectors ``r`` ``(2, ...)`` (x, then y) turned by ``-theta``, ``(c, s)`` its cosine and
+    sine (broadcasting against ``r[0]``): ``(c rx + s ry, c ry - s rx)``."""
+    turned = c * r
+    across = s * r
+    turned[0] += across[1]
+    turned[1] -= across[0]
+    return turned
+
+
+def _flat_index(first: np.ndarray) -> np.ndarray:
+    """Flat indices into a stack of candidates (its leading axis) of the ``first`` of each.
+
+    ``stack.take`` of them picks each element's candidate, at ``first``'s shape. ``first``
+    (an argmin's fresh result) is overwritten.
+    """
+    first *= first.size
+    first += _positions(first.shape)
+    return first
+
+
+@functools.lru_cache(maxsize=64)
+def _positions(shape: tuple[int, ...]) -> np.ndarray:
+    """``(shape)`` each element's flat position, for :func:`_flat_index`."""
+    positions = np.arange(int(np.prod(shape))).reshape(shape)
+    positions.flags.writeable = False
+    return positions
+
+
+def _box_penetration(radius, dist, gap, move, way, c, s, x_axis) -> Penetration:
     """A part's penetration into a box from what the box's tests found, in its frame.
 
     Args:
         radius: the part's radius [m].
-        dist, gx, gy: apart, the distance from the part's axis to the box and the offset
-            box -> part that spans it.
-        move, mx, my: overlapping, the shortest way out (positive) and its direction.
+        dist, gap: apart, the distance from the part's axis to the box and the offset
+            box -> part that spans it, ``(2, ...)``.
+        move, way: overlapping, the shortest way out (positive) and its direction ``(2, ...)``.
         c, s: cosine and sine of the box's orientation, to turn the direction back.
+        x_axis: ``(1, 0)`` shaped as ``gap``'s columns, the direction where ``dist`` is 0.
     """
     inside = move > 0.0
     signed = np.where(inside, -move, dist)
     # Push-out direction in the box's frame (from the part toward the box), turned back.
     norm = np.maximum(dist, 1e-30)
-    ux = np.where(inside, mx, np.where(dist > 0.0, -gx / norm, 1.0))
-    uy = np.where(inside, my, np.where(dist > 0.0, -gy / norm, 0.0))
-    return Penetration(radius - signed, c * ux - s * uy, s * ux + c * uy, np.ones(np.shape(move)))
+    u = np.where(inside, way, np.where(dist > 0.0, -gap / norm, x_axis))
+    cu, su = c * u, s * u
+    return Penetration(radius - signed, cu[0] - su[1], su[0] + cu[1], np.ones(np.shape(move)))
 
 
 def _slab(o: np.ndarray, d: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
