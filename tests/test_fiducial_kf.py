@@ -45,17 +45,22 @@ def push_errors(axis: int, rng: np.random.Generator) -> np.ndarray:
     truth[:, axis] = PUSH_SPEED * np.maximum(t - REST_S, 0.0)
     errors = []
     for _ in range(N_PUSHES):
-        readings = truth + rng.normal(0.0, SIGMA_Z, truth.shape)
-        kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA)
-        kf.update(readings[0])  # the first reading initialises it, as at first contact
-        est = np.empty_like(truth)
-        est[0] = kf.estimate()
-        for k in range(1, len(t)):
-            kf.update(readings[k])
-            est[k] = kf.estimate()
+        est = track(truth + rng.normal(0.0, SIGMA_Z, truth.shape))
         steady = t >= REST_S + SETTLE_S
         errors.append(est[steady] - truth[steady])
     return np.concatenate(errors)
+
+
+def track(readings: np.ndarray, lead_s: float = 0.0) -> np.ndarray:
+    """``(ticks, 2)`` the estimate after each of ``readings`` ``(ticks, 2)``, one per tick."""
+    kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA, lead_s=lead_s)
+    kf.update(readings[0])  # the first reading initialises it, as at first contact
+    est = np.empty_like(readings)
+    est[0] = kf.estimate()
+    for k in range(1, len(readings)):
+        kf.update(readings[k])
+        est[k] = kf.estimate()
+    return est
 
 
 @pytest.mark.parametrize("axis", [0, 1], ids=["push_along_x", "push_along_y"])
@@ -96,24 +101,18 @@ def delayed_push(rng: np.random.Generator, lead_s: float) -> np.ndarray:
     truth = np.zeros((len(t), 2))
     truth[:, 0] = PUSH_SPEED * np.maximum(t - REST_S, 0.0)
     seen = np.vstack([np.repeat(truth[:1], lag, axis=0), truth[:-lag]])
-    readings = seen + rng.normal(0.0, SIGMA_Z, truth.shape)
-    kf = FiducialEstimator(DT, SIGMA_Z, ACCEL_SIGMA, lead_s=lead_s)
-    kf.update(readings[0])
-    est = np.empty_like(truth)
-    est[0] = kf.estimate()
-    for k in range(1, len(t)):
-        kf.update(readings[k])
-        est[k] = kf.estimate()
+    est = track(seen + rng.normal(0.0, SIGMA_Z, truth.shape), lead_s)
     steady = t >= REST_S + SETTLE_S
     return est[steady] - truth[steady]
 
 
 def test_predicting_ahead_by_the_latency_removes_the_trackers_lag():
-    """A reading 50 ms late puts an uncompensated estimate ``v * latency`` (0.5 mm at 10 mm/s)
-    behind a pushed object; predicted ahead by the latency along its velocity, the estimate
-    is where the object is now, to within a tenth of that lag.
+    """A late reading puts an uncompensated estimate ``v * delay`` behind a pushed object;
+    predicted ahead by the delay along its velocity, the estimate is where the object is now,
+    to within a tenth of that lag.
 
-    The delay is whole ticks (2 of 33 ms: 67 ms), as the simulated tracker releases samples.
+    The delay is the simulated tracker's 50 ms rounded up to the tick at which a reading is
+    read (2 of 33 ms: 67 ms, so 0.67 mm at 10 mm/s).
     """
     lag_m = PUSH_SPEED * round(LATENCY_S / DT) * DT
     behind = delayed_push(np.random.default_rng(5), lead_s=0.0).mean(axis=0)
