@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 from cli_fixtures import compose_config
 
-from proxexp.config import FiducialConfig, HandConfig, ModalityConfig, TrackerConfig
+from proxexp.config import (
+    FiducialConfig,
+    HandConfig,
+    ModalityConfig,
+    TrackerConfig,
+    to_dataclass,
+)
 from proxexp.estimation.fiducial import FiducialEstimator
+from proxexp.sensing.fiducial import FiducialTracker
 from proxexp.trial.build import Components
 from proxexp.world import Action, Observation
 
@@ -87,15 +94,18 @@ def test_filter_tracks_a_constant_velocity_push_within_its_steady_state_sigma(ax
 
 
 LATENCY_S = FiducialConfig().latency_s  # the simulated tracker's, 50 ms
+# ...and how old its readings are when read: released 50 ms after the sample, at the next 30 Hz
+# tick, so two ticks (67 ms).
+DELAY_S = np.ceil(LATENCY_S / DT - 1e-9) * DT
 
 
 def delayed_push(rng: np.random.Generator, lead_s: float) -> np.ndarray:
     """``(ticks, 2)`` estimate - present truth [m] over the steady part of one long push.
 
-    The tracker's readings are the truth ``LATENCY_S`` ago (as the simulated tracker delivers
-    them, in whole ticks) plus its noise; the filter predicts ``lead_s`` ahead of them.
+    The tracker's readings are the truth ``DELAY_S`` ago plus its noise; the filter predicts
+    ``lead_s`` ahead of them.
     """
-    lag = round(LATENCY_S / DT)
+    lag = round(DELAY_S / DT)
     n_rest, n_push = round(REST_S / DT), round(8 * PUSH_S / DT)
     t = np.arange(n_rest + n_push + 1) * DT
     truth = np.zeros((len(t), 2))
@@ -106,20 +116,15 @@ def delayed_push(rng: np.random.Generator, lead_s: float) -> np.ndarray:
     return est[steady] - truth[steady]
 
 
-def test_predicting_ahead_by_the_latency_removes_the_trackers_lag():
-    """A late reading puts an uncompensated estimate ``v * delay`` behind a pushed object;
-    predicted ahead by the delay along its velocity, the estimate is where the object is now,
-    to within a tenth of that lag.
-
-    The delay is the simulated tracker's 50 ms rounded up to the tick at which a reading is
-    read (2 of 33 ms: 67 ms, so 0.67 mm at 10 mm/s).
-    """
-    lag_m = PUSH_SPEED * round(LATENCY_S / DT) * DT
-    behind = delayed_push(np.random.default_rng(5), lead_s=0.0).mean(axis=0)
-    ahead = delayed_push(np.random.default_rng(5), lead_s=round(LATENCY_S / DT) * DT).mean(axis=0)
-    assert behind[0] == pytest.approx(-lag_m, abs=0.1 * lag_m)
-    assert abs(ahead[0]) < 0.1 * lag_m, f"{ahead[0] * 1e3:.3f} mm along the push"
-    assert abs(ahead[1]) < 0.1 * lag_m
+@pytest.mark.parametrize("lead_s", [0.0, LATENCY_S, DELAY_S], ids=["none", "latency", "delay"])
+def test_predicting_ahead_leaves_only_the_lag_beyond_the_lead(lead_s):
+    """A reading ``DELAY_S`` old puts the estimate ``v * (DELAY_S - lead_s)`` behind a pushed
+    object: 0.67 mm at 10 mm/s with no lead, 0.17 mm with the 50 ms latency as the lead, none
+    with the whole delay; to within a tenth of the uncompensated lag, and none across."""
+    tolerance = 0.1 * PUSH_SPEED * DELAY_S
+    error = delayed_push(np.random.default_rng(5), lead_s).mean(axis=0)
+    assert error[0] == pytest.approx(-PUSH_SPEED * (DELAY_S - lead_s), abs=tolerance)
+    assert abs(error[1]) < tolerance
 
 
 def test_the_predicted_estimates_covariance_adds_the_velocitys_uncertainty():
@@ -143,28 +148,34 @@ def test_a_negative_lead_is_refused():
 
 @pytest.mark.parametrize("compensate", [False, True], ids=["off", "on"])
 def test_the_fiducial_modality_predicts_ahead_by_the_backends_latency_only_when_asked(compensate):
-    """The run's estimator, built from the config, fed a tracker 50 ms late on a steady push:
-    with the key off it trails the object by the lag, with it on it is where the object is."""
-    cfg = compose_config("modality=fiducial", f"modality.kf_compensate_latency={compensate}")
+    """The run's estimator, built from the config, fed by the simulated tracker (noise off) on
+    a steady push: with the key off it trails the object by the readings' whole age (67 ms),
+    with it on by the age beyond the 50 ms latency it predicts over (17 ms)."""
+    cfg = compose_config(
+        "modality=fiducial",
+        f"modality.kf_compensate_latency={compensate}",
+        "backend.fiducial.sigma_mm=0",
+    )
     estimator = Components.from_config(cfg).make_estimator(np.random.default_rng(0))
-    lag = cfg.backend.fiducial.latency_s
+    tracker = FiducialTracker(
+        to_dataclass(cfg.backend.fiducial, FiducialConfig), np.random.default_rng(0)
+    )
     start = np.array([-0.045, 0.045])
 
-    def at(t: float) -> np.ndarray:
-        return start + [PUSH_SPEED * max(t, 0.0), 0.0]
-
     def obs(t: float) -> Observation:
-        """What the world reports at ``t``: only the tracker's reading matters here."""
+        """What the world reports at tick ``t``: the tracker sampled, then read."""
+        truth = start + [PUSH_SPEED * t, 0.0]
+        if tracker.due(t):
+            tracker.sample(t, truth)
         zeros = np.zeros(6)
-        return Observation(
-            t, zeros, np.zeros(2), np.zeros(8), at(t - lag), at(t), zeros, np.ones(2, bool)
-        )
+        seen = tracker.reading(t)
+        return Observation(t, zeros, np.zeros(2), np.zeros(8), seen, truth, zeros, np.ones(2, bool))
 
-    estimator.initialize(obs(0.0))
-    t = 0.0
-    for _ in range(round(3.0 / DT)):
-        t += DT
-        estimator.step(obs(t - DT), obs(t), Action(np.zeros(2), np.ones(6, bool)))
-    error = estimator.estimate()[0] - at(t)[0]
-    expected = 0.0 if compensate else -PUSH_SPEED * lag
-    assert error == pytest.approx(expected, abs=0.1 * PUSH_SPEED * lag)
+    ticks = [obs(k * DT) for k in range(round(3.0 / DT))]
+    first = next(k for k, o in enumerate(ticks) if o.fiducial_xy is not None)
+    estimator.initialize(ticks[first])
+    for prev, now in zip(ticks[first:], ticks[first + 1 :], strict=False):
+        estimator.step(prev, now, Action(np.zeros(2), np.ones(6, bool)))
+    error = estimator.estimate()[0] - ticks[-1].true_xy[0]
+    behind = DELAY_S - (LATENCY_S if compensate else 0.0)
+    assert error == pytest.approx(-PUSH_SPEED * behind, abs=0.1 * PUSH_SPEED * DT)

@@ -1,7 +1,8 @@
 """The fiducial modality's estimate: the tracker's readings smoothed by a Kalman filter.
 
 A constant-velocity Kalman filter (filterpy) over the object's (x, y, vx, vy) takes each
-tracker reading; the estimate is its position. No particle filter runs in this modality.
+tracker reading; the estimate is its position, optionally predicted ahead by the tracker's
+latency along its velocity. No particle filter runs in this modality.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ class FiducialEstimator:
         measurement_sigma: the tracker's position noise [m].
         accel_sigma: the object's assumed acceleration noise [m/s^2].
         lead_s: how far ahead of the filter's state the estimate is predicted [s]: the
-            tracker's latency, so the estimate is the object's present position (0: none).
+            tracker's latency, so the estimate is nearer the object's present position than
+            the pose the tracker measured (0: none). The simulated tracker's readings are read
+            at the next 30 Hz tick after their 50 ms, so a lead of 50 ms leaves 17 ms of lag.
     """
 
     def __init__(
@@ -61,7 +64,8 @@ class FiducialEstimator:
             self._kf.update(np.asarray(reading_xy, dtype=float))
 
     def estimate(self) -> np.ndarray:
-        """``(2,)`` position estimate [m], ``lead_s`` ahead of the last reading's time."""
+        """``(2,)`` position estimate [m], ``lead_s`` ahead of when the last reading's pose was
+        measured."""
         if self.lead_s == 0.0:
             return self._kf.x[:2].copy()
         return self._kf.x[:2] + self.lead_s * self._kf.x[2:]
@@ -71,7 +75,9 @@ class FiducialEstimator:
         return self._kf.x[2:].copy()
 
     def covariance(self) -> np.ndarray:
-        """``(2, 2)`` covariance [m^2] of :meth:`estimate` (the velocity's share included)."""
+        """``(2, 2)`` covariance [m^2] of :meth:`estimate`: the state's, carried over the lead
+        (the velocity's share included; the process noise over the lead, about 0.06 mm at
+        the defaults, left out)."""
         if self.lead_s == 0.0:
             return self._kf.P[:2, :2].copy()
         ahead = np.hstack([np.eye(2), self.lead_s * np.eye(2)])
