@@ -21,6 +21,8 @@ MM = 1e-3
 BOX = shape_from_config(BoxConfig())
 CYLINDER = shape_from_config(CylinderConfig())
 SHAPES = {"cylinder": CYLINDER, "box": BOX, "long box": Box(0.12, 0.03, 0.14)}
+# ...and a square box, where a centred part's ways out along x and y tie.
+BOXES = {"box": BOX, "long box": SHAPES["long box"], "square box": Box(0.06, 0.06, 0.14)}
 
 
 def _fans(origins: np.ndarray, directions: np.ndarray, offsets: np.ndarray) -> BeamFans:
@@ -271,8 +273,7 @@ def test_a_box_against_a_disc_is_its_capsule_test_with_a_zero_segment():
     # The model asks a disc's penetration of both fingertips of every rollout: the box answers
     # it with the terms that vanish left out, and must give the same numbers bit for bit.
     rng = np.random.default_rng(7)
-    for name in ("box", "long box"):
-        shape = SHAPES[name]
+    for shape in BOXES.values():
         cx, cy = rng.uniform(-0.1, 0.1, (2, 2, 300))
         x, y = rng.uniform(-0.02, 0.02, (2, 300))
         cx[0, :5], cy[0, :5] = x[:5], y[:5]  # discs centred on the box's centre
@@ -299,12 +300,12 @@ def _batched_parts(rng, parts, poses):
     return ax, ay, ex, ey, x, y, theta
 
 
-@pytest.mark.parametrize("name", ["box", "long box"])
+@pytest.mark.parametrize("name", list(BOXES))
 def test_a_box_answers_a_batch_as_it_answers_each_part_and_pose_alone(name):
     # The box stacks its candidates and picks each element's first smallest from the stack:
     # the model's (links, rollouts) batches must get, bit for bit, what each pair gets alone
     # (which the dense-sampling test checks), and its depth alone must be the same depth.
-    shape = SHAPES[name]
+    shape = BOXES[name]
     rng = np.random.default_rng(13)
     ax, ay, ex, ey, x, y, theta = _batched_parts(rng, 3, 40)
     r = 0.008
@@ -324,13 +325,15 @@ def test_a_box_answers_a_batch_as_it_answers_each_part_and_pose_alone(name):
         np.testing.assert_array_equal(got, want)
 
 
-@pytest.mark.parametrize("name", list(SHAPES))
-@pytest.mark.parametrize("poses", [30, 300])
+@pytest.mark.parametrize("name", ["cylinder", *BOXES])
+@pytest.mark.parametrize("poses", [30, 600])
 def test_overlap_is_the_penetration_where_the_part_is_in_the_object(name, poses):
-    # The model's push-out asks only where a link or the palm is in the object; the box sorts
-    # out the pairs apart along its axes first (for a batch of 300 poses x 4 parts, not 30),
-    # and must agree bit for bit with its full test wherever the depth is positive.
-    shape = SHAPES[name]
+    # The model's push-out asks only where a link or the palm is in the object; from 512
+    # pairs on the box sorts out the pairs apart along its axes first (here the links' and the
+    # palm's at 600 poses, neither at 30), and must agree bit for bit with its full test
+    # wherever the depth is positive. (That the sort-out runs at all is a matter of speed,
+    # which no test asserts.)
+    shape = {"cylinder": SHAPES["cylinder"], **BOXES}[name]
     rng = np.random.default_rng(17)
     ax, ay, ex, ey, x, y, theta = _batched_parts(rng, 4, poses)
     r = 0.008

@@ -45,7 +45,8 @@ class Penetration(NamedTuple):
         dx, dy: the direction from the part toward the object, not normalised: the unit
             direction is ``(dx, dy) / norm``. (The cylinder's is its centre's offset from the
             part, so callers keep their own arithmetic on it; a box's is already unit.)
-        norm: the length of ``(dx, dy)``, at least 1e-9.
+        norm: the length of ``(dx, dy)``, at least 1e-9 (1 where an overlap query leaves a
+            part that does not overlap at ``(0, 0)``).
     """
 
     depth: np.ndarray
