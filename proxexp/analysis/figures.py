@@ -539,7 +539,8 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
         scenes.append(scene)
         times.append(float(row["t_s"]))
     _share_view(axes)
-    # The panels keep the hand's true proportions: the figure's height follows the view's.
+    # Equal aspect keeps the hand's proportions; the figure's height follows the view's, so
+    # a wide, low view is not framed by blank space above and below.
     (x0, x1), (y0, y1) = axes[0].get_xlim(), axes[0].get_ylim()
     panel = 3.2 * min(1.0, (y1 - y0) / (x1 - x0))
     fig.set_size_inches(fig.get_size_inches()[0], panel + 1.3)
