@@ -260,6 +260,10 @@ class HandDynamics:
         pen = self.shape.disc_penetration(px[3], py[3], self.tip_radius, ox, oy, ot)
         return pen.depth, pen.dx / pen.norm, pen.dy / pen.norm
 
+    def _tip_depth(self, px, py, ox, oy, ot):
+        """Only the penetration ``(2, B)`` of :meth:`_tip_contact` (the contact flags)."""
+        return self.shape.disc_depth(px[3], py[3], self.tip_radius, ox, oy, ot)
+
     def _push_out_of_rigid(self, px, py, ox, oy, ot):
         """Project the object ``(B,)`` (orientations ``ot``) out of the six links and the palm."""
         # Only the links that come near any object can push one (the others' penetration is
@@ -476,7 +480,7 @@ class HandDynamics:
             action,
             dt,
         )
-        pen = self.shape.disc_depth(px[3], py[3], self.tip_radius, ox, oy, ot)
+        pen = self._tip_depth(px, py, ox, oy, ot)
         out = np.empty_like(state)
         out[:, Q] = q.swapaxes(0, 1).reshape(N_JOINTS, -1).T
         out[:, QDOT] = (out[:, Q] - state[:, Q]) / dt
@@ -524,7 +528,7 @@ class HandDynamics:
         state = np.atleast_2d(state)
         px, py = self._points(self._joint_major(state))
         ot = self._orientations(state[:, OBJ_THETA])
-        pen = self.shape.disc_depth(px[3], py[3], self.tip_radius, state[:, 12], state[:, 13], ot)
+        pen = self._tip_depth(px, py, state[:, 12], state[:, 13], ot)
         return (pen > -self.contact_tolerance).T
 
     def predict_object(
