@@ -44,6 +44,8 @@ from proxexp.viz.export import save_figure_file
 MODALITY_COLORS = {"fiducial": "#2ca02c", "proximity": "#1f77b4", "tactile": "#d62728"}
 _EXTRA_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 PANEL_LETTERS = "abcdefgh"
+# A Fig. 4 strip panel's width [in] (its height follows the view: figure4_strip).
+STRIP_PANEL_IN = 3.2
 
 
 def modality_color(modality: str, others: list[str] | None = None) -> str:
@@ -496,7 +498,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     particles = _load_particles(trial, problems) if has_estimate else None
     rows = strip_times(steps, None if particles is None else particles.t, later)
 
-    fig = Figure(figsize=(3.2 * len(rows) + 1.8, 3.6))
+    fig = Figure(figsize=(STRIP_PANEL_IN * len(rows) + 1.8, STRIP_PANEL_IN + 0.4))
     axes = fig.subplots(1, len(rows))
     axes = list(np.atleast_1d(axes))
     scenes = []
@@ -542,7 +544,7 @@ def figure4_strip(trial: Trial, cfg: DictConfig, problems: list[Problem], later:
     # Equal aspect keeps the hand's proportions; the figure's height follows the view's, so
     # a wide, low view is not framed by blank space above and below.
     (x0, x1), (y0, y1) = axes[0].get_xlim(), axes[0].get_ylim()
-    panel = 3.2 * min(1.0, (y1 - y0) / (x1 - x0))
+    panel = STRIP_PANEL_IN * min(1.0, (y1 - y0) / (x1 - x0))
     fig.set_size_inches(fig.get_size_inches()[0], panel + 1.3)
     err = (
         f", avg pose error {trial.avg_pose_err * 1e3:.1f} mm"
