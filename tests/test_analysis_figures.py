@@ -16,6 +16,7 @@ from analysis_fixtures import turn_into_box, write_run, write_sweep
 
 from proxexp.analysis.dataset import Problem, Results, Run, Trial
 from proxexp.analysis.figures import (
+    STRIP_PANEL_IN,
     figure4_strip,
     figure5,
     figure6,
@@ -224,6 +225,14 @@ def test_fig4_strip_shows_start_contact_and_later_snapshots(results):
     assert all(s.particles is not None for s in strip.scenes[1:])
     assert all(len(s.beams) == 8 and s.goal is not None for s in strip.scenes)
     assert strip.scenes[-1].legend is not None and strip.scenes[0].legend is None
+    # One view for all panels, and the figure only as tall as that view needs (the start's
+    # open hand makes it wide and low): no band of blank space above and below.
+    (x0, x1), (y0, y1) = strip.axes[0].get_xlim(), strip.axes[0].get_ylim()
+    assert all(ax.get_xlim() == (x0, x1) and ax.get_ylim() == (y0, y1) for ax in strip.axes)
+    assert (y1 - y0) < 0.7 * (x1 - x0)
+    # A panel's height is its width times the view's aspect, plus the titles' and labels'.
+    panel_height = STRIP_PANEL_IN * (y1 - y0) / (x1 - x0)
+    assert panel_height < fig.get_size_inches()[1] < panel_height + 1.4
 
 
 def test_fig4_strip_without_particles_file_is_drawn_and_reported(results, tmp_path):
