@@ -4,7 +4,11 @@ Ends with ``mppi_hz=<value> paper_hz=5 ratio=<value/5>``. Where ``pytorch_mppi``
 are importable it also times ``pytorch_mppi.MPPI.command`` on the same dynamics and cost at
 the same K and T (one braking configuration, as it has no hybrid modes) and prints the ratio.
 
-    /work/venv/bin/python bench/mppi.py [--steps 30] [--object cylinder|box]
+    /work/venv/bin/python bench/mppi.py [--steps 30] [--object cylinder|box] [OVERRIDE ...]
+
+``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=opposed``,
+``dynamics.substep_s=0.025``): the controller, model, hand and task are those of the run
+they compose, from the preset grasp at its start. Without any, the paper's.
 """
 
 from __future__ import annotations
@@ -13,14 +17,23 @@ import argparse
 import time
 
 import numpy as np
+from hydra import compose, initialize_config_dir
 
-from proxexp.config import PAPER_OBJECT, HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import (
+    CONF_DIR,
+    PAPER_OBJECT,
+    MPPIConfig,
+    TaskConfig,
+    register_configs,
+    to_dataclass,
+)
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import HandMPPI, paper_cost
 from proxexp.dynamics import make_state
 from proxexp.hand import HandDescription, joint_first
 from proxexp.hand.poses import contact_pose
-from proxexp.objects import OBJECT_OPTIONS, ObjectShape, shape_from_config
+from proxexp.objects import OBJECT_OPTIONS, ObjectShape
+from proxexp.trial.build import Components
 
 MM = 1e-3
 PAPER_HZ = 5.0
@@ -89,16 +102,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--object", choices=list(OBJECT_OPTIONS), default=PAPER_OBJECT)
+    parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
-    hand = HandDescription.from_config(HandConfig())
-    shape = shape_from_config(OBJECT_OPTIONS[args.object].schema())
-    task = TaskConfig()
-    cfg = MPPIConfig()
-    ctrl = HandMPPI(hand, shape, task, cfg, np.random.default_rng(0))
-    state = start_state(hand, shape, task)
+    register_configs()  # the schemas the config groups' files extend
+    overrides = [f"object={args.object}", *args.overrides]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        run_cfg = compose(config_name="config", overrides=overrides)
+    parts = Components.from_config(run_cfg)
+    cfg = to_dataclass(run_cfg.controller, MPPIConfig)
+    ctrl = HandMPPI(
+        parts.hand,
+        parts.shape,
+        parts.task,
+        cfg,
+        np.random.default_rng(0),
+        dynamics=parts.dynamics,
+    )
+    state = start_state(parts.hand, parts.shape, parts.task)
     hz = time_ours(ctrl, state, args.steps)
     print(
-        f"object={args.object} K={ctrl.mppi.rollouts} T={cfg.horizon} substep={ctrl.model.substep}s"
+        f"hand={run_cfg.hand.name} object={args.object} K={ctrl.mppi.rollouts} T={cfg.horizon} "
+        f"substep={ctrl.model.substep}s {' '.join(args.overrides)}".rstrip()
     )
     peer = time_pytorch_mppi(ctrl, state, args.steps)
     if peer.startswith("pytorch_mppi_hz="):

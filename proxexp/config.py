@@ -437,6 +437,14 @@ class DynamicsConfig:
     # 0: a pushing fingertip moves with the object; at the hand's 0.8 the model predicts that
     # no push ever moves it (docs/tuning.md).
     tip_friction: float | None = 0.0
+    # The fingertips' static friction, Coulomb at the hand's fingertip_friction. A push that
+    # the two touching fingertips' friction can balance leaves the object where it is, and a
+    # joint turning a touching fingertip across the object is resisted by up to that friction
+    # times its lever. false: frictionless fingertips, as hand=paper's tables were run.
+    # Without it the model moves an object the world holds between two fingertips, mostly
+    # toward the palm (docs/tuning.md, "The model against the world"). For a shape that turns
+    # only the joints' part applies.
+    tip_stick: bool = False
 
 
 @dataclass

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from cli_fixtures import compose_config
 
-from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig
+from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig, to_dataclass
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import (
     CONTACT,
@@ -23,6 +23,7 @@ from proxexp.dynamics import (
     make_state,
 )
 from proxexp.hand import HandDescription, joint_first, segment_point_distance
+from proxexp.hand.poses import contact_pose
 from proxexp.objects import ALIGNED, Box, BoxConfig, CylinderConfig, shape_from_config
 from proxexp.trial.build import Components
 
@@ -445,3 +446,65 @@ def test_links_every_pose_shares_get_the_same_numbers_as_computed_per_pose(model
         np.testing.assert_array_equal(px[..., k], one_x[..., 0])
         np.testing.assert_array_equal(py[..., k], one_y[..., 0])
     np.testing.assert_allclose(px.transpose(2, 1, 0), HAND.joint_points(q)[..., 0], atol=1e-12)
+
+
+# ------------------------------------------------------------------ the fingertips' static friction
+def opposed_squeeze(tension_rad):
+    """hand=opposed's preset grasp of the cylinder at the task's start, both fingertips
+    touching it off the palm, the motors ``tension_rad`` past slack (the grasp squeezes)."""
+    cfg = compose_config("hand=opposed")
+    hand = HandDescription.from_config(to_dataclass(cfg.hand, HandConfig))
+    task = to_dataclass(cfg.task, TaskConfig)
+    start = np.asarray(task.start_mm) * 1e-3
+    q = contact_pose(hand, start, CYLINDER)
+    motors = hand.actuation.slack_motor(joint_first(q)) + tension_rad
+    return hand, task, make_state(q, motors, start, contacts=[1, 1]), motors
+
+
+def squeeze_models(hand, task):
+    """The model without the fingertips' static friction (the default) and with it."""
+    return (
+        HandDynamics(hand, CYLINDER, task, replace(DYNAMICS, tip_stick=stick), dt=PERIOD)
+        for stick in (False, True)
+    )
+
+
+def test_a_squeezed_object_the_fingertips_friction_can_hold_stays_held():
+    # Every brake engaged: the fingers cannot move, and the two pushes, 150-odd degrees apart,
+    # add up to a net push toward the palm that only the fingertips' friction balances.
+    hand, task, state, motors = opposed_squeeze(0.3)
+    frictionless, sticking = squeeze_models(hand, task)
+    action = make_action(motors, np.ones(6))
+    sank = run(frictionless, state, action, 5)[0, OBJ_XY] - state[OBJ_XY]
+    assert sank[1] < -0.2e-3  # it sinks toward the palm
+    np.testing.assert_array_equal(run(sticking, state, action, 5)[0, OBJ_XY], state[OBJ_XY])
+
+
+def test_the_fingertips_friction_stops_a_free_joint_swinging_its_fingertip_across_the_object():
+    # Configuration 2: the left proximal and the right distal joint free, the tendons pulling.
+    hand, task, state, motors = opposed_squeeze(0.3)
+    frictionless, sticking = squeeze_models(hand, task)
+    action = make_action(motors, BRAKE_CONFIGS[2])
+    swung = run(frictionless, state, action, 5)
+    assert abs(swung[0, 5] - state[5]) > np.radians(5)  # the right distal joint turns
+    assert np.linalg.norm(swung[0, OBJ_XY] - state[OBJ_XY]) > 1e-3
+    held = run(sticking, state, action, 5)
+    np.testing.assert_array_equal(held[0, Q], state[Q])
+    np.testing.assert_array_equal(held[0, OBJ_XY], state[OBJ_XY])
+
+
+def test_a_push_that_breaks_the_fingertips_friction_still_moves_the_object():
+    # One fingertip alone cannot hold the object against its own push: it moves as before,
+    # only the finger's joints feel the friction.
+    sticking = HandDynamics(HAND, CYLINDER, TASK, replace(DYNAMICS, tip_stick=True), dt=PERIOD)
+    start, tip0 = push_setup()
+    x = run(sticking, start, make_action([1.5, 0.0], ONLY_L0_FREE), STEPS_TO_PULL)
+    moved = x[0, OBJ_XY] - start[OBJ_XY]
+    tip_moved = HAND.fingertip_centers(x[0, Q])[0] - tip0
+    assert np.linalg.norm(moved) > 3e-3
+    assert moved @ tip_moved / np.linalg.norm(moved) / np.linalg.norm(tip_moved) > 0.8
+    # A hard squeeze breaks it too: the pushes outgrow what a finger's braked joints hold.
+    hand, task, state, motors = opposed_squeeze(0.6)
+    _, sticking = squeeze_models(hand, task)
+    pulled = run(sticking, state, make_action(motors, BRAKE_CONFIGS[2]), 5)
+    assert np.linalg.norm(pulled[0, OBJ_XY] - state[OBJ_XY]) > 0.3e-3

@@ -193,6 +193,8 @@ class HandDynamics:
         self.link_radius = hand.link_radius
         self.palm_surface = hand.palm_surface_y
         self.palm_friction = float(cfg.palm_friction)
+        self.tip_stick = bool(cfg.tip_stick)
+        self.stick_friction = hand_cfg.fingertip_friction
         self.palm_tolerance = self.contact_tolerance
         self._below = shape.support(0.0, -1.0, ALIGNED)
         # A link farther than this from an object's centre cannot touch it (1 mm to spare).
@@ -375,6 +377,13 @@ class HandDynamics:
         stiffness = actuation.joint_stiffness(stretch) + (
             self.k_contact * moment * moment * touching
         )
+        if self.tip_stick:
+            # A touching fingertip's friction resists its joints turning it across the
+            # object, up to the friction times the push times the lever of the contact's
+            # tangent t = (-ny, nx): (c - p) x t.
+            lever_t = np.subtract(cx, px[:3]) * nx + np.subtract(cy, py[:3]) * ny
+            hold = self.stick_friction * force * np.abs(lever_t)
+            tau = np.sign(tau) * np.maximum(np.abs(tau) - hold, 0.0)
         tau = actuation.braked_torque(tau, braked)
         q = q + h * tau / (actuation.joint_damping + h * stiffness)
         np.clip(q, self.q_lo, self.q_hi, out=q)
@@ -415,10 +424,30 @@ class HandDynamics:
             )
         else:
             move = np.maximum(fmag - resist, 0.0) / np.maximum(k_dir, 1e-9)
+            if self.tip_stick:
+                move = np.where(self._held(pen, nx, ny, force, fx, fy), 0.0, move)
             ox = ox + move * ux
             oy = oy + move * uy
         ox, oy = self._push_out_of_rigid(px, py, ox, oy, ot)
         return q, motor, ox, oy, ot, px, py
+
+    def _held(self, pen, nx, ny, force, fx, fy) -> np.ndarray:
+        """``(B,)``: can the two fingertips' friction balance the net push ``(fx, fy)``?
+
+        The tangential forces ``f0, f1`` along the contacts' tangents ``t = (-ny, nx)`` that
+        cancel the push (``f0 t0 + f1 t1 = -(fx, fy)``) must lie within each fingertip's
+        friction, the friction coefficient times its push ``force`` ``(2, B)``. One touching
+        fingertip, or two whose tangents are parallel, cannot balance a push along the normal.
+        """
+        tx, ty = -ny, nx
+        det = tx[0] * ty[1] - ty[0] * tx[1]
+        solvable = np.abs(det) > 1e-9
+        det = np.where(solvable, det, 1.0)
+        f0 = (fy * tx[1] - fx * ty[1]) / det
+        f1 = (fx * ty[0] - fy * tx[0]) / det
+        cap = self.stick_friction * force
+        both = (pen[0] > 0.0) & (pen[1] > 0.0) & solvable
+        return both & (np.abs(f0) <= cap[0]) & (np.abs(f1) <= cap[1])
 
     def _slide_and_turn(self, px, py, ox, oy, ot, pen, nx, ny, fx, fy, resist, palm_load):
         """Move an object that can turn: ``(x, y, theta)`` after the fingertips' push.
