@@ -15,6 +15,7 @@ from proxexp.config import HandConfig, TaskConfig, goal_of, to_dataclass
 from proxexp.hand import HandDescription
 from proxexp.hand.poses import contact_pose, finger_clearance
 from proxexp.objects import CylinderConfig, shape_from_config
+from proxexp.trial.build import Components
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
@@ -83,6 +84,30 @@ def test_mppi_noise_follows_the_hand_unless_the_command_line_sets_it(overrides, 
     # hand_controller/opposed_mppi.yaml: the opposed hand's tuned sampling noise (docs/tuning.md)
     cfg = compose_config(*overrides)
     assert cfg.controller.motor_noise_sigma_rad == sigma
+
+
+@pytest.mark.parametrize(
+    ("overrides", "substep"),
+    [
+        (["hand=paper"], 0.1),
+        (["hand=opposed"], 0.025),
+        (["+experiment=workspace_opposed"], 0.025),
+        (["hand=opposed", "object=box"], 0.025),
+        (["hand=opposed", "dynamics.substep_s=0.1"], 0.1),
+        # the file specializes MPPI on this hand: another controller keeps the default model
+        (["hand=opposed", "controller=scripted"], 0.1),
+    ],
+)
+def test_the_model_sub_step_follows_mppi_on_the_hand_unless_the_command_line_sets_it(
+    overrides, substep
+):
+    # hand_controller/opposed_mppi.yaml: the finer model MPPI plans with on this hand
+    # (docs/tuning.md, 2026-12-20); the filter's motion model is the same model.
+    cfg = compose_config(*overrides)
+    assert cfg.dynamics.substep_s == substep
+    parts = Components.from_config(cfg)
+    assert parts.dynamics.substep_s == substep
+    assert parts.motion_model().substep == substep
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,12 @@
 # configurations: on hand=opposed the four with no middle joint free (controller.brake_configs
 # [0, 2, 6, 8], rollouts 296) won at the paper's pose but lost across the workspace, on tuning
 # seeds (docs/tuning.md, 2026-12-20).
+# The model MPPI plans with (and the filter's motion model, the same model) takes sub-steps of
+# 0.025 s, not 0.1 s: it then pushes the object about half as far as the world does instead of
+# a sixth (bench/model_vs_world.py), and fiducial on tuning seeds 100-279 succeeded in 172 of
+# 180 against 148 (docs/tuning.md, 2026-12-20). It costs MPPI about three quarters of its speed.
 controller:
   motor_noise_sigma_rad: 0.7
   goal_height_weight: 0.0
+dynamics:
+  substep_s: 0.025
