@@ -121,8 +121,12 @@ def logged_episodes(run_dirs: list[Path], ticks_per_control: int):
 
 def predictions(model, states, actions, horizon):
     """``horizon``-step open-loop predictions ``(n, 21)`` from every start, and the world's
-    states at their ends."""
-    starts = np.arange(len(actions) - horizon + 1)
+    states at their ends (none for an episode shorter than the horizon). The same as stepping
+    each start alone, to print precision (the batch rounds a few 1e-17 m apart)."""
+    starts = np.arange(max(len(actions) - horizon + 1, 0))
+    if starts.size == 0:
+        empty = states[:0]
+        return empty, empty, empty
     x = states[starts]  # every start at once: the model is batched
     for k in range(horizon):
         x = model.step(x, actions[starts + k])
@@ -227,6 +231,8 @@ def main() -> None:
         help="the shape of the random-action episodes (--runs use the runs' own)",
     )
     args = parser.parse_args()
+    if not args.runs and args.steps < 11:
+        parser.error("--steps must be at least 11: the ten-step figures need ten steps ahead")
 
     hand_cfg, task, dynamics = HandConfig(), TaskConfig(), DynamicsConfig()
     object_cfg = OBJECT_OPTIONS[args.object].schema()

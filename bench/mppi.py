@@ -108,6 +108,8 @@ def main() -> None:
     overrides = [f"object={args.object}", *args.overrides]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         run_cfg = compose(config_name="config", overrides=overrides)
+    if run_cfg.controller.name != "mppi":
+        parser.error(f"controller={run_cfg.controller.name}: this bench times MPPI only")
     parts = Components.from_config(run_cfg)
     cfg = to_dataclass(run_cfg.controller, MPPIConfig)
     ctrl = HandMPPI(
@@ -121,7 +123,8 @@ def main() -> None:
     state = start_state(parts.hand, parts.shape, parts.task)
     hz = time_ours(ctrl, state, args.steps)
     print(
-        f"hand={run_cfg.hand.name} object={args.object} K={ctrl.mppi.rollouts} T={cfg.horizon} "
+        f"hand={run_cfg.hand.name} object={run_cfg.object.name} K={ctrl.mppi.rollouts} "
+        f"T={cfg.horizon} "
         f"substep={ctrl.model.substep}s {' '.join(args.overrides)}".rstrip()
     )
     peer = time_pytorch_mppi(ctrl, state, args.steps)

@@ -427,7 +427,8 @@ class DynamicsConfig:
 
     name: str = "quasistatic"
     # Longest internal sub-step: 2 per 0.2 s control step, as few as follow SimWorld as
-    # closely as finer ones (docs/tuning.md).
+    # closely as finer ones on hand=paper (docs/tuning.md). hand=opposed with MPPI: 0.025 s,
+    # whose pushes its controller needs (hand_controller/opposed_mppi.yaml).
     substep_s: float = 0.1
     # A fingertip within this gap of the object counts as touching (the cost's indicator I).
     contact_tolerance_mm: float = 0.5
@@ -440,7 +441,7 @@ class DynamicsConfig:
     # The fingertips' static friction, Coulomb at the hand's fingertip_friction. A push that
     # the two touching fingertips' friction can balance leaves the object where it is, and a
     # joint turning a touching fingertip across the object is resisted by up to that friction
-    # times its lever. false: frictionless fingertips, as hand=paper's tables were run.
+    # times its lever. false: frictionless fingertips, as every table was run.
     # Without it the model moves an object the world holds between two fingertips, mostly
     # toward the palm (docs/tuning.md, "The model against the world"). For a shape that turns
     # only the joints' part applies.

@@ -508,3 +508,38 @@ def test_a_push_that_breaks_the_fingertips_friction_still_moves_the_object():
     _, sticking = squeeze_models(hand, task)
     pulled = run(sticking, state, make_action(motors, BRAKE_CONFIGS[2]), 5)
     assert np.linalg.norm(pulled[0, OBJ_XY] - state[OBJ_XY]) > 0.3e-3
+
+
+def test_the_hold_solves_for_the_tangential_forces_that_balance_the_push():
+    # Against a direct solve of f0 t0 + f1 t1 = -(fx, fy), on random contacts and pushes of
+    # unequal size (the squeezes above are nearly symmetric).
+    rng = np.random.default_rng(0)
+    n = 2000
+    sticking = HandDynamics(HAND, CYLINDER, TASK, replace(DYNAMICS, tip_stick=True), dt=PERIOD)
+    angle = rng.uniform(-np.pi, np.pi, (2, n))
+    nx, ny = np.cos(angle), np.sin(angle)
+    pen = rng.uniform(0.1e-3, 2e-3, (2, n))
+    force = sticking.k_contact * pen
+    fx, fy = rng.normal(0.0, 2.0, n), rng.normal(0.0, 2.0, n)
+    held = sticking._held(pen, nx, ny, force, fx, fy)
+    tangents = np.stack([np.stack([-ny[0], -ny[1]]), np.stack([nx[0], nx[1]])])  # (2, 2, n)
+    f = np.linalg.solve(tangents.transpose(2, 0, 1), -np.stack([fx, fy]).T[..., None])[..., 0]
+    expected = np.all(np.abs(f) <= HAND.config.fingertip_friction * force.T, axis=1)
+    np.testing.assert_array_equal(held, expected)
+    assert 0.1 < held.mean() < 0.9  # both answers are exercised
+    # One fingertip alone never holds.
+    alone = pen.copy()
+    alone[1] = -1e-3
+    assert not sticking._held(alone, nx, ny, force * (alone > 0), fx, fy).any()
+
+
+def test_a_box_is_not_held_by_the_cylinders_force_test():
+    # The hold is the translation's: a shape that turns moves on its limit surface as without
+    # it, and only its fingers feel the friction.
+    box = shape_from_config(BoxConfig())
+    sticking = HandDynamics(HAND, box, TASK, replace(DYNAMICS, tip_stick=True), dt=PERIOD)
+    called = []
+    sticking._held = lambda *args: called.append(args) or np.ones(1, dtype=bool)
+    start, _ = push_setup()
+    run(sticking, start, make_action([1.5, 0.0], ONLY_L0_FREE), 2)
+    assert not called

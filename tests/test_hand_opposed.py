@@ -108,6 +108,9 @@ def test_the_model_sub_step_follows_mppi_on_the_hand_unless_the_command_line_set
     parts = Components.from_config(cfg)
     assert parts.dynamics.substep_s == substep
     assert parts.motion_model().substep == substep
+    if cfg.controller.name == "mppi":  # the model MPPI's rollouts step
+        controller = parts.make_controller(np.random.default_rng(0))
+        assert controller._mppi.model.substep == substep
 
 
 @pytest.mark.parametrize(

@@ -32,10 +32,18 @@ reduced to what matters at 5 Hz:
   it would have to pivot on a corner). A cylinder's contact normals pass through its centre:
   it never turns, and the model leaves its orientation out.
 
+With ``dynamics.tip_stick`` (off by default) the fingertips also have static friction,
+Coulomb at the hand's ``fingertip_friction``. A cylinder does not move where the two touching
+fingertips' tangential friction can balance the net push (force balance only: the torque the
+two tangential forces leave is not checked, as the model does not track a cylinder's turn).
+Each touching fingertip's friction resists its finger's joints. Beyond the hold the object
+slides against ``tip_friction`` as without it (no kinetic friction at 0.8: the prediction
+jumps at the limit).
+
 Every contact's depth and direction comes from the object's shape (:mod:`proxexp.objects`).
-Not modelled: fingertip friction dragging the object along with
-a fingertip's tangential motion, finger-finger contact, the links resisting a turn (they only
-push the object out).
+Not modelled: fingertip friction dragging the object along with a fingertip's tangential
+motion (``tip_stick`` slows the finger but puts no tangential force back on the object),
+finger-finger contact, the links resisting a turn (they only push the object out).
 """
 
 from __future__ import annotations
@@ -380,7 +388,10 @@ class HandDynamics:
         if self.tip_stick:
             # A touching fingertip's friction resists its joints turning it across the
             # object, up to the friction times the push times the lever of the contact's
-            # tangent t = (-ny, nx): (c - p) x t.
+            # tangent t = (-ny, nx): (c - p) x t. Each joint gets the whole limit on its own
+            # (one tangential force is shared by a finger's joints in the world; with one free
+            # joint per finger, as every braking configuration has, that is the free joint's),
+            # and the object feels no reaction.
             lever_t = np.subtract(cx, px[:3]) * nx + np.subtract(cy, py[:3]) * ny
             hold = self.stick_friction * force * np.abs(lever_t)
             tau = np.sign(tau) * np.maximum(np.abs(tau) - hold, 0.0)

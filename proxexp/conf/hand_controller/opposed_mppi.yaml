@@ -12,8 +12,10 @@
 # seeds (docs/tuning.md, 2026-12-20).
 # The model MPPI plans with (and the filter's motion model, the same model) takes sub-steps of
 # 0.025 s, not 0.1 s: it then pushes the object about half as far as the world does instead of
-# a sixth (bench/model_vs_world.py), and fiducial on tuning seeds 100-279 succeeded in 172 of
-# 180 against 148 (docs/tuning.md, 2026-12-20). It costs MPPI about three quarters of its speed.
+# a sixth, though it also moves a held object more, 2.73 against 1.65 mm per step
+# (bench/model_vs_world.py). Fiducial on tuning seeds 100-279 succeeded in 172 of 180 against
+# 148 (docs/tuning.md, 2026-12-20). Chosen on fiducial, which has no particle filter: the
+# filter's motion model took it untuned. MPPI takes 2.5-3.3x the time per step.
 controller:
   motor_noise_sigma_rad: 0.7
   goal_height_weight: 0.0
