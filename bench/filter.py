@@ -17,7 +17,11 @@ readings, at the start and with the object half-way across.
 Ends with one ``object=<name> filter_hz=<value> paper_hz=18 ratio=<value/18>`` per shape.
 
     /work/venv/bin/python bench/filter.py [--iterations 100] [--model line|cone]
-        [--accuracy-trials 10] [--object cylinder box]
+        [--accuracy-trials 10] [--object cylinder box] [OVERRIDE ...]
+
+``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=opposed``): the hand, task,
+sensors, filter and dynamics model are those of the run they compose (its object is the one
+``--object`` names). Without any, the paper's.
 """
 
 from __future__ import annotations
@@ -25,19 +29,23 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TypeVar
 
 import numpy as np
 from filterpy.monte_carlo import systematic_resample as filterpy_systematic_resample
+from hydra import compose, initialize_config_dir
 
 from proxexp.config import (
+    CONF_DIR,
     DynamicsConfig,
     FilterConfig,
     HandConfig,
     SimBackendConfig,
     TaskConfig,
     ToFModel,
+    register_configs,
+    to_dataclass,
 )
 from proxexp.dynamics import HandDynamics
 from proxexp.estimation import ParticleFilter, expected_ranges, systematic_resample
@@ -83,13 +91,15 @@ class FilterBench:
     turn: float  # the motion model's largest turn of a particle in one update [rad]
 
 
-def filter_bench(hand, task, tof, shape: ObjectShape, model_name: str) -> FilterBench:
+def filter_bench(
+    hand, task, tof, shape: ObjectShape, cfg: FilterConfig, dynamics: DynamicsConfig
+) -> FilterBench:
     """The filter over ``shape`` after one update, with the hand at its start's grasp."""
     nominal = np.asarray(task.start_mm) * MM
     truth = nominal + np.array([1.5, -1.0]) * MM
     q = contact_pose(hand, nominal, shape)
     half, rays = hand.cone_half_angle, hand.cone_rays
-    cfg = FilterConfig(expected_model=ToFModel(model_name))
+    model_name = cfg.expected_model.value
     rng = np.random.default_rng(0)
     pf = ParticleFilter(hand, cfg, shape, rng)
     pf.initialize(nominal)
@@ -102,7 +112,7 @@ def filter_bench(hand, task, tof, shape: ObjectShape, model_name: str) -> Filter
     # The runner's motion model: the dynamics model over one sensor period, for an action
     # that frees left j2 and right j1 and pulls the left tendon a little past the pose.
     period = 1.0 / hand.config.tof_rate_hz
-    model = HandDynamics(hand, shape, task, DynamicsConfig(), dt=period)
+    model = HandDynamics(hand, shape, task, dynamics, dt=period)
     motors = hand.actuation.slack_motor(joint_first(q))
     action = Action(motors + [0.2, 0.0], np.array([True, True, False, True, False, True]))
 
@@ -201,13 +211,31 @@ def main() -> None:
         default=list(OBJECT_OPTIONS),
         help="the shapes to time (default: every one)",
     )
+    parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
 
-    hand = HandDescription.from_config(HandConfig())
-    task, tof = TaskConfig(), SimBackendConfig().tof
+    register_configs()  # the schemas the config groups' files extend
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        run_cfg = compose(config_name="config", overrides=list(args.overrides))
+    if run_cfg.backend.name != "sim":
+        parser.error(f"backend={run_cfg.backend.name}: this bench reads the simulated sensors")
+    hand = HandDescription.from_config(to_dataclass(run_cfg.hand, HandConfig))
+    task = to_dataclass(run_cfg.task, TaskConfig)
+    backend = to_dataclass(run_cfg.backend, SimBackendConfig)
+    dynamics = to_dataclass(run_cfg.dynamics, DynamicsConfig)
+    filter_cfg = replace(
+        to_dataclass(run_cfg.filter, FilterConfig), expected_model=ToFModel(args.model)
+    )
+    chosen = " ".join(args.overrides)
+    print(f"hand={run_cfg.hand.name} substep={dynamics.substep_s}s {chosen}".rstrip())
     benches = {
         name: filter_bench(
-            hand, task, tof, shape_from_config(OBJECT_OPTIONS[name].schema()), args.model
+            hand,
+            task,
+            backend.tof,
+            shape_from_config(OBJECT_OPTIONS[name].schema()),
+            filter_cfg,
+            dynamics,
         )
         for name in args.object
     }
@@ -236,9 +264,7 @@ def main() -> None:
             print(f"object={name}")
             for pose, xy in (("start", nominal), ("midline", midline)):
                 q_xy = contact_pose(hand, xy, b.shape)  # remembered: not searched again
-                static_accuracy(
-                    hand, b.shape, task, SimBackendConfig(), q_xy, xy, args.accuracy_trials, pose
-                )
+                static_accuracy(hand, b.shape, task, backend, q_xy, xy, args.accuracy_trials, pose)
     print(
         f"resample_us ours={resampling['ours'] * 1e6:.1f} "
         f"filterpy={resampling['filterpy'] * 1e6:.1f} "
