@@ -34,17 +34,16 @@ from typing import TypeVar
 
 import numpy as np
 from filterpy.monte_carlo import systematic_resample as filterpy_systematic_resample
-from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
 
 from proxexp.config import (
-    CONF_DIR,
     DynamicsConfig,
     FilterConfig,
     HandConfig,
     SimBackendConfig,
     TaskConfig,
     ToFModel,
-    register_configs,
+    compose_run_config,
     to_dataclass,
 )
 from proxexp.dynamics import HandDynamics
@@ -214,9 +213,10 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
 
-    register_configs()  # the schemas the config groups' files extend
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        run_cfg = compose(config_name="config", overrides=list(args.overrides))
+    try:
+        run_cfg = compose_run_config(args.overrides)
+    except HydraException as err:
+        parser.error(str(err).splitlines()[0])
     if run_cfg.backend.name != "sim":
         parser.error(f"backend={run_cfg.backend.name}: this bench reads the simulated sensors")
     hand = HandDescription.from_config(to_dataclass(run_cfg.hand, HandConfig))

@@ -17,16 +17,9 @@ import argparse
 import time
 
 import numpy as np
-from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
 
-from proxexp.config import (
-    CONF_DIR,
-    PAPER_OBJECT,
-    MPPIConfig,
-    TaskConfig,
-    register_configs,
-    to_dataclass,
-)
+from proxexp.config import PAPER_OBJECT, MPPIConfig, TaskConfig, compose_run_config, to_dataclass
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.control.mppi import HandMPPI, paper_cost
 from proxexp.dynamics import make_state
@@ -104,10 +97,10 @@ def main() -> None:
     parser.add_argument("--object", choices=list(OBJECT_OPTIONS), default=PAPER_OBJECT)
     parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
-    register_configs()  # the schemas the config groups' files extend
-    overrides = [f"object={args.object}", *args.overrides]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        run_cfg = compose(config_name="config", overrides=overrides)
+    try:
+        run_cfg = compose_run_config([f"object={args.object}", *args.overrides])
+    except HydraException as err:
+        parser.error(str(err).splitlines()[0])
     if run_cfg.controller.name != "mppi":
         parser.error(f"controller={run_cfg.controller.name}: this bench times MPPI only")
     parts = Components.from_config(run_cfg)

@@ -11,6 +11,7 @@ before any trial starts; :func:`validate` adds the checks a type cannot express.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -18,7 +19,7 @@ from typing import Any
 
 import numpy as np
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, OmegaConf
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 from proxexp.objects import OBJECT_OPTIONS, ObjectConfig
 
@@ -552,6 +553,16 @@ def register_configs() -> None:
     cs.store(group="controller", name="scripted_schema", node=ScriptedConfig)
     for name, option in OBJECT_OPTIONS.items():
         cs.store(group="object", name=f"{name}_schema", node=option.schema)
+
+
+def compose_run_config(overrides: Sequence[str] = ()) -> DictConfig:
+    """The config ``proxexp run OVERRIDES...`` composes, without a Hydra app running (for the
+    benches and ``proxexp show``). Hydra's errors (an unknown key or group option) propagate."""
+    from hydra import compose, initialize_config_dir
+
+    register_configs()  # the schemas the config groups' files extend
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
 
 
 def object_config_of(cfg: Any) -> ObjectConfig:

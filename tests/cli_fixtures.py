@@ -7,11 +7,10 @@ import subprocess
 import sys
 
 import typer
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 from typer.testing import CliRunner
 
-from proxexp.cli import CONF_DIR
+from proxexp.config import compose_run_config
 from proxexp.viz.show import show_command
 
 # rich's switches that would make a pipe count as a terminal (or a terminal not).
@@ -20,8 +19,7 @@ TERMINAL_OVERRIDES = ("FORCE_COLOR", "TTY_COMPATIBLE")
 
 def compose_config(*overrides: str) -> DictConfig:
     """The run's config as ``proxexp run OVERRIDES...`` composes it (no Hydra app running)."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
+    return compose_run_config(overrides)
 
 
 def proxexp_process(*args: str, timeout: float | None = None) -> subprocess.CompletedProcess:

@@ -49,9 +49,9 @@ from proxexp.config import (
     SimBackendConfig,
     TaskConfig,
     ToFModel,
+    compose_run_config,
     goal_of,  # the runner's rule, so the picture agrees
     object_config_of,
-    register_configs,
     task_node_of,
     to_dataclass,
 )
@@ -335,7 +335,6 @@ def configured_object(name: str) -> ObjectShape:
         typer.BadParameter: no such file in the group (the message lists those there are), or
             one that does not compose.
     """
-    from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
 
     options = sorted(path.stem for path in (CONF_DIR / "object").glob("*.yaml"))
@@ -344,10 +343,8 @@ def configured_object(name: str) -> ObjectShape:
             f"{name!r} is not an object config; choose from {', '.join(options)}",
             param_hint="--object-config",
         )
-    register_configs()  # the object schemas the group's files extend
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=[f"object={name}"])
+        cfg = compose_run_config([f"object={name}"])
     except HydraException as err:
         reason = str(err).splitlines()[0]
         raise typer.BadParameter(reason, param_hint="--object-config") from None
