@@ -374,8 +374,11 @@ class HandDynamics:
         # Flexion torque per unit push at each joint: lever (contact - joint) x n.
         # (3, 2, B), computed in place: the filter runs this on 1000 hypotheses at 30 Hz.
         moment = np.subtract(cx, px[:3])
-        moment *= ny
         lever_y = np.subtract(cy, py[:3])
+        # The lever of the contact's tangent t = (-ny, nx), (c - p) x t, before the arms are
+        # scaled in place (tip_stick's friction resists the joints with it).
+        lever_t = moment * nx + lever_y * ny if self.tip_stick else None
+        moment *= ny
         lever_y *= nx
         moment -= lever_y
         moment *= self.flex_jm
@@ -387,12 +390,10 @@ class HandDynamics:
         )
         if self.tip_stick:
             # A touching fingertip's friction resists its joints turning it across the
-            # object, up to the friction times the push times the lever of the contact's
-            # tangent t = (-ny, nx): (c - p) x t. Each joint gets the whole limit on its own
-            # (one tangential force is shared by a finger's joints in the world; with one free
-            # joint per finger, as every braking configuration has, that is the free joint's),
-            # and the object feels no reaction.
-            lever_t = np.subtract(cx, px[:3]) * nx + np.subtract(cy, py[:3]) * ny
+            # object, up to the friction times the push times the tangent's lever. Each joint
+            # gets the whole limit on its own (one tangential force is shared by a finger's
+            # joints in the world; with one free joint per finger, as every braking
+            # configuration has, that is the free joint's), and the object feels no reaction.
             hold = self.stick_friction * force * np.abs(lever_t)
             tau = np.sign(tau) * np.maximum(np.abs(tau) - hold, 0.0)
         tau = actuation.braked_torque(tau, braked)
