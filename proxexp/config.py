@@ -499,6 +499,56 @@ class ScriptedConfig(ControllerConfig):
 
 
 @dataclass
+class GaitMode:
+    """One contact mode of the gait: which joints are braked, where the motors go."""
+
+    brakes: list[bool] = field(default_factory=lambda: [True] * 6)
+    motor_targets_rad: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class GaitStep:
+    """Hold one of the gait's modes for a while."""
+
+    mode: str = MISSING
+    duration_s: float = 1.0
+    # Move the motor targets from the previous step's to this mode's linearly over this long
+    # [s] instead of at once, so a joint opens gradually (0: at once).
+    ramp_s: float = 0.0
+
+
+@dataclass
+class GaitPhase:
+    """Steps played in order and repeated, until the estimate's x across the hand reaches
+    ``until_x_mm`` (checked after each repetition) or ``max_repeats`` are played."""
+
+    steps: list[GaitStep] = field(default_factory=list)
+    # null: repeat until the trial ends (the last phase's usual setting).
+    until_x_mm: float | None = None
+    max_repeats: int = 1
+
+
+@dataclass
+class GaitConfig(ControllerConfig):
+    """A contact-mode gait with the estimate as feedback (conf/controller/gait.yaml)."""
+
+    name: str = "gait"
+    # The hands the modes are written for (their brakes and motor targets move these fingers):
+    # the paper's, and the physical hand it describes (hand=lab).
+    hands: list[str] = field(default_factory=lambda: ["paper", "lab"])
+    rate_hz: float = 5.0
+    modes: dict[str, GaitMode] = field(default_factory=dict)
+    phases: list[GaitPhase] = field(default_factory=list)
+    # Once the estimate is this far past the goal's x [mm], brake every joint and stay: pushing
+    # on only moves the object further away. Past, not at: the filter's estimate runs up to
+    # 6 mm ahead of the box near the goal, and stopping at it stopped boxes short (docs/tuning.md).
+    stop_past_goal_mm: float = 5.0
+    # While stopped: if the estimate falls back this far short of the goal [mm], push on, from
+    # the last phase's first step.
+    resume_short_mm: float = 5.0
+
+
+@dataclass
 class ProxexpConfig:
     """The whole run: one hand, backend, task, modality, filter and controller."""
 
@@ -507,11 +557,11 @@ class ProxexpConfig:
             {"hand": "paper"},
             {"backend": "sim"},
             {"task": "paper"},
-            {"object": PAPER_OBJECT},
             {"modality": "proximity"},
             {"filter": "pf"},
             {"dynamics": "quasistatic"},
             {"controller": "mppi"},
+            {"object": PAPER_OBJECT},
             "_self_",
         ]
     )
@@ -551,6 +601,7 @@ def register_configs() -> None:
     cs.store(group="backend", name="real_schema", node=RealBackendConfig)
     cs.store(group="controller", name="mppi_schema", node=MPPIConfig)
     cs.store(group="controller", name="scripted_schema", node=ScriptedConfig)
+    cs.store(group="controller", name="gait_schema", node=GaitConfig)
     for name, option in OBJECT_OPTIONS.items():
         cs.store(group="object", name=f"{name}_schema", node=option.schema)
 

@@ -16,6 +16,7 @@ from proxexp.config import (
     ESTIMATOR_NEEDS,
     BackendConfig,
     Estimator,
+    GaitConfig,
     HandConfig,
     RealBackendConfig,
     SimBackendConfig,
@@ -25,6 +26,7 @@ from proxexp.config import (
     to_dataclass,
 )
 from proxexp.control.brakes import searched_configs
+from proxexp.control.gait import gait_problem
 from proxexp.hand import N_FINGERS, HandDescription
 from proxexp.hand.poses import contact_pose
 from proxexp.objects import shape_from_config
@@ -165,6 +167,26 @@ def validate(cfg: DictConfig) -> None:
             0 <= ctrl.switch_threshold < 1,
             "controller.switch_threshold",
             "must be in [0, 1)",
+        )
+
+    if ctrl.name == "gait":
+        gait = to_dataclass(ctrl, GaitConfig)
+        _require(
+            hand_cfg.name in gait.hands,
+            "controller",
+            f"controller=gait's modes are written for hand={' or hand='.join(gait.hands)}; on "
+            f"hand={hand_cfg.name} pass controller=mppi (object=box names the gait as its "
+            "controller)",
+        )
+        problem = gait_problem(gait)
+        if problem is not None:
+            raise ConfigError(*problem)
+        _require(
+            poses["task.goal_mm"][0] > poses["task.start_mm"][0],
+            "task.goal_mm",
+            "controller=gait pushes the object toward +x, but the goal "
+            f"({poses['task.goal_mm'][0] / MM:.0f} mm) is not to the right of the start "
+            f"({poses['task.start_mm'][0] / MM:.0f} mm)",
         )
 
     backend = _backend_schema(cfg.backend)

@@ -18,6 +18,7 @@ from proxexp.config import (
     DynamicsConfig,
     Estimator,
     FilterConfig,
+    GaitConfig,
     HandConfig,
     ModalityConfig,
     MPPIConfig,
@@ -295,6 +296,24 @@ class ScriptedControl:
         return self._script.command(state.t)
 
 
+class GaitControl:
+    """Adapts :class:`GaitController` to the trial loop."""
+
+    def __init__(self, parts: Components, rng: np.random.Generator):
+        from proxexp.control.gait import GaitController
+
+        self._gait = GaitController(
+            to_dataclass(parts.cfg.controller, GaitConfig), goal_x=float(parts.goal_xy[0])
+        )
+        self.rate_hz = self._gait.rate_hz
+
+    def reset(self, handover: Action) -> None:
+        self._gait.reset(handover)
+
+    def command(self, state: ControlState) -> Action:
+        return self._gait.command(state)
+
+
 def _real_world(parts: Components, rng: np.random.Generator) -> World:
     # The real hand draws nothing: its noise is the hardware's own.
     from proxexp.world.real import RealWorld
@@ -314,4 +333,5 @@ ESTIMATORS: dict[Estimator, Callable[[Components, np.random.Generator], TrialEst
 CONTROLLERS: dict[str, Callable[[Components, np.random.Generator], TrialController]] = {
     "mppi": MPPIControl,
     "scripted": ScriptedControl,
+    "gait": GaitControl,
 }

@@ -1,0 +1,203 @@
+"""The contact-mode gait (controller=gait): its phases, ramps and stop, and the box under it."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from cli_fixtures import compose_config, proxexp_process
+
+from proxexp.config import GaitConfig, GaitMode, GaitPhase, GaitStep, to_dataclass
+from proxexp.control.gait import GaitController
+from proxexp.control.state import ControlState
+from proxexp.world import Action
+
+GOAL_X = 0.045
+FREE_LEFT_PROXIMAL = [False, True, True, True, True, True]
+FREE_LEFT_MIDDLE = [True, False, True, True, True, True]
+
+
+def gait(**overrides) -> GaitConfig:
+    """Two strokes at most, until x >= -12 mm; then a push cycle of two steps, forever."""
+    cfg = GaitConfig(
+        modes={
+            "stroke": GaitMode(FREE_LEFT_PROXIMAL, [4.0, 0.3]),
+            "push": GaitMode(FREE_LEFT_MIDDLE, [5.0, 0.3]),
+            "open": GaitMode(FREE_LEFT_MIDDLE, [1.0, 0.3]),
+        },
+        phases=[
+            GaitPhase([GaitStep("stroke", 5.0)], until_x_mm=-12.0, max_repeats=2),
+            GaitPhase([GaitStep("push", 2.0), GaitStep("open", 4.0, ramp_s=2.0)]),
+        ],
+    )
+    for key, value in overrides.items():
+        setattr(cfg, key, value)
+    return cfg
+
+
+def state(t: float, x_mm: float) -> ControlState:
+    return ControlState(
+        t=t,
+        q=np.zeros(6),
+        qdot=np.zeros(6),
+        motors=np.zeros(2),
+        object_xy=np.array([x_mm * 1e-3, 0.045]),
+        object_vel=np.zeros(2),
+    )
+
+
+def started(cfg: GaitConfig) -> GaitController:
+    controller = GaitController(cfg, goal_x=GOAL_X)
+    controller.reset(Action(np.array([1.7, 1.7]), np.ones(6, dtype=bool)))
+    return controller
+
+
+def play(controller: GaitController, xs_mm, period=0.2):
+    """Commands at the controller's ticks while the estimate follows ``xs_mm``."""
+    return [controller.command(state(i * period, x)) for i, x in enumerate(xs_mm)]
+
+
+def test_a_phase_repeats_until_the_estimate_crosses_its_threshold():
+    # Short of -12 mm after the first stroke: a second stroke; past it: on to the pushes.
+    short = started(gait())
+    actions = play(short, [-30.0] * 26)  # 0 to 5.0 s
+    assert short.phase == 0
+    assert all(a.brakes.tolist() == FREE_LEFT_PROXIMAL for a in actions)
+    crossed = started(gait())
+    play(crossed, [-5.0] * 26)
+    assert crossed.phase == 1
+    assert crossed.command(state(5.2, -5.0)).brakes.tolist() == FREE_LEFT_MIDDLE
+
+
+def test_a_phase_ends_after_max_repeats_whatever_the_estimate():
+    controller = started(gait())
+    play(controller, [-40.0] * 51)  # two strokes of 5 s, never past -12 mm
+    assert controller.phase == 1
+
+
+def test_the_last_phase_repeats_until_the_trial_ends():
+    controller = started(gait())
+    actions = play(controller, [-5.0] * 300)  # 60 s: a stroke, then cycles from 5, 11 ... 59 s
+    assert controller.phase == 1
+    pushes = [a.motor_targets[0] == 5.0 for a in actions]
+    starts = [i for i in range(1, len(pushes)) if pushes[i] and not pushes[i - 1]]
+    assert np.diff(starts).tolist() == [30] * (len(starts) - 1)  # a cycle every 6 s
+    assert len(starts) == 10
+
+
+def test_a_ramp_moves_the_motor_targets_linearly_from_the_previous_steps():
+    controller = started(gait())
+    play(controller, [-5.0] * 36)  # the stroke to 5 s, the push to 7 s
+    ramp = [controller.command(state(7.0 + dt, -5.0)).motor_targets[0] for dt in (0, 1, 2, 3)]
+    assert ramp == pytest.approx([5.0, 3.0, 1.0, 1.0])  # 5 -> 1 over 2 s, then held
+
+
+def test_the_first_step_ramps_from_the_hand_overs_motor_targets():
+    cfg = gait()
+    cfg.phases[0].steps[0].ramp_s = 2.0
+    controller = started(cfg)
+    assert controller.command(state(1.0, -40.0)).motor_targets[0] == pytest.approx(2.85)
+
+
+def test_past_the_goal_every_joint_is_braked_until_the_estimate_falls_short_of_it():
+    controller = started(gait(stop_past_goal_mm=5.0, resume_short_mm=5.0))
+    play(controller, [-5.0] * 30)
+    assert not controller.command(state(6.0, 49.0)).brakes.all()  # past, but by less than 5
+    held = controller.command(state(6.2, 50.5))
+    assert held.brakes.all() and controller.holding
+    assert controller.command(state(6.4, 41.0)).brakes.all()  # short by 4 mm: still held
+    resumed = controller.command(state(6.6, 39.0))  # short by 6 mm: the last phase again
+    assert not controller.holding and resumed.motor_targets[0] == 5.0
+    assert controller.command(state(8.4, 39.0)).motor_targets[0] == 5.0
+    opening = controller.command(state(9.6, 39.0)).motor_targets[0]
+    assert opening == pytest.approx(3.0)  # its push lasted 2 s; 1 s into the ramp to 1 rad
+
+
+@pytest.mark.parametrize(
+    "change, said",
+    [
+        (lambda c: setattr(c, "phases", []), r"controller.phases: is empty"),
+        (
+            lambda c: c.phases[1].steps.append(GaitStep("hook", 1.0)),
+            r"controller.phases\[1\]: plays mode 'hook', which controller.modes does not",
+        ),
+        (
+            lambda c: setattr(c.modes["push"], "brakes", [True] * 5),
+            r"controller.modes.push: needs 6 brakes and 2 motor targets, has 5 and 2",
+        ),
+        (
+            lambda c: setattr(c.phases[0].steps[0], "duration_s", 0.0),
+            r"controller.phases\[0\]: step 'stroke' needs a positive duration_s",
+        ),
+        (
+            lambda c: setattr(c.phases[0], "max_repeats", 0),
+            r"controller.phases\[0\]: max_repeats must be at least 1",
+        ),
+    ],
+)
+def test_a_gait_that_cannot_be_played_is_refused_naming_the_problem(change, said):
+    cfg = gait()
+    change(cfg)
+    with pytest.raises(ValueError, match=said):
+        GaitController(cfg, goal_x=GOAL_X)
+
+
+def test_a_wrong_gait_override_is_refused_before_any_trial(tmp_path):
+    result = proxexp_process(
+        "run",
+        "controller=gait",
+        "controller.phases.0.steps.0.mode=strok",
+        f"hydra.run.dir={tmp_path / 'r'}",
+    )
+    assert result.returncode != 0
+    assert "controller.phases[0]: plays mode 'strok'" in result.stderr
+    assert not (tmp_path / "r" / "trials.csv").exists()
+
+
+def test_the_shipped_gait_composes_and_every_step_names_one_of_its_modes():
+    cfg = to_dataclass(compose_config("object=box", "controller=gait").controller, GaitConfig)
+    GaitController(cfg, goal_x=GOAL_X)  # would raise on a step without its mode
+    assert [len(phase.steps) for phase in cfg.phases] == [1, 2, 2, 6, 6]
+
+
+def test_a_task_whose_goal_is_not_to_the_right_is_refused_before_any_trial(tmp_path):
+    # The paper's task mirrored: from 30 mm right of the midline to 30 mm left of it.
+    result = proxexp_process(
+        "run", "controller=gait", "task.start_mm=[30,45]", f"hydra.run.dir={tmp_path / 'r'}"
+    )
+    assert result.returncode != 0
+    assert "task.goal_mm: controller=gait pushes the object toward +x" in result.stderr
+    assert not (tmp_path / "r" / "trials.csv").exists()
+
+
+def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path):
+    run_dir = tmp_path / "gait"
+    result = proxexp_process(
+        "run",
+        "object=box",
+        "controller=gait",
+        "modality=fiducial",
+        "task.timeout_s=5",
+        "trials=1",
+        f"hydra.run.dir={run_dir}",
+    )
+    assert result.returncode == 0, result.stderr
+    steps = pd.read_csv(run_dir / "trials" / "trial_0000" / "steps.csv")
+    control = steps[steps["phase"] == "control"]
+    brakes = control[[f"brake{k}" for k in range(6)]].to_numpy().astype(bool)
+    assert (brakes == [False, True, True, False, True, True]).all()  # the stroke mode
+    moved = control["true_x_mm"].iloc[-1] - control["true_x_mm"].iloc[0]
+    assert moved > 8.0  # measured: 11-23 mm in the first 5 s on seeds 100-129
+
+
+def test_the_box_comes_with_the_gait_and_the_command_line_can_name_mppi():
+    assert compose_config("object=box").controller.name == "gait"
+    assert compose_config("object=box", "controller=mppi").controller.name == "mppi"
+    assert compose_config().controller.name == "mppi"  # the paper's cylinder keeps MPPI
+
+
+def test_the_gait_on_a_hand_it_was_not_written_for_is_refused_naming_the_fix(tmp_path):
+    result = proxexp_process("run", "hand=opposed", "object=box", f"hydra.run.dir={tmp_path / 'r'}")
+    assert result.returncode != 0
+    assert "controller: controller=gait's modes are written for hand=paper or hand=lab; on " in (
+        result.stderr
+    )
+    assert "hand=opposed pass controller=mppi" in result.stderr
