@@ -219,6 +219,13 @@ class SimBackendConfig(BackendConfig):
     # its friction jams every push across the hand (docs in proxexp/dynamics/model.py).
     link_friction: float = 0.05
     contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
+    # Whether the fingers' middle and distal links and fingertips collide with the palm.
+    # false (every table was run so): the palm is every link's parent in the hand's body, and
+    # PyBullet leaves parents out of its self-collision, so a fingertip passes through it.
+    # MPPI's trials never drove one there (hand=paper: at most 8 mm in); controller=gait does
+    # (41-49 mm). true makes it solid; it also moves trials' numbers where nothing touches
+    # the palm, so the tables would need re-running (docs/tuning.md, 2026-12-21).
+    solid_palm: bool = False
 
     def readings(self) -> frozenset[Reading]:
         return frozenset({Reading.tof, Reading.tracker})
@@ -557,11 +564,11 @@ class ProxexpConfig:
             {"hand": "paper"},
             {"backend": "sim"},
             {"task": "paper"},
+            {"object": PAPER_OBJECT},
             {"modality": "proximity"},
             {"filter": "pf"},
             {"dynamics": "quasistatic"},
             {"controller": "mppi"},
-            {"object": PAPER_OBJECT},
             "_self_",
         ]
     )

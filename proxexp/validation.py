@@ -175,8 +175,7 @@ def validate(cfg: DictConfig) -> None:
             hand_cfg.name in gait.hands,
             "controller",
             f"controller=gait's modes are written for hand={' or hand='.join(gait.hands)}; on "
-            f"hand={hand_cfg.name} pass controller=mppi (object=box names the gait as its "
-            "controller)",
+            f"hand={hand_cfg.name} pass controller=mppi",
         )
         problem = gait_problem(gait)
         if problem is not None:

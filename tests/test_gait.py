@@ -188,16 +188,13 @@ def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path)
     assert moved > 8.0  # measured: 11-23 mm in the first 5 s on seeds 100-129
 
 
-def test_the_box_comes_with_the_gait_and_the_command_line_can_name_mppi():
-    assert compose_config("object=box").controller.name == "gait"
-    assert compose_config("object=box", "controller=mppi").controller.name == "mppi"
-    assert compose_config().controller.name == "mppi"  # the paper's cylinder keeps MPPI
-
-
 def test_the_gait_on_a_hand_it_was_not_written_for_is_refused_naming_the_fix(tmp_path):
-    result = proxexp_process("run", "hand=opposed", "object=box", f"hydra.run.dir={tmp_path / 'r'}")
+    result = proxexp_process(
+        "run", "hand=opposed", "object=box", "controller=gait", f"hydra.run.dir={tmp_path / 'r'}"
+    )
     assert result.returncode != 0
     assert "controller: controller=gait's modes are written for hand=paper or hand=lab; on " in (
         result.stderr
     )
     assert "hand=opposed pass controller=mppi" in result.stderr
+    assert not (tmp_path / "r" / "trials.csv").exists()

@@ -92,7 +92,7 @@ def test_mppi_noise_follows_the_hand_unless_the_command_line_sets_it(overrides, 
         (["hand=paper"], 0.1),
         (["hand=opposed"], 0.025),
         (["+experiment=workspace_opposed"], 0.025),
-        (["hand=opposed", "object=box", "controller=mppi"], 0.025),
+        (["hand=opposed", "object=box"], 0.025),
         (["hand=opposed", "dynamics.substep_s=0.1"], 0.1),
         # the file specializes MPPI on this hand: another controller keeps the default model
         (["hand=opposed", "controller=scripted"], 0.1),
@@ -119,7 +119,7 @@ def test_the_model_sub_step_follows_mppi_on_the_hand_unless_the_command_line_set
         (["hand=paper"], None, 297),
         # hand_controller/opposed_mppi.yaml leaves the braking configurations the paper's
         (["hand=opposed"], None, 297),
-        (["hand=opposed", "object=box", "controller=mppi"], None, 297),
+        (["hand=opposed", "object=box"], None, 297),
         (
             ["hand=opposed", "controller.brake_configs=[0,2,6,8]", "controller.rollouts=296"],
             [0, 2, 6, 8],

@@ -159,8 +159,7 @@ def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrid
 
 
 @pytest.mark.parametrize(
-    "overrides",
-    [[], ["object=box"], ["hand=opposed"], ["object=box", "hand=opposed", "controller=mppi"]],
+    "overrides", [[], ["object=box"], ["hand=opposed"], ["object=box", "hand=opposed"]]
 )
 def test_the_shipped_defaults_pass(overrides):
     validate(compose_config(*overrides))

@@ -564,3 +564,27 @@ def test_a_box_is_placed_turned_by_the_seed_and_reported_at_its_orientation(hand
     obs = w.reset()
     assert w.actual_theta == 0.0 and obs.true_theta == 0.0 and obs.fiducial_theta is None
     w.close()
+
+
+@pytest.mark.parametrize("solid", [False, True])
+def test_a_fingertip_meets_the_palm_only_where_the_palm_is_solid(hand, solid):
+    # A pose controller=gait reached on hand=paper: the left fingertip 23 mm into the palm.
+    import pybullet as p
+
+    backend = quiet_backend()
+    backend.solid_palm = solid
+    world = SimWorld(hand, CYLINDER, TaskConfig(), backend, np.random.default_rng(0))
+    world.reset()
+    q = np.radians([45.0, 48.0, 71.0, 0.0, 3.0, 41.0])
+    tip = hand.fingertip_centers(q)[0]
+    assert hand.palm_surface_y - (tip[1] - hand.fingertip_radius) == pytest.approx(0.023, abs=1e-3)
+    client, body = world._client, world._hand_id
+    for joint, angle in zip(world._joint_ids, q, strict=True):
+        p.resetJointState(body, joint, angle, physicsClientId=client)
+    p.performCollisionDetection(physicsClientId=client)
+    touching = {(c[3], c[4]) for c in p.getContactPoints(body, body, physicsClientId=client)}
+    palm, left_tip = -1, world._tip_ids[0]
+    assert ((palm, left_tip) in touching) == solid
+    # Nothing else of the hand touches itself at this pose, solid or not.
+    assert touching <= {(palm, left_tip), (palm, world._joint_ids[2])}
+    world.close()

@@ -5,12 +5,11 @@ defaults:
   - hand: paper
   - backend: sim
   - task: paper
+  - object: cylinder
   - modality: proximity
   - filter: pf
   - dynamics: quasistatic
   - controller: mppi
-  # After the controller: an object may name its own (object/box.yaml does, on hand=paper).
-  - object: cylinder
   # A controller's settings that depend on the hand it drives: hand_controller/HAND_CONTROLLER
   # when that file exists (Hydra's "specializing configuration" pattern); the command line
   # still overrides them.

@@ -257,7 +257,11 @@ class SimWorld:
                     p.URDF_USE_INERTIA_FROM_FILE
                     | p.URDF_USE_IMPLICIT_CYLINDER
                     | p.URDF_USE_SELF_COLLISION
-                    | p.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
+                    | (
+                        p.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+                        if self.backend.solid_palm
+                        else p.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
+                    )
                 ),
                 physicsClientId=c,
             )
@@ -283,6 +287,18 @@ class SimWorld:
                 jointDamping=0.0,
                 physicsClientId=c,
             )
+        if self.backend.solid_palm:
+            # Only the immediate parent is left out now; of the pairs that adds, keep the palm's
+            # (with the middle and distal links and the fingertip) and drop the rest: a
+            # fingertip always overlaps its middle link, and a finger folding onto itself is
+            # not what the option is about.
+            for f in range(N_FINGERS):
+                j0, j1, j2 = self._joint_ids[f * JOINTS_PER_FINGER : (f + 1) * JOINTS_PER_FINGER]
+                tip = self._tip_ids[f]
+                for a, b in ((j1, tip), (j0, j2), (j0, tip)):
+                    p.setCollisionFilterPair(
+                        self._hand_id, self._hand_id, a, b, 0, physicsClientId=c
+                    )
         for tip in self._tip_ids:
             p.changeDynamics(
                 self._hand_id,

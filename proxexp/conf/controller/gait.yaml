@@ -8,6 +8,11 @@
 # The estimate decides when the strokes end and stops the gait past the goal; the pushes are
 # counted, since near the goal the filter's estimate ran up to 17 mm ahead of the box and
 # a threshold on it switched too early. Chosen on tuning seeds 100-129.
+# NOT A SOLUTION YET: its hooks and pushes put the left fingertip 41-49 mm into the palm,
+# which the simulated hand lets it pass through (the palm is every link's parent, and PyBullet
+# leaves parents out of a body's self-collision). With the palm made solid (branch palm-solid)
+# it succeeded in 2 of 30 tuning trials (docs/tuning.md). It is here as the controller a gait
+# for a solid palm would run on.
 # Brakes: true = engaged, order left j0-j2, right j0-j2; motor targets are absolute [rad],
 # left then right.
 defaults:
