@@ -511,6 +511,13 @@ class GaitMode:
 
     brakes: list[bool] = field(default_factory=lambda: [True] * 6)
     motor_targets_rad: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # Instead of the left finger's brakes and motor target: bring it, one joint at a time (as
+    # the approach does), to the pose whose fingertip touches the object's left side at this
+    # height [mm], at the estimate's x, with the distal link pointing as far down as the joint
+    # limits let it (so its spring, released, pushes the fingertip across, not up). null: none.
+    place_left_at_y_mm: float | None = None
+    # The gap [mm] the placed fingertip leaves to the estimated side.
+    place_clearance_mm: float = 1.0
 
 
 @dataclass

@@ -187,6 +187,12 @@ def validate(cfg: DictConfig) -> None:
             f"({poses['task.goal_mm'][0] / MM:.0f} mm) is not to the right of the start "
             f"({poses['task.start_mm'][0] / MM:.0f} mm)",
         )
+        _require(
+            cfg.backend.name != "sim" or cfg.backend.solid_palm,
+            "backend.solid_palm",
+            "controller=gait needs a palm the fingers cannot pass through (without it its "
+            "gait was found pushing from inside the palm): add backend.solid_palm=true",
+        )
 
     backend = _backend_schema(cfg.backend)
     # What the modality reads must come from the chosen backend: asked of the backend, so a

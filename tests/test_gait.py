@@ -152,10 +152,13 @@ def test_a_wrong_gait_override_is_refused_before_any_trial(tmp_path):
     assert not (tmp_path / "r" / "trials.csv").exists()
 
 
-def test_the_shipped_gait_composes_and_every_step_names_one_of_its_modes():
+def test_the_shipped_gait_composes_and_every_step_names_one_of_its_modes(hand):
+    from proxexp.objects import BoxConfig, shape_from_config
+
     cfg = to_dataclass(compose_config("object=box", "controller=gait").controller, GaitConfig)
-    GaitController(cfg, goal_x=GOAL_X)  # would raise on a step without its mode
-    assert [len(phase.steps) for phase in cfg.phases] == [1, 2, 2, 6, 6]
+    # would raise on a step without its mode
+    GaitController(cfg, goal_x=GOAL_X, hand=hand, shape=shape_from_config(BoxConfig()))
+    assert [len(phase.steps) for phase in cfg.phases] == [1, 2, 2, 6, 2]
 
 
 def test_a_task_whose_goal_is_not_to_the_right_is_refused_before_any_trial(tmp_path):
@@ -175,6 +178,7 @@ def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path)
         "object=box",
         "controller=gait",
         "modality=fiducial",
+        "backend.solid_palm=true",
         "task.timeout_s=5",
         "trials=1",
         f"hydra.run.dir={run_dir}",
@@ -188,6 +192,16 @@ def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path)
     assert moved > 8.0  # measured: 11-23 mm in the first 5 s on seeds 100-129
 
 
+def test_the_gait_on_a_palm_the_fingers_pass_through_is_refused_naming_the_fix(tmp_path):
+    result = proxexp_process("run", "object=box", "controller=gait", f"hydra.run.dir={tmp_path}/r")
+    assert result.returncode != 0
+    assert "backend.solid_palm: controller=gait needs a palm the fingers cannot pass" in (
+        result.stderr
+    )
+    assert "add backend.solid_palm=true" in result.stderr
+    assert not (tmp_path / "r" / "trials.csv").exists()
+
+
 def test_the_gait_on_a_hand_it_was_not_written_for_is_refused_naming_the_fix(tmp_path):
     result = proxexp_process(
         "run", "hand=opposed", "object=box", "controller=gait", f"hydra.run.dir={tmp_path / 'r'}"
@@ -198,3 +212,68 @@ def test_the_gait_on_a_hand_it_was_not_written_for_is_refused_naming_the_fix(tmp
     )
     assert "hand=opposed pass controller=mppi" in result.stderr
     assert not (tmp_path / "r" / "trials.csv").exists()
+
+
+# ---------------------------------------------------------------- placing the fingertip
+def placing_gait(y_mm=40.0) -> GaitConfig:
+    cfg = gait()
+    cfg.modes["place"] = GaitMode(
+        [True] * 3 + [False, True, True], [0.3, 0.3], place_left_at_y_mm=y_mm
+    )
+    cfg.phases = [GaitPhase([GaitStep("place", 3.0), GaitStep("push", 2.0)])]
+    return cfg
+
+
+def test_a_placing_mode_aims_the_fingertip_at_the_estimated_side_distal_link_down(hand):
+    from proxexp.objects import BoxConfig, shape_from_config
+
+    box = shape_from_config(BoxConfig())  # 80 mm across
+    controller = GaitController(placing_gait(), goal_x=GOAL_X, hand=hand, shape=box)
+    controller.reset(Action(np.array([1.7, 1.7]), np.ones(6, dtype=bool)))
+    action = controller.command(state(0.0, 25.0))
+    target = controller._placing[1].target_q
+    centre = hand.fingertip_centers(target)[0]
+    # The box's left side at 25 - 40 = -15 mm; the fingertip's surface 1 mm short of it.
+    assert centre * 1e3 == pytest.approx([-15.0 - 30.0 - 1.0, 40.0], abs=2.0)
+    heading = hand.link_angles(target)[0, 2]
+    assert -np.sin(heading) > 0.9  # the distal link points nearly straight down
+    assert target[3:].tolist() == [0.0] * 3  # the right finger is left where it was
+    # One left joint free at a time (the approach's way), the right finger as the mode says.
+    assert action.brakes[:3].sum() == 2
+    assert action.brakes[3:].tolist() == [False, True, True] and action.motor_targets[1] == 0.3
+
+
+def test_a_placing_mode_without_the_hand_and_object_is_refused():
+    with pytest.raises(ValueError, match="controller.modes.place places the fingertip"):
+        GaitController(placing_gait(), goal_x=GOAL_X)
+
+
+def test_in_the_world_a_placing_step_brings_the_fingertip_beside_the_box(tmp_path):
+    # The box starts 25 mm right of the midline, where the gait's pushes bring it; the left
+    # fingertip is placed beside it from the hand-over's pose, one joint at a time, against a
+    # solid palm. (At the paper's start there is no room beside it: the gap to the left finger
+    # is narrower than a fingertip.)
+    from proxexp.trial.build import Components
+    from proxexp.trial.trial import run_trial
+
+    cfg = compose_config(
+        "object=box",
+        "controller=gait",
+        "modality=fiducial",
+        "backend.solid_palm=true",
+        "task.timeout_s=4",
+        "task.start_mm=[25,45]",
+        "task.goal_mm=[60,45]",
+        "controller.phases=[{steps:[{mode:place,duration_s:4.0}]}]",
+    )
+    record = run_trial(Components.from_config(cfg), trial=0, seed=0)
+    steps = record.steps[record.steps["phase"] == "control"]
+    hand = Components.from_config(cfg).hand
+    last = steps.iloc[-1]
+    q = np.radians([last[f"qtrue{k}_deg"] for k in range(6)])
+    tip = hand.fingertip_centers(q)[0] * 1e3
+    gap = (last["true_x_mm"] - 40.0) - (tip[0] + 30.0)  # box's left side to fingertip surface
+    # Measured 10.9 mm: the box slides on 5 mm as the grasp lets go, the pose is aimed at it
+    # from where it was. At the hand-over the fingertip was on the box's top, at y = 74 mm.
+    assert 0.0 < gap < 15.0
+    assert tip[1] == pytest.approx(40.0, abs=8.0)  # measured 34.3

@@ -12,13 +12,20 @@ The gait pushes toward +x, the paper task's direction; its thresholds are x acro
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
-from proxexp.config import GaitConfig, GaitStep
+from proxexp.config import GaitConfig, GaitMode, GaitStep
+from proxexp.control.approach import JointPositionApproach
 from proxexp.control.state import ControlState
+from proxexp.hand import JOINTS_PER_FINGER, HandDescription
+from proxexp.objects import ObjectShape
 from proxexp.world import Action
 
 MM = 1e-3
+PLACE_GRID_DEG = 2.0  # the left-finger poses a placing mode chooses among, every 2 deg
+PLACE_TOL = 2.0 * MM  # ...whose fingertip centre lies within this of the wanted one
 
 
 class GaitController:
@@ -27,19 +34,36 @@ class GaitController:
     Args:
         cfg: the gait's modes, phases and stopping rule.
         goal_x: the goal's x across the hand [m].
+        hand, shape: the hand and the object, which a placing mode
+            (``place_left_at_y_mm``) needs to choose its pose.
 
     Raises:
         ValueError: a step names a mode the config does not define, a mode's brakes or
-            motor targets have the wrong length, or a phase has no steps.
+            motor targets have the wrong length, a phase has no steps, or a placing mode
+            has no hand and object to place on.
     """
 
-    def __init__(self, cfg: GaitConfig, goal_x: float):
+    def __init__(
+        self,
+        cfg: GaitConfig,
+        goal_x: float,
+        hand: HandDescription | None = None,
+        shape: ObjectShape | None = None,
+    ):
         problem = gait_problem(cfg)
         if problem is not None:
             raise ValueError(": ".join(problem))
+        placing = [n for n, m in cfg.modes.items() if m.place_left_at_y_mm is not None]
+        if placing and (hand is None or shape is None):
+            raise ValueError(
+                f"controller.modes.{placing[0]} places the fingertip: give the hand and object"
+            )
         self.rate_hz = cfg.rate_hz
         self._cfg = cfg
         self._goal_x = goal_x
+        self._hand, self._shape = hand, shape
+        self._poses = _left_poses(hand) if placing else None
+        self._placing = None  # the approach of the placing step being played
         self._modes = {
             name: Action(
                 np.asarray(mode.motor_targets_rad, dtype=float),
@@ -80,7 +104,41 @@ class GaitController:
             self._held = Action(self._targets(state.t), np.ones(6, dtype=bool))
             return self._held
         self._advance(state.t, x)
-        return Action(self._targets(state.t), self._modes[self._current().mode].brakes)
+        mode = self._cfg.modes[self._current().mode]
+        action = Action(self._targets(state.t), self._modes[self._current().mode].brakes)
+        if mode.place_left_at_y_mm is None:
+            return action
+        return self._place(state, mode, action)
+
+    def _place(self, state: ControlState, mode: GaitMode, right: Action) -> Action:
+        """The left finger on its way to the placing pose; the right one as the mode says."""
+        if self._placing is None or self._placing[0] != (self._phase, self._step, self._step_start):
+            target = np.array(state.q, dtype=float)
+            target[:JOINTS_PER_FINGER] = self._place_pose(state, mode, target[:JOINTS_PER_FINGER])
+            approach = JointPositionApproach(self._hand, target, close_max_rad=0.0)
+            self._placing = ((self._phase, self._step, self._step_start), approach)
+        approach = self._placing[1]
+        obs = SimpleNamespace(t=state.t, joint_angles=state.q, contacts=np.zeros(2, dtype=bool))
+        left = approach.action(obs)
+        targets = np.array([left.motor_targets[0], right.motor_targets[1]])
+        brakes = np.concatenate([left.brakes[:JOINTS_PER_FINGER], right.brakes[JOINTS_PER_FINGER:]])
+        return Action(targets, brakes)
+
+    def _place_pose(self, state: ControlState, mode: GaitMode, current: np.ndarray) -> np.ndarray:
+        """The left finger's joint angles [rad] whose fingertip touches the estimated object's
+        left side at the mode's height, distal link most downward; ``current`` if none does."""
+        q, centres, down = self._poses
+        side = float(state.object_xy[0]) - float(self._shape.extent(state.object_theta)[0])
+        wanted = np.array(
+            [
+                side - self._hand.fingertip_radius - mode.place_clearance_mm * MM,
+                mode.place_left_at_y_mm * MM,
+            ]
+        )
+        near = np.flatnonzero(np.linalg.norm(centres - wanted, axis=1) < PLACE_TOL)
+        if not len(near):
+            return current
+        return q[near[np.argmax(down[near])]]
 
     def _start_phase(self, phase: int, t: float) -> None:
         self._phase, self._repeat, self._step, self._step_start = phase, 0, 0, t
@@ -113,6 +171,18 @@ class GaitController:
             return goal.copy()
         share = min(1.0, max(0.0, (t - self._step_start) / step.ramp_s))
         return self._targets_from + share * (goal - self._targets_from)
+
+
+def _left_poses(hand: HandDescription) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The left finger's poses on a grid within the joint limits: ``(P, 3)`` joint angles,
+    ``(P, 2)`` fingertip centres and ``(P,)`` how far down the distal link points (-sin of
+    its heading from the x axis, 1 = straight down)."""
+    axis = np.arange(hand.joint_min, hand.joint_max + 1e-9, np.radians(PLACE_GRID_DEG))
+    q = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    both = np.concatenate([q, np.zeros_like(q)], axis=1)
+    centres = hand.fingertip_centers(both)[:, 0]
+    heading = hand.link_angles(both)[:, 0, 2]
+    return q, centres, -np.sin(heading)
 
 
 def gait_problem(cfg: GaitConfig) -> tuple[str, str] | None:

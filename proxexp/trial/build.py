@@ -303,7 +303,10 @@ class GaitControl:
         from proxexp.control.gait import GaitController
 
         self._gait = GaitController(
-            to_dataclass(parts.cfg.controller, GaitConfig), goal_x=float(parts.goal_xy[0])
+            to_dataclass(parts.cfg.controller, GaitConfig),
+            goal_x=float(parts.goal_xy[0]),
+            hand=parts.hand,
+            shape=parts.shape,
         )
         self.rate_hz = self._gait.rate_hz
 

@@ -1,18 +1,15 @@
-# A contact-mode gait for the box on hand=paper, with the estimate as feedback
-# (docs/tuning.md, "A gait with feedback for the box on hand=paper"). The left finger strokes
-# the box's top face toward the midline, lifts off one joint at a time, then hooks its distal
-# link behind the box's left side and pushes with the middle joint: twice with the fingertip
-# lifted off before the middle joint straightens, which keeps the box level, then with the
-# middle joint straightening against the box, which shoves it the rest of the way. The right
-# finger is let out throughout; its curled fingertip keeps the box from tumbling up it.
-# The estimate decides when the strokes end and stops the gait past the goal; the pushes are
-# counted, since near the goal the filter's estimate ran up to 17 mm ahead of the box and
-# a threshold on it switched too early. Chosen on tuning seeds 100-129.
-# NOT A SOLUTION YET: its hooks and pushes put the left fingertip 41-49 mm into the palm,
-# which the simulated hand lets it pass through (the palm is every link's parent, and PyBullet
-# leaves parents out of a body's self-collision). With the palm made solid (branch palm-solid)
-# it succeeded in 2 of 30 tuning trials (docs/tuning.md). It is here as the controller a gait
-# for a solid palm would run on.
+# A contact-mode gait for the box on hand=paper, with the estimate as feedback, for a palm
+# the fingers cannot pass through (backend.solid_palm=true; validation asks for it). See
+# docs/tuning.md, "A gait with feedback for the box on hand=paper". The left finger strokes
+# the box's top face toward the midline, lifts off one joint at a time, then twice hooks its
+# distal link behind the box's left side and pushes with the middle joint. From there on it
+# places its fingertip beside the box's left side, at the estimate, with the distal link
+# pointing down, and lets the distal joint's spring straighten it, which pushes the box
+# across; again until the trial ends. The right finger is let out throughout; its curled
+# fingertip keeps the box from tumbling up it. The estimate decides when the strokes end,
+# where each placing aims and when the gait stops, past the goal; the hook-and-push cycles are
+# counted (near the goal the filter's estimate ran up to 17 mm ahead of the box, and a
+# threshold on it switched too early). Chosen on tuning seeds 100-129.
 # Brakes: true = engaged, order left j0-j2, right j0-j2; motor targets are absolute [rad],
 # left then right.
 defaults:
@@ -45,6 +42,12 @@ modes:
   push:                 # the middle joint flexes and pushes the box across
     brakes: [true, false, true, false, true, true]
     motor_targets_rad: [5.0, 0.3]
+  # The left finger to the pose beside the box, joint by joint (its brakes and motor are the
+  # approach's, so the left half of these is unused); the right finger as in the others.
+  place:
+    brakes: [true, true, true, false, true, true]
+    motor_targets_rad: [0.3, 0.3]
+    place_left_at_y_mm: 40
 phases:
   - steps:              # the first stroke, from the start
       - {mode: stroke, duration_s: 5.0}
@@ -56,7 +59,7 @@ phases:
   - steps:              # lift the fingertip off, one joint at a time
       - {mode: straighten_distal, duration_s: 2.0}
       - {mode: straighten_proximal, duration_s: 2.0}
-  - steps:              # level pushes: lift off before the middle joint straightens
+  - steps:              # hook and push: lift off before the middle joint straightens
       - {mode: hook, duration_s: 2.0}
       - {mode: push, duration_s: 2.0}
       - {mode: straighten_distal, duration_s: 2.0}
@@ -64,12 +67,8 @@ phases:
       - {mode: straighten_middle, duration_s: 2.0}
       - {mode: set_proximal, duration_s: 2.0}
     max_repeats: 2
-  - steps:              # shoves, until the trial ends: the middle joint straightens against the box
-      - {mode: hook, duration_s: 2.0}
-      - {mode: push, duration_s: 2.0}
-      - {mode: straighten_distal, duration_s: 2.0}
-      - {mode: straighten_middle, duration_s: 4.0, ramp_s: 4.0}
-      - {mode: straighten_proximal, duration_s: 2.0}
-      - {mode: set_proximal, duration_s: 2.0}
+  - steps:              # place and push, until the trial ends
+      - {mode: place, duration_s: 3.0}
+      - {mode: straighten_distal, duration_s: 3.0}
 stop_past_goal_mm: 5.0
 resume_short_mm: 5.0
