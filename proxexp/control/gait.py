@@ -1,11 +1,12 @@
-"""A contact-mode gait: fixed modes (brakes and motor targets) in phases that the object's
-estimate moves between.
+"""A contact-mode gait: fixed modes (brakes and motor targets, or a fingertip placed beside
+the object) in phases that the object's estimate moves between.
 
 MPPI with the paper's model cannot move the box on the paper's hand (docs/tuning.md, "The
-box"); a scripted gait can, from some placements, and gets close from all ("A scripted gait
-for the box on hand=paper"). This controller plays that gait's contact modes with feedback: a
-phase repeats until the estimate has crossed its threshold, the last phase repeats until the
-trial ends, and once the estimate is past the goal every joint is braked.
+box"). This controller plays contact modes with feedback instead: a phase repeats until the
+estimate has crossed its threshold or a count is reached, the last phase repeats until the
+trial ends, a placing mode aims the left fingertip at the estimated object, and once the
+estimate is past the goal every joint is braked (docs/tuning.md, "A gait with feedback for
+the box on hand=paper").
 
 The gait pushes toward +x, the paper task's direction; its thresholds are x across the hand.
 """
