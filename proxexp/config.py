@@ -220,11 +220,13 @@ class SimBackendConfig(BackendConfig):
     link_friction: float = 0.05
     contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
     # Whether the fingers' middle and distal links and fingertips collide with the palm.
-    # false (every table was run so): the palm is every link's parent in the hand's body, and
-    # PyBullet leaves parents out of its self-collision, so a fingertip passes through it.
-    # MPPI's trials never drove one there (hand=paper: at most 8 mm in); controller=gait does
-    # (41-49 mm). true makes it solid; it also moves trials' numbers where nothing touches
-    # the palm, so the tables would need re-running (docs/tuning.md, 2026-12-21).
+    # false (every table but the box's under controller=gait was run so): the palm is every
+    # link's parent in the hand's body, and the URDF flag that leaves parents out of its
+    # self-collision lets a fingertip pass through it. MPPI's trials barely reached it (at
+    # most 7.7 mm in, on hand=paper); the gait's first version went 41-49 mm in. true makes
+    # it solid (its contact stays soft: the gait's fingertip still presses up to 22 mm in);
+    # it also moves trials' numbers where the hand touches nothing of itself, so the tables
+    # would need re-running (docs/tuning.md, 2026-12-21).
     solid_palm: bool = False
 
     def readings(self) -> frozenset[Reading]:

@@ -1,5 +1,6 @@
-# A contact-mode gait for the box on hand=paper, with the estimate as feedback, for a palm
-# the fingers cannot pass through (backend.solid_palm=true; validation asks for it). See
+# A contact-mode gait for the box on hand=paper, with the estimate as feedback, for a solid
+# palm (backend.solid_palm=true; validation asks for it; its contact is soft, and the
+# fingertip still presses up to 22 mm into it). See
 # docs/tuning.md, "A gait with feedback for the box on hand=paper". The left finger strokes
 # the box's top face toward the midline, lifts off one joint at a time, then twice hooks its
 # distal link behind the box's left side and pushes with the middle joint. From there on it
@@ -8,8 +9,8 @@
 # across; again until the trial ends. The right finger is let out throughout; its curled
 # fingertip keeps the box from tumbling up it. The estimate decides when the strokes end,
 # where each placing aims and when the gait stops, past the goal; the hook-and-push cycles are
-# counted (near the goal the filter's estimate ran up to 17 mm ahead of the box, and a
-# threshold on it switched too early). Chosen on tuning seeds 100-129.
+# counted (during the pushes, the box at 20-25 mm, the filter's estimate ran up to 17 mm
+# ahead of it, and a threshold on it switched too early). Chosen on tuning seeds 100-129.
 # Brakes: true = engaged, order left j0-j2, right j0-j2; motor targets are absolute [rad],
 # left then right.
 defaults:
