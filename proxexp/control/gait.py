@@ -20,7 +20,7 @@ import numpy as np
 from proxexp.config import GaitConfig, GaitMode, GaitStep
 from proxexp.control.approach import JointPositionApproach
 from proxexp.control.state import ControlState
-from proxexp.hand import JOINTS_PER_FINGER, HandDescription
+from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
 from proxexp.objects import ObjectShape
 from proxexp.world import Action
 
@@ -73,12 +73,14 @@ class GaitController:
             for name, mode in cfg.modes.items()
         }
         self._targets_from: np.ndarray | None = None
+        self._held: Action | None = None
 
     def reset(self, handover: Action) -> None:
         """Start at the first phase's first step; ``handover`` is the approach's last action."""
         self._targets_from = np.asarray(handover.motor_targets, dtype=float)
         self._start_phase(0, t=0.0)
-        self._held: Action | None = None
+        self._held = None
+        self._placing = None
 
     @property
     def phase(self) -> int:
@@ -102,7 +104,7 @@ class GaitController:
             self._held = None  # it fell back: push again, from the last phase's first step
             self._start_phase(len(self._cfg.phases) - 1, state.t)
         if x >= self._goal_x + self._cfg.stop_past_goal_mm * MM:
-            self._held = Action(self._targets(state.t), np.ones(6, dtype=bool))
+            self._held = Action(self._targets(state.t), np.ones(N_JOINTS, dtype=bool))
             return self._held
         self._advance(state.t, x)
         mode = self._cfg.modes[self._current().mode]
@@ -119,7 +121,9 @@ class GaitController:
             approach = JointPositionApproach(self._hand, target, close_max_rad=0.0)
             self._placing = ((self._phase, self._step, self._step_start), approach)
         approach = self._placing[1]
-        obs = SimpleNamespace(t=state.t, joint_angles=state.q, contacts=np.zeros(2, dtype=bool))
+        obs = SimpleNamespace(
+            t=state.t, joint_angles=state.q, contacts=np.zeros(N_FINGERS, dtype=bool)
+        )
         left = approach.action(obs)
         targets = np.array([left.motor_targets[0], right.motor_targets[1]])
         brakes = np.concatenate([left.brakes[:JOINTS_PER_FINGER], right.brakes[JOINTS_PER_FINGER:]])
@@ -192,11 +196,11 @@ def gait_problem(cfg: GaitConfig) -> tuple[str, str] | None:
     if not cfg.phases:
         return "controller.phases", "is empty; the gait needs at least one phase"
     for name, mode in cfg.modes.items():
-        if len(mode.brakes) != 6 or len(mode.motor_targets_rad) != 2:
+        if len(mode.brakes) != N_JOINTS or len(mode.motor_targets_rad) != N_FINGERS:
             return (
                 f"controller.modes.{name}",
-                f"needs 6 brakes and 2 motor targets, has {len(mode.brakes)} and "
-                f"{len(mode.motor_targets_rad)}",
+                f"needs {N_JOINTS} brakes and {N_FINGERS} motor targets, has "
+                f"{len(mode.brakes)} and {len(mode.motor_targets_rad)}",
             )
     for index, phase in enumerate(cfg.phases):
         key = f"controller.phases[{index}]"
