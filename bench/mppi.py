@@ -98,7 +98,8 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
     try:
-        run_cfg = compose_run_config([f"object={args.object}", *args.overrides])
+        # MPPI even on the box, whose own controller is the gait (conf/object/box.yaml).
+        run_cfg = compose_run_config([f"object={args.object}", "controller=mppi", *args.overrides])
     except HydraException as err:
         parser.error(str(err).splitlines()[0])
     if run_cfg.controller.name != "mppi":

@@ -57,7 +57,8 @@ INFO_FLAGS = ("--info", "-i")
 
 
 def _group_options() -> dict[str, tuple[list[str], str | None]]:
-    """Every config group a user picks from: the options Hydra would accept and the default.
+    """Every config group a user picks from: the options Hydra would accept and the default
+    (with, where an object brings its own, ``; object=box: gait``).
 
     Asked of Hydra's own config loader, so plugin launchers and ours (``cluster``) both appear
     and the list cannot drift from what composes; the schemas behind the groups are left out.
@@ -74,12 +75,23 @@ def _group_options() -> dict[str, tuple[list[str], str | None]]:
     )
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         loader = GlobalHydra.instance().config_loader()
-        defaults = compose(config_name="config", return_hydra_config=True).hydra.runtime.choices
+
+        def choices(*overrides: str):
+            cfg = compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
+            return cfg.hydra.runtime.choices
+
+        defaults = choices()
         groups = {}
         for group in [*folders, "hydra/launcher"]:
             options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
             if options:
                 groups[group] = (options, defaults.get(group))
+        # An object may name its own option of another group (object/box.yaml: its controller).
+        for obj in groups.get("object", ([], None))[0]:
+            for group, picked in choices(f"object={obj}").items():
+                if group in groups and group != "object" and picked != defaults.get(group):
+                    options, default = groups[group]
+                    groups[group] = (options, f"{default}; object={obj}: {picked}")
     return groups
 
 

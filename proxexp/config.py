@@ -219,15 +219,14 @@ class SimBackendConfig(BackendConfig):
     # its friction jams every push across the hand (docs in proxexp/dynamics/model.py).
     link_friction: float = 0.05
     contact_distance_mm: float = 0.5  # a fingertip counts as touching within this gap
-    # Whether the fingers' middle and distal links and fingertips collide with the palm.
-    # false (every table but the box's under controller=gait was run so): the palm is every
-    # link's parent in the hand's body, and the URDF flag that leaves parents out of its
-    # self-collision lets a fingertip pass through it. MPPI's trials barely reached it (at
-    # most 7.7 mm in, on hand=paper); the gait's first version went 41-49 mm in. true makes
-    # it solid (its contact stays soft: the gait's fingertip still presses up to 22 mm in);
-    # it also moves trials' numbers where the hand touches nothing of itself, so the tables
-    # would need re-running (docs/tuning.md, 2026-12-21).
-    solid_palm: bool = False
+    # Whether the fingers' middle and distal links and fingertips collide with the palm (true,
+    # since 2026-12-21). The palm is every link's parent in the hand's body, and the URDF flag
+    # that leaves all parents out of its self-collision (false) lets a fingertip pass through
+    # it: MPPI's trials reached at most 7.7 mm in on hand=paper, the box's gait 41-49 mm. Its
+    # contact is soft (the gait's placed fingertip still presses up to 22 mm in). false
+    # reproduces the tables run before that date; the solid palm moves trials' numbers even
+    # where the hand touches nothing of itself (docs/tuning.md, 2026-12-21).
+    solid_palm: bool = True
 
     def readings(self) -> frozenset[Reading]:
         return frozenset({Reading.tof, Reading.tracker})

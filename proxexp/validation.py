@@ -191,7 +191,7 @@ def validate(cfg: DictConfig) -> None:
             cfg.backend.name != "sim" or cfg.backend.solid_palm,
             "backend.solid_palm",
             "controller=gait needs a palm the fingers cannot pass through (without it its "
-            "gait was found pushing from inside the palm): add backend.solid_palm=true",
+            "gait was found pushing from inside the palm): drop backend.solid_palm=false",
         )
 
     backend = _backend_schema(cfg.backend)

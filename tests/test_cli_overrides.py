@@ -55,7 +55,7 @@ def test_run_help_lists_config_groups_and_options():
     assert result.exit_code == 0
     for text in [
         "modality: fiducial, proximity, tactile",
-        "controller: gait, mppi, scripted (default: mppi)",
+        "controller: gait, mppi, scripted (default: mppi; object=box: gait)",
         "backend: real, sim",
         "hydra/launcher",
     ]:

@@ -193,12 +193,14 @@ def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path)
 
 
 def test_the_gait_on_a_palm_the_fingers_pass_through_is_refused_naming_the_fix(tmp_path):
-    result = proxexp_process("run", "object=box", "controller=gait", f"hydra.run.dir={tmp_path}/r")
+    result = proxexp_process(
+        "run", "object=box", "backend.solid_palm=false", f"hydra.run.dir={tmp_path}/r"
+    )
     assert result.returncode != 0
     assert "backend.solid_palm: controller=gait needs a palm the fingers cannot pass" in (
         result.stderr
     )
-    assert "add backend.solid_palm=true" in result.stderr
+    assert "drop backend.solid_palm=false" in result.stderr
     assert not (tmp_path / "r" / "trials.csv").exists()
 
 
@@ -277,3 +279,22 @@ def test_in_the_world_a_placing_step_brings_the_fingertip_beside_the_box(tmp_pat
     # from where it was. At the hand-over the fingertip was on the box's top, at y = 74 mm.
     assert 0.0 < gap < 15.0
     assert tip[1] == pytest.approx(40.0, abs=8.0)  # measured 34.3
+
+
+@pytest.mark.parametrize(
+    "overrides, controller",
+    [
+        ([], "mppi"),
+        (["object=box"], "gait"),
+        (["object=box", "hand=lab"], "gait"),
+        (["object=box", "hand=opposed"], "mppi"),  # the gait is written for hand=paper
+        (["object=box", "controller=mppi"], "mppi"),
+        (["object=box", "controller=scripted"], "scripted"),
+        (["hand=opposed"], "mppi"),
+        (["hand=opposed", "controller=scripted"], "scripted"),
+    ],
+)
+def test_the_box_brings_the_gait_except_on_hand_opposed_and_the_command_line_picks(
+    overrides, controller
+):
+    assert compose_config(*overrides).controller.name == controller

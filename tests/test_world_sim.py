@@ -359,9 +359,18 @@ def test_released_joint_is_free(world):
 
 
 def test_joint_limits_hold(world, hand):
-    world.set_state(np.zeros(6), FAR)
+    # The straight left finger curled at its proximal joint: the solid palm stops it first.
     brakes = np.array([False, True, True, True, True, True])
+    world.set_state(np.zeros(6), FAR)
     obs = hold(world, 90, motors=(6.0, 0.0), brakes=brakes)  # far more tendon than needed
+    assert obs.true_joint_angles[0] < hand.joint_max - np.radians(10.0)
+    backend = quiet_backend()
+    backend.solid_palm = False
+    palmless = SimWorld(hand, CYLINDER, TaskConfig(), backend, np.random.default_rng(0))
+    palmless.reset()
+    palmless.set_state(np.zeros(6), FAR)
+    obs = hold(palmless, 90, motors=(6.0, 0.0), brakes=brakes)
+    palmless.close()
     assert obs.true_joint_angles[0] <= hand.joint_max + np.radians(0.5)
     assert obs.true_joint_angles[0] > hand.joint_max - np.radians(2.0)
     world.set_state(np.radians([0, 10, 0, 0, 0, 0]), FAR)

@@ -2,14 +2,16 @@
 # the folder of the same name; schemas (dataclasses) are registered by proxexp.config.
 defaults:
   - proxexp_schema
-  - hand: paper
+  # First, so that an object or a hand may name its own controller (object/box.yaml: the
+  # gait; hand/opposed.yaml: MPPI, which wins, being later). The command line still picks.
+  - controller: mppi
   - backend: sim
   - task: paper
   - object: cylinder
+  - hand: paper
   - modality: proximity
   - filter: pf
   - dynamics: quasistatic
-  - controller: mppi
   # A controller's settings that depend on the hand it drives: hand_controller/HAND_CONTROLLER
   # when that file exists (Hydra's "specializing configuration" pattern); the command line
   # still overrides them.

@@ -1,6 +1,6 @@
-# A contact-mode gait for the box on hand=paper, with the estimate as feedback, for a solid
-# palm (backend.solid_palm=true; validation asks for it; its contact is soft, and the
-# fingertip still presses up to 22 mm into it). See
+# A contact-mode gait for the box on hand=paper (object=box's controller there), with the
+# estimate as feedback, for a solid palm (backend.solid_palm, the default; validation asks
+# for it; its contact is soft, and the fingertip still presses up to 22 mm into it). See
 # docs/tuning.md, "A gait with feedback for the box on hand=paper". The left finger strokes
 # the box's top face toward the midline, lifts off one joint at a time, then twice hooks its
 # distal link behind the box's left side and pushes with the middle joint. From there on it

@@ -7,6 +7,9 @@
 # along the grasp, and a palm deep enough that no object of the workspace touches it.
 defaults:
   - hand_schema
+  # MPPI drives this hand whatever the object: the gait that object=box names is written
+  # for hand=paper's geometry. Listed after the object in config.yaml, so this one wins.
+  - override /controller@_global_.controller: mppi
   - _self_
 name: opposed
 base_half_spacing_mm: 85.0
