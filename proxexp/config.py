@@ -489,11 +489,19 @@ class MPPIConfig(ControllerConfig):
 
 
 @dataclass
-class ScriptedStep:
-    """Hold one braking configuration and motor targets for a while."""
+class ContactMode:
+    """Which joints are braked and where the motors go (left j0-j2, right j0-j2; left motor
+    first), as the scripted controller's steps and the gait's modes hold them. The lengths
+    are the hand's (proxexp.hand: N_JOINTS, N_FINGERS), which this module cannot import."""
 
     brakes: list[bool] = field(default_factory=lambda: [True] * 6)
     motor_targets_rad: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class ScriptedStep(ContactMode):
+    """Hold one braking configuration and motor targets for a while."""
+
     duration_s: float = 1.0
 
 
@@ -507,11 +515,9 @@ class ScriptedConfig(ControllerConfig):
 
 
 @dataclass
-class GaitMode:
+class GaitMode(ContactMode):
     """One contact mode of the gait: which joints are braked, where the motors go."""
 
-    brakes: list[bool] = field(default_factory=lambda: [True] * 6)
-    motor_targets_rad: list[float] = field(default_factory=lambda: [0.0, 0.0])
     # Instead of the left finger's brakes and motor target: bring it, one joint at a time (as
     # the approach does), to the pose whose fingertip touches the object's left side at this
     # height [mm], at the estimate's x, with the distal link pointing as far down as the joint

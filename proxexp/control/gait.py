@@ -19,6 +19,7 @@ import numpy as np
 
 from proxexp.config import GaitConfig, GaitMode, GaitStep
 from proxexp.control.approach import JointPositionApproach
+from proxexp.control.scripted import mode_action
 from proxexp.control.state import ControlState
 from proxexp.hand import JOINTS_PER_FINGER, N_FINGERS, N_JOINTS, HandDescription
 from proxexp.objects import ObjectShape
@@ -65,13 +66,7 @@ class GaitController:
         self._hand, self._shape = hand, shape
         self._poses = _left_poses(hand) if placing else None
         self._placing = None  # the approach of the placing step being played
-        self._modes = {
-            name: Action(
-                np.asarray(mode.motor_targets_rad, dtype=float),
-                np.asarray(mode.brakes, dtype=bool),
-            )
-            for name, mode in cfg.modes.items()
-        }
+        self._modes = {name: mode_action(mode) for name, mode in cfg.modes.items()}
         self._targets_from: np.ndarray | None = None
         self._held: Action | None = None
 
@@ -107,8 +102,9 @@ class GaitController:
             self._held = Action(self._targets(state.t), np.ones(N_JOINTS, dtype=bool))
             return self._held
         self._advance(state.t, x)
-        mode = self._cfg.modes[self._current().mode]
-        action = Action(self._targets(state.t), self._modes[self._current().mode].brakes)
+        name = self._current().mode
+        mode = self._cfg.modes[name]
+        action = Action(self._targets(state.t), self._modes[name].brakes)
         if mode.place_left_at_y_mm is None:
             return action
         return self._place(state, mode, action)

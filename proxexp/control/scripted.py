@@ -8,8 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from proxexp.config import ScriptedConfig
+from proxexp.config import ContactMode, ScriptedConfig
+from proxexp.hand import N_JOINTS
 from proxexp.world import Action
+
+
+def mode_action(mode: ContactMode) -> Action:
+    """The action that holds ``mode``'s brakes and motor targets."""
+    return Action(
+        motor_targets=np.asarray(mode.motor_targets_rad, dtype=float),
+        brakes=np.asarray(mode.brakes, dtype=bool),
+    )
 
 
 class ScriptedController:
@@ -22,19 +31,15 @@ class ScriptedController:
 
     def __init__(self, cfg: ScriptedConfig):
         self.rate_hz = cfg.rate_hz
-        self._steps = [
-            Action(
-                motor_targets=np.asarray(step.motor_targets_rad, dtype=float),
-                brakes=np.asarray(step.brakes, dtype=bool),
-            )
-            for step in cfg.steps
-        ]
+        self._steps = [mode_action(step) for step in cfg.steps]
         self._ends = np.cumsum([step.duration_s for step in cfg.steps])
         self._hold: Action | None = None
 
     def reset(self, handover: Action) -> None:
         """Start the script; ``handover`` is the approach's last action."""
-        self._hold = Action(np.asarray(handover.motor_targets, float), np.ones(6, dtype=bool))
+        self._hold = Action(
+            np.asarray(handover.motor_targets, float), np.ones(N_JOINTS, dtype=bool)
+        )
 
     def command(self, t_since_handover: float) -> Action:
         """The action for a time since the hand-over [s]."""
