@@ -154,13 +154,18 @@ class JointPositionApproach:
 
     def action(self, obs: Observation) -> Action:
         """The next command, from the newest observation's encoders and contact flags."""
-        q = np.asarray(obs.joint_angles, dtype=float)
-        dt = 0.0 if self._last_t is None else max(obs.t - self._last_t, 0.0)
+        return self.command(obs.t, obs.joint_angles, obs.contacts)
+
+    def command(self, t: float, joint_angles: np.ndarray, contacts: np.ndarray) -> Action:
+        """The next command at time ``t`` [s], from the joint angles [rad] and each finger's
+        contact flag (for a controller that drives the approach without an observation)."""
+        q = np.asarray(joint_angles, dtype=float)
+        dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         qdot = np.zeros(N_JOINTS) if dt == 0.0 else (q - self._last_q) / dt
-        self._last_t, self._last_q = obs.t, q.copy()
+        self._last_t, self._last_q = t, q.copy()
         for f in range(N_FINGERS):
             if self.stage[f] == CLOSING:
-                touching = bool(np.asarray(obs.contacts)[f])
+                touching = bool(np.asarray(contacts)[f])
                 if touching or self._closed[f] >= self.close_max:
                     self._advance(f)
                 else:

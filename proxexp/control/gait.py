@@ -13,8 +13,6 @@ The gait pushes toward +x, the paper task's direction; its thresholds are x acro
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 
 from proxexp.config import GaitConfig, GaitMode, GaitStep
@@ -116,11 +114,8 @@ class GaitController:
             target[:JOINTS_PER_FINGER] = self._place_pose(state, mode, target[:JOINTS_PER_FINGER])
             approach = JointPositionApproach(self._hand, target, close_max_rad=0.0)
             self._placing = ((self._phase, self._step, self._step_start), approach)
-        approach = self._placing[1]
-        obs = SimpleNamespace(
-            t=state.t, joint_angles=state.q, contacts=np.zeros(N_FINGERS, dtype=bool)
-        )
-        left = approach.action(obs)
+        # No contact flags: the approach's closing stage is off (close_max_rad=0).
+        left = self._placing[1].command(state.t, state.q, np.zeros(N_FINGERS, dtype=bool))
         targets = np.array([left.motor_targets[0], right.motor_targets[1]])
         brakes = np.concatenate([left.brakes[:JOINTS_PER_FINGER], right.brakes[JOINTS_PER_FINGER:]])
         return Action(targets, brakes)
