@@ -523,7 +523,11 @@ class GaitMode(ContactMode):
     # height [mm], at the estimate's x, with the distal link pointing as far down as the joint
     # limits let it (so its spring, released, pushes the fingertip across, not up). null: none.
     place_left_at_y_mm: float | None = None
-    # The gap [mm] the placed fingertip leaves to the estimated side.
+    # Or: to the pose whose fingertip touches the top-left corner of the object's bounding box
+    # (the estimate's), from this direction [deg from straight up, toward -x], the distal link
+    # as far down as the limits let it (a hook on the corner, whatever the object's size).
+    place_on_corner_deg: float | None = None
+    # The gap [mm] the placed fingertip leaves to the estimated side or corner.
     place_clearance_mm: float = 1.0
 
 

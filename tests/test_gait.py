@@ -245,6 +245,35 @@ def test_a_placing_mode_aims_the_fingertip_at_the_estimated_side_distal_link_dow
     assert action.brakes[3:].tolist() == [False, True, True] and action.motor_targets[1] == 0.3
 
 
+@pytest.mark.parametrize("depth_mm", [56.0, 64.0])
+def test_a_corner_placing_mode_hooks_the_estimated_top_left_corner_whatever_the_size(
+    hand, depth_mm
+):
+    from proxexp.objects import BoxConfig, shape_from_config
+
+    box = shape_from_config(BoxConfig(depth_mm=depth_mm))
+    cfg = placing_gait()
+    cfg.modes["place"].place_left_at_y_mm = None
+    cfg.modes["place"].place_on_corner_deg = 38.0
+    controller = GaitController(cfg, goal_x=GOAL_X, hand=hand, shape=box)
+    controller.reset(Action(np.array([1.7, 1.7]), np.ones(6, dtype=bool)))
+    resting = state(0.0, -8.0)
+    resting.object_xy[1] = 0.005 + depth_mm / 2 * 1e-3  # on the palm's surface
+    controller.command(resting)
+    centre = hand.fingertip_centers(controller._placing[1].target_q)[0] * 1e3
+    corner = np.array([-8.0 - 40.0, 5.0 + depth_mm])
+    reach = 30.0 + 1.0  # the fingertip's radius and the clearance
+    towards = np.radians(38.0)
+    assert centre == pytest.approx(corner + reach * np.array([-np.sin(towards), np.cos(towards)]), abs=2.0)
+
+
+def test_a_mode_that_places_both_ways_is_refused_naming_it():
+    cfg = placing_gait()
+    cfg.modes["place"].place_on_corner_deg = 38.0
+    with pytest.raises(ValueError, match="controller.modes.place: sets both place_left_at_y_mm"):
+        GaitController(cfg, goal_x=GOAL_X)
+
+
 def test_a_placing_mode_without_the_hand_and_object_is_refused():
     with pytest.raises(ValueError, match="controller.modes.place places the fingertip"):
         GaitController(placing_gait(), goal_x=GOAL_X)

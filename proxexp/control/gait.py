@@ -53,7 +53,7 @@ class GaitController:
         problem = gait_problem(cfg)
         if problem is not None:
             raise ValueError(": ".join(problem))
-        placing = [n for n, m in cfg.modes.items() if m.place_left_at_y_mm is not None]
+        placing = [n for n, m in cfg.modes.items() if _places(m)]
         if placing and (hand is None or shape is None):
             raise ValueError(
                 f"controller.modes.{placing[0]} places the fingertip: give the hand and object"
@@ -103,7 +103,7 @@ class GaitController:
         name = self._current().mode
         mode = self._cfg.modes[name]
         action = Action(self._targets(state.t), self._modes[name].brakes)
-        if mode.place_left_at_y_mm is None:
+        if not _places(mode):
             return action
         return self._place(state, mode, action)
 
@@ -122,15 +122,18 @@ class GaitController:
 
     def _place_pose(self, state: ControlState, mode: GaitMode, current: np.ndarray) -> np.ndarray:
         """The left finger's joint angles [rad] whose fingertip touches the estimated object's
-        left side at the mode's height, distal link most downward; ``current`` if none does."""
+        left side at the mode's height, or its bounding box's top-left corner from the mode's
+        direction, distal link most downward; ``current`` if none does."""
         q, centres, down = self._poses
-        side = float(state.object_xy[0]) - float(self._shape.extent(state.object_theta)[0])
-        wanted = np.array(
-            [
-                side - self._hand.fingertip_radius - mode.place_clearance_mm * MM,
-                mode.place_left_at_y_mm * MM,
-            ]
-        )
+        xy = np.asarray(state.object_xy, dtype=float)
+        half = self._shape.extent(state.object_theta)
+        reach = self._hand.fingertip_radius + mode.place_clearance_mm * MM
+        if mode.place_on_corner_deg is not None:
+            towards = np.radians(mode.place_on_corner_deg)
+            corner = xy + np.array([-half[0], half[1]])
+            wanted = corner + reach * np.array([-np.sin(towards), np.cos(towards)])
+        else:
+            wanted = np.array([xy[0] - half[0] - reach, mode.place_left_at_y_mm * MM])
         near = np.flatnonzero(np.linalg.norm(centres - wanted, axis=1) < PLACE_TOL)
         if not len(near):
             return current
@@ -181,6 +184,11 @@ def _left_poses(hand: HandDescription) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return q, centres, -np.sin(heading)
 
 
+def _places(mode: GaitMode) -> bool:
+    """Whether ``mode`` places the left fingertip rather than setting its brakes and motor."""
+    return mode.place_left_at_y_mm is not None or mode.place_on_corner_deg is not None
+
+
 def gait_problem(cfg: GaitConfig) -> tuple[str, str] | None:
     """The first thing that keeps ``cfg`` from being played, as (config key, what is wrong),
     or None."""
@@ -192,6 +200,12 @@ def gait_problem(cfg: GaitConfig) -> tuple[str, str] | None:
                 f"controller.modes.{name}",
                 f"needs {N_JOINTS} brakes and {N_FINGERS} motor targets, has "
                 f"{len(mode.brakes)} and {len(mode.motor_targets_rad)}",
+            )
+        if mode.place_left_at_y_mm is not None and mode.place_on_corner_deg is not None:
+            return (
+                f"controller.modes.{name}",
+                "sets both place_left_at_y_mm and place_on_corner_deg; a mode places the "
+                "fingertip one way (set the other to null)",
             )
     for index, phase in enumerate(cfg.phases):
         key = f"controller.phases[{index}]"
