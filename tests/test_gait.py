@@ -264,7 +264,8 @@ def test_a_corner_placing_mode_hooks_the_estimated_top_left_corner_whatever_the_
     corner = np.array([-8.0 - 40.0, 5.0 + depth_mm])
     reach = 30.0 + 1.0  # the fingertip's radius and the clearance
     towards = np.radians(38.0)
-    assert centre == pytest.approx(corner + reach * np.array([-np.sin(towards), np.cos(towards)]), abs=2.0)
+    wanted = corner + reach * np.array([-np.sin(towards), np.cos(towards)])
+    assert centre == pytest.approx(wanted, abs=2.0)  # within the placing grid's tolerance
 
 
 def test_a_mode_that_places_both_ways_is_refused_naming_it():

@@ -37,7 +37,10 @@ modes:
   set_proximal:         # the proximal joint flexed a little, to reach behind the box
     brakes: [false, true, true, false, true, true]
     motor_targets_rad: [1.0, 0.3]
-  hook:                 # the distal link curls behind the box's left side
+  # The distal link curls behind the box's left side. Written for the 60 mm box: for a deeper
+  # one, place_on_corner_deg: 38 with a 4 s hook step aims the hook at the estimated corner
+  # instead (README, "A hook that follows the box's size").
+  hook:
     brakes: [true, true, false, false, true, true]
     motor_targets_rad: [3.0, 0.3]
   push:                 # the middle joint flexes and pushes the box across
