@@ -268,6 +268,33 @@ def test_a_corner_placing_mode_hooks_the_estimated_top_left_corner_whatever_the_
     assert centre == pytest.approx(wanted, abs=2.0)  # within the placing grid's tolerance
 
 
+def test_the_readmes_corner_hook_override_turns_the_shipped_hook_into_a_corner_placing(hand):
+    from proxexp.config import object_config_of
+    from proxexp.objects import shape_from_config
+
+    composed = compose_config(
+        "object=box",
+        "object.depth_mm=64",
+        "controller.modes.hook.place_on_corner_deg=38",
+        "controller.phases.3.steps.0.duration_s=4",
+    )
+    cfg = to_dataclass(composed.controller, GaitConfig)
+    box = shape_from_config(object_config_of(composed))
+    controller = GaitController(cfg, goal_x=GOAL_X, hand=hand, shape=box)
+    controller.reset(Action(np.array([1.7, 1.7]), np.ones(6, dtype=bool)))
+    # The estimate at -10 mm: one stroke (5 s), one more with its release (9 s) since it is
+    # past -12 mm, the lift-off (4 s); the hook from 18 s.
+    for k in range(91):
+        at = state(0.2 * k, -10.0)
+        at.object_xy[1] = 0.037  # the 64 mm box on the palm
+        controller.command(at)
+    assert controller.phase == 3
+    centre = hand.fingertip_centers(controller._placing[1].target_q)[0] * 1e3
+    towards = np.radians(38.0)
+    wanted = np.array([-50.0, 37.0 + 32.0]) + 31.0 * np.array([-np.sin(towards), np.cos(towards)])
+    assert centre == pytest.approx(wanted, abs=2.0)
+
+
 def test_a_mode_that_places_both_ways_is_refused_naming_it():
     cfg = placing_gait()
     cfg.modes["place"].place_on_corner_deg = 38.0
