@@ -86,6 +86,49 @@ def compiled_signatures() -> dict[str, int]:
     return {name: len(dispatcher.signatures) for name, dispatcher in COMPILED.items()}
 
 
+# ------------------------------------------------------------------ numpy's rules, one number
+# What numpy's element-wise functions do, written out for compiled scalar code (a compiled
+# ``max``, ``min`` or ``math.copysign`` treats nan and signed zeros otherwise).
+
+
+@compiled
+def np_maximum(a, b):
+    """``np.maximum``: nan from either; ``b`` where they are equal (so of 0 and -0, the second)."""
+    if a != a:
+        return a
+    if b != b:
+        return b
+    return a if a > b else b
+
+
+@compiled
+def np_clip(x, lo, hi):
+    """``np.clip``: ``x`` unless it lies beyond a bound (a -0.0 at a bound of 0 stays)."""
+    if x != x:
+        return x
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
+
+
+@compiled
+def np_sign(x):
+    """``np.sign``: 0.0 for either zero, nan for nan."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0 if x == 0.0 else x
+
+
+@compiled
+def same_bits(a, b):
+    """Are ``a`` and ``b`` the same number, sign of zero included (what gives the same bits)?"""
+    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
+
+
 _UNARY = ["float64(float64)"]
 _BINARY = ["float64(float64, float64)"]
 

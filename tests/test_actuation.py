@@ -9,6 +9,7 @@ from proxexp.config import DynamicsConfig, HandConfig, SimBackendConfig, TaskCon
 from proxexp.control.approach import JointPositionApproach
 from proxexp.dynamics import MOTOR, HandDynamics, Q, make_action, make_state
 from proxexp.hand import Actuation, HandDescription, joint_first, joint_order
+from proxexp.hand.actuation import physics_step
 from proxexp.objects import CylinderConfig, shape_from_config
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
@@ -103,6 +104,28 @@ def test_motors_are_rate_limited_and_clipped_to_their_range():
     out = ACT.motor_step(motor, np.array([5.0, 0.99]), 0.1)
     np.testing.assert_allclose(out, [1.0 + ACT.motor_max_speed * 0.1, 0.99])
     np.testing.assert_array_equal(ACT.clip_motor(np.array([-1.0, 100.0])), [0.0, ACT.motor_max])
+
+
+def test_the_worlds_compiled_physics_step_gives_the_actuations_bits():
+    """The world steps its motors and torques in one compiled call: the same numbers, to the
+    last bit, as the actuation's methods that the approach and the docs describe."""
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        q_first, motor = random_pose(rng)
+        q = joint_order(q_first)
+        # Slack, taut and exactly-at-zero tendons; motors near and far from their targets.
+        motor = motor * rng.choice([0.0, 1.0, 1.0])
+        target = np.clip(motor + rng.normal(0.0, 0.3, 2), 0.0, ACT.motor_max)
+        qd, extra = rng.normal(0.0, 1.0, 6), rng.normal(0.0, 0.01, 6) * rng.choice([0.0, 1.0])
+        h = 1.0 / 240.0
+        moved, tau = np.empty(2), np.empty(6)
+        physics_step(ACT.packed, motor, target, h, q, qd, extra, moved, tau)
+        expected_motor = ACT.motor_step(motor, target, h)
+        tension = ACT.tension(ACT.stretch(expected_motor, joint_first(q)))
+        expected = joint_order(ACT.joint_torque(tension, joint_first(q)))
+        expected = expected - ACT.joint_damping * qd + extra
+        np.testing.assert_array_equal(moved, expected_motor)
+        np.testing.assert_array_equal(tau, expected)
 
 
 def test_batched_arrays_give_the_scalar_path_per_finger():

@@ -21,7 +21,12 @@ import numpy as np
 
 import proxexp.objects.primitives as primitives
 from proxexp.dynamics.layout import A_BRAKES, A_MOTOR, CONTACT, MOTOR, OBJ_THETA, OBJ_XY, QDOT
+from proxexp.hand.actuation import motor_step
 from proxexp.portable import compiled
+from proxexp.portable import np_clip as _clip
+from proxexp.portable import np_maximum as _maximum
+from proxexp.portable import np_sign as _sign
+from proxexp.portable import same_bits as _same
 
 # Slots of ``constants`` (see :func:`pack` for what each holds).
 MOTOR_SPEED, MOTOR_MIN, MOTOR_MAX = 0, 1, 2
@@ -65,52 +70,6 @@ def pack(**values) -> np.ndarray:
     if np.isnan(constants).any():
         raise ValueError("a constant of the model was not given")
     return constants
-
-
-# ------------------------------------------------------------------ numpy's element-wise rules
-@compiled
-def _maximum(a, b):
-    """``np.maximum``: nan from either; ``b`` where they are equal (so of 0 and -0, the second)."""
-    if a != a:
-        return a
-    if b != b:
-        return b
-    return a if a > b else b
-
-
-@compiled
-def _clip(x, lo, hi):
-    """``np.clip``: ``x`` unless it lies beyond a bound (a -0.0 at a bound of 0 stays)."""
-    if x != x:
-        return x
-    if x < lo:
-        return lo
-    if x > hi:
-        return hi
-    return x
-
-
-@compiled
-def _sign(x):
-    """``np.sign``: 0.0 for either zero, nan for nan."""
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return 0.0 if x == 0.0 else x
-
-
-@compiled
-def _same(a, b):
-    """Are ``a`` and ``b`` the same number, sign of zero included (what gives the same bits)?"""
-    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
-
-
-@compiled
-def motor_step(motor, target, step):
-    """A motor at ``motor`` after one sub-step toward ``target`` at most ``step`` away: the
-    one update of the motors, which follow their targets alone."""
-    return motor + _clip(target - motor, -step, step)
 
 
 @compiled

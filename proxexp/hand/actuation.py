@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from proxexp.config import HandConfig
+from proxexp.portable import compiled, np_clip, np_maximum
 
 MM = 1e-3
 
@@ -66,6 +67,8 @@ class Actuation:
     motor_min: float
     motor_max: float
     motor_max_speed: float
+    # The constants one physics step reads (:func:`physics_step`), packed once.
+    packed: np.ndarray = field(init=False, repr=False, compare=False)
     # Per number of dimensions of a joint-first array: the constants shaped (3, 1, ...) to
     # broadcast against it and the axes that put its joint axis last, made once (the model
     # asks every sub-step).
@@ -86,6 +89,16 @@ class Actuation:
             motor_max=float(cfg.motor_max_rad),
             motor_max_speed=float(cfg.motor_max_speed_rad_s),
         )
+
+    def __post_init__(self) -> None:
+        packed = np.empty(_N_PACKED)
+        packed[_PULLEY], packed[_K_TENDON] = self.pulley_radius, self.tendon_stiffness
+        packed[_PRELOAD], packed[_DAMPING] = self.spring_preload, self.joint_damping
+        packed[_SPEED] = self.motor_max_speed
+        packed[_ARMS : _ARMS + 3] = self.moment_arms
+        packed[_SPRINGS : _SPRINGS + 3] = self.spring_stiffness
+        packed.flags.writeable = False
+        object.__setattr__(self, "packed", packed)
 
     def _column(self, ndim: int) -> tuple:
         """``r_j``, ``k_j`` and ``k_t r_j^2`` shaped ``(3, 1, ...)`` for ``ndim``-D arrays, and
@@ -175,3 +188,40 @@ class Actuation:
         """Motor positions after ``h`` seconds moving toward ``target`` at most at full speed."""
         step = self.motor_max_speed * h
         return motor + np.clip(target - motor, -step, step)
+
+
+# Slots of :attr:`Actuation.packed`.
+_PULLEY, _K_TENDON, _PRELOAD, _DAMPING, _SPEED, _ARMS, _SPRINGS = 0, 1, 2, 3, 4, 5, 8
+_N_PACKED = 11
+
+
+@compiled
+def motor_step(motor, target, step):
+    """One motor at ``motor`` after moving toward ``target`` at most ``step`` [rad]: what
+    :meth:`Actuation.motor_step` does, for one number (the model's sub-step and the world's
+    physics step)."""
+    return motor + np_clip(target - motor, -step, step)
+
+
+@compiled
+def physics_step(a, motor, target, h, q, qd, extra, moved, tau):
+    """The world's motors after ``h`` s and the torques on its joints, in one call.
+
+    The motors ``(2,)`` step toward ``target`` (:meth:`Actuation.motor_step`) into
+    ``moved``; ``tau`` ``(6,)`` gets each joint's tendon, spring and preload torque at
+    those motors and the joint angles ``q`` ``(6,)`` (hand order, :meth:`Actuation.stretch`,
+    :meth:`~Actuation.tension`, :meth:`~Actuation.joint_torque`), less the damping of the
+    velocities ``qd``, plus ``extra``. The operations and their order are those methods',
+    so the bits are theirs (the tendon's excursion sums the joints in order, as numpy's sum
+    over three does). ``a`` is :attr:`Actuation.packed`.
+    """
+    step = a[_SPEED] * h
+    for f in range(2):
+        m = motor_step(motor[f], target[f], step)
+        moved[f] = m
+        excursion = q[3 * f] * a[_ARMS] + q[3 * f + 1] * a[_ARMS + 1] + q[3 * f + 2] * a[_ARMS + 2]
+        tension = a[_K_TENDON] * np_maximum(a[_PULLEY] * m - excursion, 0.0)
+        for j in range(3):
+            k = 3 * f + j
+            torque = a[_ARMS + j] * tension - a[_SPRINGS + j] * q[k] - a[_PRELOAD]
+            tau[k] = torque - a[_DAMPING] * qd[k] + extra[k]

@@ -39,6 +39,7 @@ from proxexp.hand import (
     joint_first,
     joint_order,
 )
+from proxexp.hand.actuation import physics_step
 from proxexp.objects import ALIGNED, ObjectShape
 from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, beam_fan, cone_angles
 from proxexp.world.base import Action, Observation
@@ -232,6 +233,7 @@ class SimWorld:
         self._brakes = np.ones(N_JOINTS, dtype=bool)
         self._extra_torque = np.zeros(N_JOINTS)
         self._object_push = np.zeros(2)
+        self._pushing = False
 
     # ------------------------------------------------------------------ construction
     def _build(self) -> None:
@@ -431,6 +433,7 @@ class SimWorld:
         """Push the object with ``force_xy`` ``(2,)`` [N] at the hand's height on every later
         physics step (zero to stop); for tests of friction and contact."""
         self._object_push = np.asarray(force_xy, dtype=float).reshape(2).copy()
+        self._pushing = bool(np.any(self._object_push))
 
     def fingertip_normal_forces(self) -> np.ndarray:
         """``(2,)`` total normal force between each fingertip and the object [N], last step."""
@@ -499,13 +502,26 @@ class SimWorld:
 
     def _physics_step(self) -> None:
         c = self._client
-        self._motor = self._actuation.motor_step(self._motor, self._motor_target, self._dt)
         q, qd = self._joint_state()
-        tau = self.joint_torques(q, qd) + self._extra_torque
+        # The motors' step and joint_torques(q, qd) + the extra torques, in one compiled call
+        # (each numpy call on these six numbers cost more than the arithmetic).
+        motor, tau = np.empty(N_FINGERS), np.empty(N_JOINTS)
+        physics_step(
+            self._actuation.packed,
+            self._motor,
+            self._motor_target,
+            self._dt,
+            q,
+            qd,
+            self._extra_torque,
+            motor,
+            tau,
+        )
+        self._motor = motor
         p.setJointMotorControlArray(
             self._hand_id, self._joint_ids, p.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=c
         )
-        if np.any(self._object_push):
+        if self._pushing:
             x, y = self.object_xy()
             push = [*self._object_push, 0.0]
             at = [x, y, self.hand.hand_height]
