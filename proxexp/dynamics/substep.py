@@ -79,7 +79,7 @@ def _slip(tau, limit):
 
 
 # ------------------------------------------------------------------ geometry
-@compiled
+@compiled(refcounts=False)
 def points(c, w):
     """The joint points of room ``w``'s joints into its slots.
 
@@ -110,7 +110,7 @@ def points(c, w):
             w[W_PY + k + 2] = y
 
 
-@compiled
+@compiled(refcounts=False)
 def tip_contact(c, w, f, ox, oy, ct, st):
     """Fingertip ``f``'s penetration of the object at ``(ox, oy)``, turned by ``(ct, st)``
     (its orientation's cosine and sine), and the unit normal (tip -> object)."""
@@ -379,7 +379,7 @@ def substeps(c, w, ox, oy, ot, ct, st, known, h, n):
     return ox, oy, ot, ct, st, known
 
 
-@compiled
+@compiled(refcounts=False)
 def hold(c, w, action, row):
     """Room ``w``'s motor targets and brakes from ``action[row]`` ``(8,)``, and the joint
     points of its joints."""
@@ -391,7 +391,7 @@ def hold(c, w, action, row):
     points(c, w)
 
 
-@compiled
+@compiled(refcounts=False)
 def run(c, w, ox, oy, ot, n_sub, h):
     """One rollout, its room ``w`` as :func:`hold` left it, through ``n_sub`` sub-steps of
     ``h`` s: its joints and motors in place, the object's pose ``(x, y, theta)`` and the
@@ -402,7 +402,7 @@ def run(c, w, ox, oy, ot, n_sub, h):
     return substeps(c, w, ox, oy, ot, ct, st, False, h, n_sub)
 
 
-@compiled
+@compiled(refcounts=False)
 def advance(c, w, ox, oy, ot, action, row, n_sub, h):
     """:func:`run` under ``action[row]`` (:func:`hold`)."""
     hold(c, w, action, row)
