@@ -260,6 +260,9 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
             jobs = jobs_of(overrides, mode)
         except compose_errors as err:
             raise BadOverride(_format_hydra_error(err)) from None
+        # A sweep's shards (first_trial=0,5,...) compose alike but for where their trials
+        # start: each other job is composed once (Hydra takes a third of a second for it).
+        composed: dict[tuple[str, ...], DictConfig] = {}
         for n, job in enumerate(jobs):
             if n == PRECHECK_MAX_JOBS:
                 typer.echo(
@@ -269,7 +272,7 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
                 )
                 break
             try:
-                cfg = compose(config_name="config", overrides=job)
+                cfg = _compose_job(job, composed)
             except compose_errors as err:
                 raise BadOverride(_format_hydra_error(err)) from None
             try:
@@ -279,6 +282,35 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
                 raise BadOverride(f"bad value in {label}\n{err}") from None
             except (OmegaConfBaseException, ValueError, TypeError) as err:
                 raise BadOverride(_format_hydra_error(err)) from None
+
+
+# Plain keys whose value changes nothing else in the composed config: a job that differs from
+# one already composed only in these is that config with its values set.
+SHARD_KEYS = ("first_trial",)
+
+
+def _compose_job(job: list[str], composed: dict[tuple[str, ...], DictConfig]) -> DictConfig:
+    """``job``'s composed config; one whose other overrides were composed before is that
+    config with ``job``'s :data:`SHARD_KEYS` set (type-checked by the schema as Hydra would)."""
+    from hydra import compose
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    shard = [o for o in job if o.split("=", 1)[0] in SHARD_KEYS]
+    rest = tuple(o for o in job if o not in shard)
+    base = composed.get(rest)
+    if base is None:
+        cfg = compose(config_name="config", overrides=job)
+        composed[rest] = cfg
+        return cfg
+    cfg = base.copy()
+    try:
+        for override in OverridesParser.create().parse_overrides(shard):
+            OmegaConf.update(cfg, override.get_key_element(), override.value(), force_add=False)
+    except OmegaConfBaseException:
+        return compose(config_name="config", overrides=job)  # for Hydra's own message
+    return cfg
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")

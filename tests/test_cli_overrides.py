@@ -83,3 +83,38 @@ def test_cfg_job_prints_the_composed_config():
     ).stdout
     assert "truncate_mm: 18.0" in out
     assert "trials: 3" in out
+
+
+@pytest.mark.parametrize(
+    ("shards", "expected"),
+    [
+        ("first_trial=0,5,-5", ["first_trial=-5", "must be a whole number >= 0"]),
+        ("first_trial=0,abc", ["first_trial=abc", "Integer"]),
+    ],
+)
+def test_a_bad_shard_of_a_sweep_fails_before_any_job(shards, expected, tmp_path):
+    """A sweep's shards are composed once; a bad start in a later one is still caught."""
+    result = runner.invoke(
+        app, ["run", "-m", "trials=1", shards, f"hydra.sweep.dir={tmp_path}/sweep"]
+    )
+    assert result.exit_code == 2, result.output
+    for text in expected:
+        assert text in result.output
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_a_shard_composed_once_is_the_config_hydra_composes():
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from proxexp.cli import _compose_job
+    from proxexp.config import CONF_DIR
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        composed = {}
+        first = _compose_job(["hand=opposed", "first_trial=0"], composed)
+        later = _compose_job(["hand=opposed", "first_trial=25"], composed)
+        hydra_later = compose(config_name="config", overrides=["hand=opposed", "first_trial=25"])
+    assert OmegaConf.to_container(later) == OmegaConf.to_container(hydra_later)
+    assert first.first_trial == 0 and later.first_trial == 25
+    assert OmegaConf.get_type(later) is OmegaConf.get_type(hydra_later)
