@@ -238,7 +238,7 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
     The jobs are :func:`jobs_of`'s: a sweep's are those of the command line's sweeps and of
     an experiment file's ``hydra.sweeper.params`` together, the command line's values winning.
     """
-    from hydra import compose, initialize_config_dir
+    from hydra import initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
