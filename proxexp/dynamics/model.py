@@ -362,20 +362,16 @@ class HandDynamics:
         Returns:
             ``(..., 2, 2)``: per finger ``[lo, hi]`` motor target bounds [rad].
         """
-        actuation = self.actuation
-        # Broadcast in hand order first: joint-first arrays broadcast from the batch's end.
         joint_angles, brakes = np.broadcast_arrays(
-            np.asarray(joint_angles, dtype=float), np.asarray(brakes, dtype=bool)
+            np.asarray(joint_angles, dtype=float), np.asarray(brakes, dtype=float)
         )
-        q = joint_first(joint_angles)  # (3, 2, ...)
-        free = ~joint_first(brakes)
-        # Joint-first in memory too, as the sub-step's arrays are (the module's note on layout).
-        q_at_limit = np.ascontiguousarray(np.where(free, self.q_hi, q))
-        # theta at which each free joint's equilibrium sits at the limit, others where they are.
-        stretch = self.limit_stretch.reshape(-1, *(1,) * (q_at_limit.ndim - 1))
-        theta = actuation.motor_for_stretch(q_at_limit, stretch)
-        hi = np.min(np.where(free, theta, np.inf), axis=0)  # (2, ...)
-        hi = hi.transpose(*range(1, hi.ndim), 0)
-        hi = actuation.clip_motor(np.where(np.isfinite(hi), hi, actuation.motor_max))
-        lo = np.full_like(hi, actuation.motor_min)
-        return np.stack([lo, hi], axis=-1)
+        batch = joint_angles.shape[:-1]
+        out = np.empty((*batch, N_FINGERS, 2))
+        substep.motor_bounds(
+            self.constants,
+            self.limit_stretch,
+            np.ascontiguousarray(joint_angles.reshape(-1, N_JOINTS)),
+            np.ascontiguousarray(brakes.reshape(-1, N_JOINTS)),
+            out.reshape(-1, N_FINGERS, 2),
+        )
+        return out

@@ -492,6 +492,39 @@ def predict(c, q0, motor0, action, objects, n_sub, h, out):
 
 
 @compiled
+def motor_bounds(c, limit_stretch, q, brakes, out):
+    """The motor targets that keep every free joint within its limits, per row.
+
+    With a finger's braked joints where they are, its free joint ``j`` settles at its upper
+    limit when the motor is where the tendon's stretch is ``limit_stretch[j]`` with that
+    joint at the limit; the finger's bound is the least of those over its free joints, the
+    motor's own maximum where none is free, the motor's minimum below.
+
+    Args:
+        c: the model's constants (:func:`pack`).
+        limit_stretch: ``(3,)`` the stretch that holds each joint's spring at its limit [m].
+        q: ``(B, 6)`` joint angles (hand order) [rad]; brakes: ``(B, 6)`` 1.0 where engaged.
+        out: ``(B, 2, 2)``: per finger ``[lo, hi]`` [rad].
+    """
+    for i in range(q.shape[0]):
+        for f in range(2):
+            excursion = 0.0
+            for j in range(3):
+                at_limit = q[i, 3 * f + j] if brakes[i, 3 * f + j] > 0.5 else c[Q_HI]
+                term = at_limit * c[ARMS + j]
+                excursion = term if j == 0 else excursion + term
+            hi = math.inf
+            for j in range(3):
+                if brakes[i, 3 * f + j] <= 0.5:
+                    theta = (excursion + limit_stretch[j]) / c[PULLEY]
+                    hi = theta if theta < hi or theta != theta else hi
+            if not math.isfinite(hi):
+                hi = c[MOTOR_MAX]
+            out[i, f, 0] = c[MOTOR_MIN]
+            out[i, f, 1] = _clip(hi, c[MOTOR_MIN], c[MOTOR_MAX])
+
+
+@compiled
 def contacts(c, state, out):
     """Does each fingertip touch the object in each row of ``state`` ``(B, 21)``: ``out``
     ``(B, 2)`` bool."""
