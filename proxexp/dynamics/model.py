@@ -71,7 +71,6 @@ from proxexp.hand import (
     N_FINGERS,
     N_JOINTS,
     HandDescription,
-    joint_first,
 )
 from proxexp.objects import ALIGNED, ObjectShape
 
