@@ -3,7 +3,7 @@
 The paper's tactile ambiguity ("above or below the diameter") needs the fingertips to meet the
 cylinder from nearly opposite sides, with the object held off the palm. For each hand of a
 grid (base spacing, each finger's mounting angle, joint-zero offsets, link lengths,
-sensor-array angle, palm depth; everything else the default hand), this asks the approach's
+sensor-array angle, palm depth; everything else hand=pinning's), this asks the approach's
 own grasp search (:func:`proxexp.hand.poses.contact_pose`: both fingertips touching, no link in
 the object, the approach clear of it, the fingers clear of each other) for the grasp at a set
 of places and object radii, and prints per place the angle between the two contact normals

@@ -159,7 +159,43 @@ class BadOverride(Exception):
     """An override or config value that cannot run."""
 
 
+def _renamed_message(key: str, old: str, values: list[str]) -> str:
+    """The refusal of a renamed option (:data:`~proxexp.config.RENAMED_OPTIONS`): ``key`` as
+    written (``hand``, ``+experiment``), ``values`` the option or sweep it was given."""
+    from proxexp.config import RENAMED_OPTIONS
+
+    group = key.lstrip("+~").split("@", 1)[0]
+    new, why = RENAMED_OPTIONS[group, old]
+    written = ",".join(new if value == old else value for value in values)
+    return f"{key}={old} was renamed {key}={new} ({why}): write {key}={written}"
+
+
+def _refuse_renamed_options(overrides: list[str]) -> None:
+    """Raise :class:`BadOverride` for the first override that picks a renamed group option,
+    alone or among a sweep's values, naming the new one."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import ValueType
+
+    from proxexp.config import RENAMED_OPTIONS
+
+    for override in OverridesParser.create().parse_overrides(overrides):
+        # A glob matches only the options there are, never a name that was renamed.
+        if override.value_type == ValueType.GLOB_CHOICE_SWEEP:
+            continue
+        if override.is_sweep_override():
+            values = [str(v) for v in override.sweep_string_iterator()]
+        else:
+            values = [override.get_value_element_as_str()]
+        for value in values:
+            if (override.key_or_group, value) in RENAMED_OPTIONS:
+                raise BadOverride(_renamed_message(override.get_key_element(), value, values))
+
+
 def _format_hydra_error(err: Exception) -> str:
+    from hydra.errors import MissingConfigException
+
+    from proxexp.config import RENAMED_OPTIONS
+
     parts = [str(err).strip()]
     cause = err.__cause__
     while cause is not None:
@@ -175,6 +211,11 @@ def _format_hydra_error(err: Exception) -> str:
         if stripped.startswith("Config search path"):
             continue
         lines.append(line)
+    # A config file (an experiment's defaults list) that picks a renamed option.
+    if isinstance(err, MissingConfigException) and err.missing_cfg_file is not None:
+        group, _, option = err.missing_cfg_file.partition("/")
+        if (group, option) in RENAMED_OPTIONS:
+            lines.append(_renamed_message(group, option, [option]))
     return "\n".join(lines).strip()
 
 
@@ -257,6 +298,7 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
             )
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:
+            _refuse_renamed_options(overrides)
             jobs = jobs_of(overrides, mode)
         except compose_errors as err:
             raise BadOverride(_format_hydra_error(err)) from None
@@ -269,6 +311,8 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
                 )
                 break
             try:
+                # An experiment file's sweep may name a renamed option too.
+                _refuse_renamed_options(job)
                 cfg = compose(config_name="config", overrides=job)
             except compose_errors as err:
                 raise BadOverride(_format_hydra_error(err)) from None

@@ -11,6 +11,7 @@ before any trial starts; :func:`validate` adds the checks a type cannot express.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
@@ -86,7 +87,7 @@ class HandConfig:
     points along +y at zero joint angles and flexes toward the midline.
     """
 
-    name: str = "paper"  # the option's name: paper, opposed or lab
+    name: str = "pinning"  # the option's name: pinning, opposed or lab
     # Geometry (ours; chosen so the paper's task is feasible, see tests/test_hand.py).
     base_half_spacing_mm: float = 100.0  # half the distance between the finger bases
     # Joint axis to joint axis, proximal first; the last to the fingertip arc's centre (ours).
@@ -102,7 +103,7 @@ class HandConfig:
     joint_zero_offsets_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     palm_thickness_mm: float = 20.0  # the palm's depth along y (ours)
     # The palm's surface (its depth), this far along y from the line of the finger bases
-    # (negative: below it). For hand=paper, 5 mm rests the paper's object (radius 40 mm,
+    # (negative: below it). For hand=pinning, 5 mm rests the paper's object (radius 40 mm,
     # start and goal 45 mm above the bases) on the palm exactly at the start's and the
     # goal's height, so no grasp presses it below the goal (decision 0001). hand=opposed
     # holds the object off its deeper palm instead.
@@ -359,6 +360,18 @@ MOVED_KEYS = {
     "task.object_height_mm": "object.height_mm",
 }
 
+# Group options that were renamed, (group, old option) -> (new option, why): an override or a
+# sweep naming the old one fails naming the new one (cli.precheck), and a run folder saved
+# under the old name reads under the new one (with_current_names). Decision 0022.
+RENAMED_OPTIONS = {
+    ("hand", "paper"): ("pinning", "its palm pins the object"),
+    ("experiment", "workspace_paper"): ("workspace_pinning", "it runs on hand=pinning"),
+}
+
+# Where a saved config names a group's options besides the group's own ``name``: the hands
+# controller=gait's modes are written for.
+OPTION_LISTS = {"hand": ("controller.hands",)}
+
 
 def goal_of(task: TaskConfig) -> np.ndarray:
     """``(2,)`` the task's goal [m]: ``goal_mm``, or the start mirrored across x = 0."""
@@ -445,7 +458,7 @@ class DynamicsConfig:
 
     name: str = "quasistatic"  # the option's name
     # Longest internal sub-step: 2 per 0.2 s control step, as few as follow SimWorld as
-    # closely as finer ones on hand=paper (decision 0007). hand=opposed with MPPI: 0.025 s,
+    # closely as finer ones on hand=pinning (decision 0007). hand=opposed with MPPI: 0.025 s,
     # whose pushes its controller needs (hand_controller/opposed_mppi.yaml).
     substep_s: float = 0.1
     # A fingertip within this gap of the object counts as touching (the cost's indicator I).
@@ -578,8 +591,8 @@ class GaitConfig(ControllerConfig):
 
     name: str = "gait"
     # The hands the modes are written for (their brakes and motor targets move these fingers):
-    # the paper's, and the physical hand it describes (hand=lab).
-    hands: list[str] = field(default_factory=lambda: ["paper", "lab"])
+    # hand=pinning, and the physical hand it describes (hand=lab).
+    hands: list[str] = field(default_factory=lambda: ["pinning", "lab"])
     rate_hz: float = 5.0  # control rate, as MPPI's
     modes: dict[str, GaitMode] = field(default_factory=dict)  # contact modes by name
     phases: list[GaitPhase] = field(default_factory=list)  # played in order (decision 0015)
@@ -635,7 +648,7 @@ class ProxexpConfig:
     # Each group's default option (Hydra's defaults list; conf/config.yaml orders them).
     defaults: list[Any] = field(
         default_factory=lambda: [
-            {"hand": "paper"},
+            {"hand": "pinning"},
             {"backend": "sim"},
             {"task": "paper"},
             {"object": PAPER_OBJECT},
@@ -715,6 +728,26 @@ def object_config_of(cfg: Any) -> ObjectConfig:
         }
         return to_dataclass(legacy, OBJECT_OPTIONS[PAPER_OBJECT].schema)
     return to_dataclass(node, OBJECT_OPTIONS[node.name].schema)
+
+
+def with_current_names(cfg: DictConfig) -> DictConfig:
+    """A saved run's config (its ``config.yaml``) with each renamed option under its new name.
+
+    A run folder saved before an option was renamed (:data:`RENAMED_OPTIONS`) names the old
+    one in its group's ``name`` and in the lists of that group's options it holds
+    (:data:`OPTION_LISTS`); the copy returned names the new one, so the run is analysed,
+    replayed, resumed and fitted as that option. Nothing else changes: the option's values
+    are the run's own.
+    """
+    current = copy.deepcopy(cfg)
+    for (group, old), (new, _why) in RENAMED_OPTIONS.items():
+        if OmegaConf.select(current, f"{group}.name", default=None) == old:
+            OmegaConf.update(current, f"{group}.name", new)
+        for key in OPTION_LISTS.get(group, ()):
+            listed = OmegaConf.select(current, key, default=None)
+            if isinstance(listed, Sequence) and not isinstance(listed, str) and old in listed:
+                OmegaConf.update(current, key, [new if v == old else v for v in listed])
+    return current
 
 
 def task_node_of(cfg: Any) -> Any:

@@ -9,5 +9,5 @@ from proxexp.hand import HandDescription
 
 @pytest.fixture(scope="session")
 def hand() -> HandDescription:
-    """The paper's hand, as every stage builds it from the default ``HandConfig``."""
+    """hand=pinning, as every stage builds it from the default ``HandConfig``."""
     return HandDescription.from_config(HandConfig())

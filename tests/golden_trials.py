@@ -40,14 +40,14 @@ RECORD_COMMAND = "python tests/golden_trials.py record"
 CONTROL_S = 1.5
 
 # Every simulated configuration a reported figure comes from: both hands, both objects, the
-# three modalities, and each controller (MPPI, the box's gait on hand=paper, the scripted
-# pushes).
+# three modalities, and each controller (MPPI, the box's gait on hand=pinning, the scripted
+# pushes). Each names its hand, whichever is the default.
 CONFIGURATIONS: dict[str, list[str]] = {
-    "paper_cylinder_proximity": [],
-    "paper_cylinder_tactile": ["modality=tactile"],
-    "paper_cylinder_fiducial": ["modality=fiducial"],
-    "paper_cylinder_scripted": ["controller=scripted"],
-    "paper_box_proximity_gait": ["object=box"],
+    "pinning_cylinder_proximity": ["hand=pinning"],
+    "pinning_cylinder_tactile": ["hand=pinning", "modality=tactile"],
+    "pinning_cylinder_fiducial": ["hand=pinning", "modality=fiducial"],
+    "pinning_cylinder_scripted": ["hand=pinning", "controller=scripted"],
+    "pinning_box_proximity_gait": ["hand=pinning", "object=box"],
     "opposed_cylinder_proximity": ["hand=opposed"],
     "opposed_cylinder_tactile": ["hand=opposed", "modality=tactile"],
     "opposed_cylinder_fiducial": ["hand=opposed", "modality=fiducial"],

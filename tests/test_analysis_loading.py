@@ -372,3 +372,13 @@ def test_report_names_each_runs_commit_and_library_versions(sweep, tmp_path):
     assert "numpy 2.4.6, pybullet 3.2.7, filterpy not installed: `0_proximity`" in section
     assert "numpy 1.26.4" in section and "`1_tactile`" in section
     assert "not recorded" in section and "`2_fiducial`" in section  # the fixture's old run.json
+
+
+def test_runs_saved_under_the_hands_old_name_pool_with_its_new_name(sweep):
+    # One job saved before hand=paper became hand=pinning (decision 0022), the others after:
+    # one hand, so one condition, read under its new name.
+    config = sweep / "0_proximity" / "config.yaml"
+    config.write_text(config.read_text().replace("name: pinning", "name: paper", 1))
+    results = load_results([sweep])
+    assert {t.group for t in results.trials} == {"proximity", "tactile", "fiducial"}
+    assert all(run.config.hand.name == "pinning" for run in results.runs)

@@ -149,6 +149,20 @@ def test_runs_of_another_hand_are_not_fitted_together(sim_runs, tmp_path):
     assert "one model is fitted to one hand and object" in output
 
 
+def test_a_run_saved_under_the_hands_old_name_is_fitted_with_its_new_name(sim_runs, tmp_path):
+    # A copy of the fitting run as saved before hand=paper became hand=pinning (decision 0022).
+    fit, _ = sim_runs
+    old = tmp_path / "old"
+    shutil.copytree(fit, old)
+    config = OmegaConf.load(old / "config.yaml")
+    assert config.hand.name == "pinning"
+    config.hand.name = "paper"
+    OmegaConf.save(config, old / "config.yaml")
+    target = tmp_path / "calibrated.yaml"
+    code, output = calibrate(str(fit), str(old), "--out", str(target), "--max-evaluations", "5")
+    assert code == 0, output
+
+
 def test_held_out_runs_of_another_object_are_refused(sim_runs, tmp_path):
     fit, held = sim_runs
     other = tmp_path / "other"

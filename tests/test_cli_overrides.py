@@ -83,3 +83,75 @@ def test_cfg_job_prints_the_composed_config():
     ).stdout
     assert "truncate_mm: 18.0" in out
     assert "trials: 3" in out
+
+
+# hand=paper was renamed hand=pinning (decision 0022): the old name is refused naming the new
+# one wherever an override is read, before any trial or any printed config.
+RENAMED = "hand=paper was renamed hand=pinning (its palm pins the object"
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["hand=paper"], [RENAMED, "write hand=pinning"]),
+        (["-m", "hand=paper,opposed"], [RENAMED, "write hand=pinning,opposed"]),
+        (["-m", "modality=tactile", "hand=choice(opposed,paper)"], [RENAMED]),
+        (["--cfg", "job", "hand=paper"], [RENAMED]),
+        (["--info", "defaults", "hand=paper"], [RENAMED]),
+        (
+            ["+experiment=workspace_paper"],
+            [
+                "+experiment=workspace_paper was renamed +experiment=workspace_pinning",
+                "write +experiment=workspace_pinning",
+            ],
+        ),
+    ],
+)
+def test_a_renamed_option_is_refused_naming_the_new_one(args, expected, tmp_path):
+    result = runner.invoke(
+        app,
+        ["run", *args, f"hydra.run.dir={tmp_path}/run", f"hydra.sweep.dir={tmp_path}/sweep"],
+    )
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith("proxexp run: error: ")
+    for text in expected:
+        assert text in result.output
+    assert "Could not find" not in result.output
+    assert not (tmp_path / "run").exists() and not (tmp_path / "sweep").exists()
+
+
+def test_an_experiment_file_naming_a_renamed_option_is_refused_naming_the_new_one(tmp_path):
+    # A user's own experiment files, found through Hydra's search path: a sweep over hands,
+    # and a defaults list that picks a hand.
+    experiments = tmp_path / "conf" / "experiment"
+    experiments.mkdir(parents=True)
+    (experiments / "hands.yaml").write_text(
+        "# @package _global_\nhydra:\n  mode: MULTIRUN\n  sweeper:\n    params:\n"
+        "      hand: opposed,paper\n"
+    )
+    (experiments / "old.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - override /hand: paper\n"
+    )
+    search = f"hydra.searchpath=[file://{tmp_path / 'conf'}]"
+    for experiment in ("hands", "old"):
+        result = runner.invoke(
+            app, ["run", f"+experiment={experiment}", search, f"hydra.sweep.dir={tmp_path}/s"]
+        )
+        assert result.exit_code == 2, result.output
+        assert RENAMED in result.output
+        assert not (tmp_path / "s").exists()
+
+
+def test_emulate_refuses_a_renamed_option_too():
+    result = runner.invoke(app, ["emulate", "hand=paper"])
+    assert result.exit_code == 2, result.output
+    assert "proxexp emulate: error: " + RENAMED in result.output
+
+
+def test_every_renamed_option_names_one_that_exists_in_place_of_one_that_does_not():
+    from proxexp.config import CONF_DIR, RENAMED_OPTIONS
+
+    for (group, old), (new, why) in RENAMED_OPTIONS.items():
+        assert (CONF_DIR / group / f"{new}.yaml").is_file(), (group, new)
+        assert not (CONF_DIR / group / f"{old}.yaml").exists(), (group, old)
+        assert why and not why.endswith(".")

@@ -30,3 +30,24 @@ def test_a_key_the_schema_lacks_or_a_wrong_type_is_refused_by_name():
         to_dataclass(OmegaConf.create({"object_radius": 40.0}), TaskConfig)
     with pytest.raises(ValidationError, match="timeout_s"):
         to_dataclass(OmegaConf.create({"timeout_s": "long"}), TaskConfig)
+
+
+def test_a_run_saved_under_a_renamed_option_reads_under_the_new_name():
+    # config.yaml of a run made before hand=paper became hand=pinning (decision 0022), with
+    # the gait's list of the hands it is written for.
+    from proxexp.config import with_current_names
+
+    saved = OmegaConf.create(
+        {
+            "hand": {"name": "paper", "palm_surface_mm": 5.0},
+            "task": {"name": "paper"},
+            "controller": {"name": "gait", "hands": ["paper", "lab"]},
+        }
+    )
+    current = with_current_names(saved)
+    assert current.hand == {"name": "pinning", "palm_surface_mm": 5.0}
+    assert current.controller.hands == ["pinning", "lab"]
+    assert current.task.name == "paper"  # task=paper is the paper's task, not renamed
+    assert saved.hand.name == "paper" and saved.controller.hands == ["paper", "lab"]
+    today = OmegaConf.create({"hand": {"name": "opposed"}, "controller": {"name": "mppi"}})
+    assert with_current_names(today) == today

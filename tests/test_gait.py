@@ -209,7 +209,7 @@ def test_the_gait_on_a_hand_it_was_not_written_for_is_refused_naming_the_fix(tmp
         "run", "hand=opposed", "object=box", "controller=gait", f"hydra.run.dir={tmp_path / 'r'}"
     )
     assert result.returncode != 0
-    assert "controller: controller=gait's modes are written for hand=paper or hand=lab; on " in (
+    assert "controller: controller=gait's modes are written for hand=pinning or hand=lab; on " in (
         result.stderr
     )
     assert "hand=opposed pass controller=mppi" in result.stderr
@@ -344,7 +344,7 @@ def test_in_the_world_a_placing_step_brings_the_fingertip_beside_the_box(tmp_pat
         ([], "mppi"),
         (["object=box"], "gait"),
         (["object=box", "hand=lab"], "gait"),
-        (["object=box", "hand=opposed"], "mppi"),  # the gait is written for hand=paper
+        (["object=box", "hand=opposed"], "mppi"),  # the gait is written for hand=pinning
         (["object=box", "controller=mppi"], "mppi"),
         (["object=box", "controller=scripted"], "scripted"),
         (["hand=opposed"], "mppi"),

@@ -1,6 +1,6 @@
 """The wider hand family: finger mounts, joint-zero offsets and the palm's depth.
 
-At their defaults the new parameters must leave hand=paper exactly as it was; away from them
+At their defaults the new parameters must leave hand=pinning exactly as it was; away from them
 every stage (description, dynamics model, PyBullet world) must agree on the new geometry.
 """
 
@@ -16,12 +16,12 @@ from proxexp.world.sim import SimWorld
 
 CYLINDER = shape_from_config(CylinderConfig())  # the paper's object
 
-PAPER = HandDescription.from_config(HandConfig())
+PINNING = HandDescription.from_config(HandConfig())
 START = np.array([-0.045, 0.045])
 
 # Computed by the code before the family grew these parameters (commit aac31a7), as exact
 # hex floats: the preset grasps at the start, the midline and the goal of the paper's task...
-PAPER_CONTACT_POSES = {
+PINNING_CONTACT_POSES = {
     (-0.045, 0.045): [
         "0x0.0p+0", "0x0.0p+0", "0x1.f46bb9c109324p-1",
         "0x1.2fd3b0c77c70dp-1", "0x1.1df46a2529d39p-5", "0x1.03258031ade7cp+0",
@@ -37,27 +37,27 @@ PAPER_CONTACT_POSES = {
 }  # fmt: skip
 # ...and the world's noise-free cone readings [mm] at the start's grasp and at a bent pose.
 BENT_Q = np.radians([10.0, 35.0, 60.0, 5.0, 80.0, 20.0])
-PAPER_READINGS_AT_GRASP = [255.0, 55.610643, 17.911403, 13.750415, 14.399005, 21.992045,
+PINNING_READINGS_AT_GRASP = [255.0, 55.610643, 17.911403, 13.750415, 14.399005, 21.992045,
                            53.225792, 52.801175]  # fmt: skip
-PAPER_READINGS_BENT = [46.591738, 59.598069, 52.553375, 56.945196, 10.0, 39.910073,
+PINNING_READINGS_BENT = [46.591738, 59.598069, 52.553375, 56.945196, 10.0, 39.910073,
                        34.637378, 37.939758]  # fmt: skip
 
 
-@pytest.mark.parametrize("xy", list(PAPER_CONTACT_POSES))
-def test_default_family_parameters_keep_the_paper_hands_grasps_bit_for_bit(xy):
-    q = contact_pose(PAPER, np.array(xy), CYLINDER)
-    assert [float(v).hex() for v in q] == PAPER_CONTACT_POSES[xy]
+@pytest.mark.parametrize("xy", list(PINNING_CONTACT_POSES))
+def test_default_family_parameters_keep_the_pinning_hands_grasps_bit_for_bit(xy):
+    q = contact_pose(PINNING, np.array(xy), CYLINDER)
+    assert [float(v).hex() for v in q] == PINNING_CONTACT_POSES[xy]
 
 
-def test_default_family_parameters_keep_the_paper_hands_readings():
-    world = SimWorld(PAPER, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
+def test_default_family_parameters_keep_the_pinning_hands_readings():
+    world = SimWorld(PINNING, CYLINDER, TaskConfig(), SimBackendConfig(), np.random.default_rng(0))
     try:
-        world.set_state(contact_pose(PAPER, START, CYLINDER), START)
+        world.set_state(contact_pose(PINNING, START, CYLINDER), START)
         got = world.noise_free_ranges("cone") * 1e3
-        np.testing.assert_allclose(got, PAPER_READINGS_AT_GRASP, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(got, PINNING_READINGS_AT_GRASP, rtol=0, atol=1e-5)
         world.set_state(BENT_Q, np.array([-0.01, 0.07]))
         got = world.noise_free_ranges("cone") * 1e3
-        np.testing.assert_allclose(got, PAPER_READINGS_BENT, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(got, PINNING_READINGS_BENT, rtol=0, atol=1e-5)
     finally:
         world.close()
 
@@ -78,8 +78,8 @@ def test_a_joint_zero_offset_is_the_same_bend_as_that_joint_angle():
     offset = HandDescription.from_config(HandConfig(joint_zero_offsets_deg=[0.0, 40.0, 0.0]))
     q = np.radians([10.0, 20.0, 30.0, 5.0, 0.0, 60.0])
     bent = q + np.radians([0.0, 40.0, 0.0, 0.0, 40.0, 0.0])
-    np.testing.assert_allclose(offset.joint_points(q), PAPER.joint_points(bent), atol=1e-12)
-    np.testing.assert_allclose(offset.sensor_poses(q)[1], PAPER.sensor_poses(bent)[1], atol=1e-12)
+    np.testing.assert_allclose(offset.joint_points(q), PINNING.joint_points(bent), atol=1e-12)
+    np.testing.assert_allclose(offset.sensor_poses(q)[1], PINNING.sensor_poses(bent)[1], atol=1e-12)
 
 
 FAMILY_HAND = HandDescription.from_config(

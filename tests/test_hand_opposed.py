@@ -53,28 +53,28 @@ def test_opposed_hand_grasps_from_opposite_sides_off_the_palm(place, radius_mm):
     assert finger_clearance(OPPOSED, q[None])[0] >= 0.0
 
 
-def test_paper_hand_cannot_oppose_its_contacts():
-    """The reason for hand=opposed: the default hand's grasp meets the object ~90 deg apart
-    and presses it onto the palm."""
-    paper = _hand("paper")
+def test_pinning_hand_cannot_oppose_its_contacts():
+    """The reason for hand=opposed: hand=pinning's grasp meets the object ~90 deg apart and
+    presses it onto the palm."""
+    pinning = _hand("pinning")
     xy = PLACES["start"]
-    q = contact_pose(paper, xy, CYLINDER)
-    assert normals_apart_deg(paper, q, xy) < 120.0
-    assert xy[1] - CYLINDER.radius == pytest.approx(paper.palm_surface_y)
+    q = contact_pose(pinning, xy, CYLINDER)
+    assert normals_apart_deg(pinning, q, xy) < 120.0
+    assert xy[1] - CYLINDER.radius == pytest.approx(pinning.palm_surface_y)
 
 
 def test_opposed_hand_keeps_the_papers_joints_and_sensors():
-    paper = _hand("paper")
+    pinning = _hand("pinning")
     for key in ("joint_min", "joint_max", "sensor_arc_radius", "fingertip_radius"):
-        assert getattr(OPPOSED, key) == getattr(paper, key)
-    np.testing.assert_allclose(np.diff(OPPOSED.sensor_angles), np.diff(paper.sensor_angles))
+        assert getattr(OPPOSED, key) == getattr(pinning, key)
+    np.testing.assert_allclose(np.diff(OPPOSED.sensor_angles), np.diff(pinning.sensor_angles))
     assert len(OPPOSED.link_lengths) == 3
 
 
 @pytest.mark.parametrize(
     ("overrides", "sigma"),
     [
-        (["hand=paper"], 0.3),
+        (["hand=pinning"], 0.3),
         (["hand=opposed"], 0.7),
         (["+experiment=workspace_opposed"], 0.7),
         (["hand=opposed", "controller.motor_noise_sigma_rad=0.2"], 0.2),
@@ -89,7 +89,7 @@ def test_mppi_noise_follows_the_hand_unless_the_command_line_sets_it(overrides, 
 @pytest.mark.parametrize(
     ("overrides", "substep"),
     [
-        (["hand=paper"], 0.1),
+        (["hand=pinning"], 0.1),
         (["hand=opposed"], 0.025),
         (["+experiment=workspace_opposed"], 0.025),
         (["hand=opposed", "object=box"], 0.025),
@@ -116,7 +116,7 @@ def test_the_model_sub_step_follows_mppi_on_the_hand_unless_the_command_line_set
 @pytest.mark.parametrize(
     ("overrides", "configs", "rollouts"),
     [
-        (["hand=paper"], None, 297),
+        (["hand=pinning"], None, 297),
         # hand_controller/opposed_mppi.yaml leaves the braking configurations the paper's
         (["hand=opposed"], None, 297),
         (["hand=opposed", "object=box"], None, 297),

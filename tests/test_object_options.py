@@ -38,7 +38,7 @@ class SquareConfig(ObjectConfig):
     """An upright square prism."""
 
     name: str = "square"
-    # hand=opposed grasps 64-70 mm squares at the paper's start and goal; hand=paper none.
+    # hand=opposed grasps 64-70 mm squares at the paper's start and goal; hand=pinning none.
     side_mm: float = 66.0
     size_keys: ClassVar[tuple[str, ...]] = ("side_mm",)
 

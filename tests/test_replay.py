@@ -184,6 +184,25 @@ def _real_backend(run_dir: Path) -> None:
     _edit_config(run_dir, "backend:\n  name: sim", "backend:\n  name: real")
 
 
+def as_saved_before_the_hand_was_renamed(run_dir: Path) -> None:
+    """Make a run folder of hand=pinning and the gait what it was when that hand was called
+    hand=paper (decision 0022): its config names the old option, its trials are the same."""
+    _edit_config(run_dir, "hand:\n  name: pinning", "hand:\n  name: paper")
+    _edit_config(run_dir, "hands:\n  - pinning\n", "hands:\n  - paper\n")
+
+
+def test_a_run_saved_under_the_hands_old_name_replays_identical(tmp_path):
+    # The gait, whose list of hands names the hand too, for the shortest trial that uses it.
+    overrides = ["hand=pinning", "object=box", "task.timeout_s=0.5", "trials=1"]
+    run_dir = tmp_path / "run"
+    run_experiment(compose_config(*overrides), run_dir, overrides)
+    as_saved_before_the_hand_was_renamed(run_dir)
+    result = invoke_replay(run_dir)
+    assert result.exit_code == 0, result.output
+    assert "replay: 1/1 trials identical" in result.output
+    assert "name: paper" in (run_dir / "config.yaml").read_text()  # only read
+
+
 @pytest.mark.parametrize(
     ("damage", "args", "said"),
     [

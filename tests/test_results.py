@@ -89,6 +89,20 @@ def test_resuming_with_another_config_is_refused(tmp_path):
         RunFolder(tmp_path).start(compose_config("modality=tactile"), [])
 
 
+def test_a_run_saved_under_the_hands_old_name_resumes_under_its_new_name(tmp_path):
+    # Its config.yaml from before hand=paper became hand=pinning (decision 0022).
+    cfg = compose_config("hand=pinning", "object=box")
+    folder = RunFolder(tmp_path)
+    folder.start(cfg, [])
+    folder.write_trial(0, _record(0))
+    saved = (tmp_path / "config.yaml").read_text()
+    old = saved.replace("name: pinning", "name: paper", 1).replace("- pinning\n", "- paper\n")
+    assert old.count("paper") == saved.count("paper") + 2
+    (tmp_path / "config.yaml").write_text(old)
+    RunFolder(tmp_path).start(cfg, [])  # the same run: resumed
+    assert "name: pinning" in (tmp_path / "config.yaml").read_text()
+
+
 def git(where: Path, *args: str) -> str:
     """git in ``where`` with a fixed identity, so commits work on any machine."""
     identity = ["-c", "user.name=test", "-c", "user.email=test@example.invalid"]

@@ -149,7 +149,7 @@ def test_refusal_names_the_key_and_what_is_allowed(overrides, key, message):
         (["object.radius_mm=50"], "object.radius_mm", "task.start_mm"),
         # A goal the fingertips cannot reach, from a start they can.
         (["task.goal_mm=[0,200]"], "task.goal_mm", "task.goal_mm"),
-        # A box too deep for hand=paper's fingertips to reach its top corners: both sizes named.
+        # A box too deep for hand=pinning's fingertips to reach its top corners: both sizes named.
         (["object=box", "object.depth_mm=80"], "object.width_mm, object.depth_mm", "task.start_mm"),
     ],
 )

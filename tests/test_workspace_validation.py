@@ -55,7 +55,7 @@ def test_a_path_whose_middle_the_hand_cannot_hold_is_refused(monkeypatch):
     assert "half-way" in str(err.value) and "(0.0, 45.0) mm" in str(err.value)
 
 
-@pytest.mark.parametrize("hand", ["paper", "opposed"])
+@pytest.mark.parametrize("hand", ["pinning", "opposed"])
 def test_the_papers_task_is_feasible_for_both_hands(monkeypatch, hand):
     searched = searched_poses(monkeypatch)
     validate(compose_config(f"hand={hand}"))
@@ -82,7 +82,7 @@ def _sweep_jobs(experiment: str) -> list[list[str]]:
     return _expand_sweeps([f"{key}={value}" for key, value in params.items()])
 
 
-@pytest.mark.parametrize("hand", ["paper", "opposed"])
+@pytest.mark.parametrize("hand", ["pinning", "opposed"])
 def test_workspace_sweep_spans_nine_pairs_not_only_mirrors_and_radii_30_to_50(hand):
     jobs = _sweep_jobs(f"workspace_{hand}")
     values = [dict(o.split("=", 1) for o in job) for job in jobs]
@@ -94,7 +94,7 @@ def test_workspace_sweep_spans_nine_pairs_not_only_mirrors_and_radii_30_to_50(ha
     assert {float(v["object.radius_mm"]) for v in values} == {30.0, 40.0, 50.0}
 
 
-@pytest.mark.parametrize("hand", ["paper", "opposed"])
+@pytest.mark.parametrize("hand", ["pinning", "opposed"])
 def test_every_condition_of_the_workspace_sweep_is_feasible_for_its_hand(monkeypatch, hand):
     # The largest object is the hardest: if it fits at every pair, so do the smaller ones
     # (checked once when the sweeps were chosen; the sweep's precheck checks them all).

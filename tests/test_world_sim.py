@@ -577,7 +577,7 @@ def test_a_box_is_placed_turned_by_the_seed_and_reported_at_its_orientation(hand
 
 @pytest.mark.parametrize("solid", [False, True])
 def test_a_fingertip_meets_the_palm_only_where_the_palm_is_solid(hand, solid):
-    # A pose controller=gait reached on hand=paper: the left fingertip 23 mm into the palm.
+    # A pose controller=gait reached on hand=pinning: the left fingertip 23 mm into the palm.
     import pybullet as p
 
     backend = quiet_backend()

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from proxexp.analysis.dataset import Problem, Results, Run, Trial
 from proxexp.analysis.grouping import assign_groups
+from proxexp.config import with_current_names
 from proxexp.trial.results import DRAWN_PREFIX
 
 MM = 1e-3
@@ -144,7 +145,9 @@ def _flag_repeated_seeds(runs: list[Run], problems: list[Problem]) -> None:
 
 
 def load_config(run_dir: Path, problems: list[Problem]) -> DictConfig | None:
-    """The run's resolved ``config.yaml``, or None (with a problem) if missing or unreadable."""
+    """The run's resolved ``config.yaml``, or None (with a problem) if missing or unreadable;
+    an option renamed since the run is read under its new name (``hand=paper`` as
+    ``hand=pinning``)."""
     path = run_dir / "config.yaml"
     if not path.is_file():
         problems.append(Problem(path, "missing; modality must come from trials.csv"))
@@ -157,7 +160,7 @@ def load_config(run_dir: Path, problems: list[Problem]) -> DictConfig | None:
     if not isinstance(cfg, DictConfig):
         problems.append(Problem(path, "is not a mapping of config groups"))
         return None
-    return cfg
+    return with_current_names(cfg)
 
 
 def config_modality(cfg: DictConfig | None) -> str | None:

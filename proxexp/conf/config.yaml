@@ -8,7 +8,7 @@ defaults:
   - backend: sim
   - task: paper
   - object: cylinder
-  - hand: paper
+  - hand: pinning
   - modality: proximity
   - filter: pf
   - dynamics: quasistatic

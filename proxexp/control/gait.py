@@ -1,7 +1,7 @@
 """A contact-mode gait: fixed modes (brakes and motor targets, or a fingertip placed beside
 the object) in phases that the object's estimate moves between.
 
-MPPI with the paper's model cannot move the box on the paper's hand (decision 0015). This
+MPPI with the paper's model cannot move the box on hand=pinning (decision 0015). This
 controller plays contact modes with feedback instead: a phase repeats until the estimate has
 crossed its threshold or a count is reached, the last phase repeats until the trial ends, a
 placing mode aims the left fingertip at the estimated object, and once the estimate is past the

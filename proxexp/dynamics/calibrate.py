@@ -38,7 +38,14 @@ from omegaconf import OmegaConf
 from scipy.optimize import differential_evolution, minimize
 
 from proxexp import portable
-from proxexp.config import DynamicsConfig, HandConfig, MPPIConfig, TaskConfig, to_dataclass
+from proxexp.config import (
+    DynamicsConfig,
+    HandConfig,
+    MPPIConfig,
+    TaskConfig,
+    to_dataclass,
+    with_current_names,
+)
 from proxexp.dynamics.layout import OBJ_THETA, OBJ_XY
 from proxexp.dynamics.model import GRAVITY, HandDynamics, make_action, make_state
 from proxexp.hand import HandDescription
@@ -107,7 +114,7 @@ def load_runs(run_dirs: Sequence[Path], like: Sequence[Path] = ()) -> LoggedRuns
         config = Path(run) / "config.yaml"
         if not config.is_file():
             raise CalibrationError(f"{run}: not a run folder (no config.yaml)")
-        configs[Path(run)] = OmegaConf.load(config)
+        configs[Path(run)] = with_current_names(OmegaConf.load(config))
     first_run, saved = next(iter(configs.items()))
     for run, this in configs.items():
         for group in ("hand", "object"):

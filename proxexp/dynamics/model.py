@@ -22,7 +22,7 @@ reduced to what matters at 5 Hz:
   fingertip) stops;
 - links and palm are rigid: the object is pushed out of them; an object resting on the
   palm and pushed into it slides along it only with the part of the push that beats the
-  palm's Coulomb friction on the pressing force (hand=paper's fingertips reach only the
+  palm's Coulomb friction on the pressing force (hand=pinning's fingertips reach only the
   object's upper half, so every push across the hand presses it onto the palm; an object
   held off the palm, as hand=opposed holds it, meets only the support's friction).
 

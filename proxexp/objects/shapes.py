@@ -461,7 +461,7 @@ class BoxConfig(ObjectConfig):
     """An upright box, the paper's motivating object with flat sides (its Fig. 2).
 
     ``width_mm`` lies along the hand's x axis (across the hand) at orientation 0, ``depth_mm``
-    along y. The default is as wide as the paper's cylinder and shallower, so hand=paper's
+    along y. The default is as wide as the paper's cylinder and shallower, so hand=pinning's
     preset grasp reaches its top (face or corners, the paper's Fig. 2) at the paper's start,
     half-way and at the goal; 80 mm deep, or 70 mm wide, it reaches it at neither end.
     """

@@ -43,7 +43,7 @@ def sections() -> list[Section]:
         ),
         Section(
             "hand",
-            "`hand=paper` (default), `opposed`, `lab`: `proxexp/conf/hand/`.",
+            "`hand=pinning` (default), `opposed`, `lab`: `proxexp/conf/hand/`.",
             (("hand.", c.HandConfig), ("hand.tof.", c.ToFBeamConfig)),
         ),
         Section(

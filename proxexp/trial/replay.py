@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from rich.console import Console
 
-from proxexp.config import compose_run_config
+from proxexp.config import compose_run_config, with_current_names
 from proxexp.trial.build import Components
 from proxexp.trial.results import RunFolder, library_versions, source_commit
 from proxexp.trial.runner import run_trial_of, trial_seed
@@ -303,7 +303,8 @@ def _load_config(run_dir: Path) -> DictConfig:
         raise ReplayError(f"cannot read {path}: {err}") from None
     if not isinstance(cfg, DictConfig):
         raise ReplayError(f"{path} is not a mapping of config groups")
-    return cfg
+    # A run saved before an option was renamed (hand=paper) replays as the renamed option.
+    return with_current_names(cfg)
 
 
 def _typed_config(loaded: DictConfig, run_dir: Path) -> DictConfig:

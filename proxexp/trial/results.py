@@ -24,6 +24,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 import proxexp
+from proxexp.config import with_current_names
 
 log = logging.getLogger(__name__)
 
@@ -116,7 +117,9 @@ class RunFolder:
         config_path = self.path / "config.yaml"
         resuming = bool(self.finished_trials())
         if config_path.exists() and resuming:
-            previous = OmegaConf.to_container(OmegaConf.load(config_path), resolve=True)
+            # Saved before an option was renamed (hand=paper), it resumes as the new name.
+            saved = with_current_names(OmegaConf.load(config_path))
+            previous = OmegaConf.to_container(saved, resolve=True)
             changed = sorted(_differing_keys(previous, resolved) - _RESUMABLE_KEYS)
             if changed:
                 raise RunFolderError(

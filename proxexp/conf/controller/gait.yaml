@@ -1,5 +1,5 @@
-# A contact-mode gait with the estimate as feedback: the box's controller on hand=paper and
-# hand=lab, for the solid palm it requires (decision 0015; its phases: docs/findings.md).
+# A contact-mode gait with the estimate as feedback: the box's controller on hand=pinning
+# and hand=lab, for the solid palm it requires (decision 0015; its phases: docs/findings.md).
 # Brakes: true = engaged, left j0-j2 then right j0-j2; motor targets absolute [rad], left first.
 defaults:
   - gait_schema

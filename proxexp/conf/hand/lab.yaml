@@ -1,5 +1,5 @@
 # The physical hand, for backend=real: each value says how to measure it. Not measured yet:
-# the values are hand=paper's until the hand is measured.
+# the values are hand=pinning's until the hand is measured.
 defaults:
   - hand_schema
   - _self_

@@ -3,7 +3,7 @@
 defaults:
   - hand_schema
   # MPPI drives this hand whatever the object: the gait that object=box names is written
-  # for hand=paper's geometry. Listed after the object in config.yaml, so this one wins.
+  # for hand=pinning's geometry. Listed after the object in config.yaml, so this one wins.
   - override /controller@_global_.controller: mppi
   - _self_
 name: opposed
@@ -14,6 +14,6 @@ sensor_center_angle_deg: 20.0
 # 40 mm below the bases: a 50 mm object 35 mm above them still clears it by 25 mm, and no
 # grasp of the scan's places needs a finger below it.
 palm_surface_mm: -40.0
-# Slower than hand=paper's 1 rad/s: the opposed fingertips fling the object across the hand
+# Slower than hand=pinning's 1 rad/s: the opposed fingertips fling the object across the hand
 # when a released tendon lets one finger go (decision 0002).
 motor_max_speed_rad_s: 0.5

@@ -1,5 +1,5 @@
 # An upright box (the paper's Fig. 2: flat sides), width along the hand's x axis; it brings the
-# gait on hand=paper and hand=lab (decision 0015), hand=opposed names MPPI again.
+# gait on hand=pinning and hand=lab (decision 0015), hand=opposed names MPPI again.
 defaults:
   - box_schema
   - override /controller@_global_.controller: gait

@@ -1,13 +1,13 @@
 # @package _global_
-# The task beyond one pose on hand=paper: 3 starts x 3 goals x radii 30, 40, 50 mm, 2 trials
+# The task beyond one pose on hand=pinning: 3 starts x 3 goals x radii 30, 40, 50 mm, 2 trials
 # each per modality, shorter pairs than hand=opposed's (validation refuses any it cannot do).
 defaults:
-  - override /hand: paper
+  - override /hand: pinning
 trials: 2
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: results/sweeps/workspace_paper_${now:%Y-%m-%d_%H-%M-%S}
+    dir: results/sweeps/workspace_pinning_${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${modality.name}_r${object.radius_mm}
   sweeper:
     params:
