@@ -23,9 +23,9 @@ filter_hz=<ours> baseline_hz=<REF's> ratio_vs_baseline=<ours/REF's>`` per shape.
     python bench/filter.py [--iterations 100] [--model line|cone]
         [--accuracy-trials 10] [--object cylinder box] [--baseline REF] [OVERRIDE ...]
 
-``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=opposed``): the hand, task,
+``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=pinning``): the hand, task,
 sensors, filter and dynamics model are those of the run they compose (its object is the one
-``--object`` names). Without any, the paper's.
+``--object`` names). Without any, the default run's (hand=opposed).
 """
 
 from __future__ import annotations

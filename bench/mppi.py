@@ -10,9 +10,10 @@ ratio_vs_baseline=<ours/REF's>``.
 
     python bench/mppi.py [--steps 30] [--object cylinder|box] [--baseline REF] [OVERRIDE ...]
 
-``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=opposed``,
+``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=pinning``,
 ``dynamics.substep_s=0.025``): the controller, model, hand and task are those of the run
-they compose, from the preset grasp at its start. Without any, the paper's.
+they compose, from the preset grasp at its start. Without any, the default run's
+(hand=opposed).
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
 """Wall time of the PyBullet world per simulated second.
 
-A trial as the runner drives it: reset, the joint-position approach to the nominal contact
-pose (``proxexp.hand.poses.contact_pose``), then random controller-like commands (a random
-braking configuration with one brake off per finger and motor targets around the present
-motor positions, held 0.2 s) until ``--seconds`` of simulated time. Prints wall seconds per
-simulated second and the split between physics and sensing.
+A trial as the runner drives it, on hand=pinning (the schema's hand): reset, the
+joint-position approach to the nominal contact pose (``proxexp.hand.poses.contact_pose``),
+then random controller-like commands (a random braking configuration with one brake off per
+finger and motor targets around the present motor positions, held 0.2 s) until ``--seconds``
+of simulated time. Prints wall seconds per simulated second and the split between physics
+and sensing.
 
     python bench/world_sim.py [--seconds 60] [--trials 3]
 """

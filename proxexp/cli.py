@@ -61,7 +61,7 @@ INFO_FLAGS = ("--info", "-i")
 
 def _group_options() -> dict[str, tuple[list[str], str | None]]:
     """Every config group a user picks from: the options Hydra would accept and the default
-    (with, where an object brings its own, ``; object=box: gait``).
+    (with, where an object brings its own, ``; object=box on hand=lab or hand=pinning: gait``).
 
     Asked of Hydra's own config loader, so plugin launchers and ours (``cluster``) both appear
     and the list cannot drift from what composes; the schemas behind the groups are left out.
@@ -89,12 +89,23 @@ def _group_options() -> dict[str, tuple[list[str], str | None]]:
             options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
             if options:
                 groups[group] = (options, defaults.get(group))
-        # An object may name its own option of another group (object/box.yaml: its controller).
+        # An object may name its own option of another group, which a hand may name again
+        # (object/box.yaml: the gait; hand/opposed.yaml: MPPI): said with the hands it holds on.
+        hands = groups.get("hand", ([], None))[0]
+        alone = {hand: choices(f"hand={hand}") for hand in hands}
         for obj in groups.get("object", ([], None))[0]:
-            for group, picked in choices(f"object={obj}").items():
-                if group in groups and group != "object" and picked != defaults.get(group):
-                    options, default = groups[group]
-                    groups[group] = (options, f"{default}; object={obj}: {picked}")
+            if obj == defaults.get("object"):
+                continue
+            brought: dict[tuple[str, str], list[str]] = {}
+            for hand in hands:
+                for group, picked in choices(f"object={obj}", f"hand={hand}").items():
+                    if group in groups and group not in ("object", "hand"):
+                        if picked != alone[hand].get(group):
+                            brought.setdefault((group, picked), []).append(hand)
+            for (group, picked), on in brought.items():
+                options, default = groups[group]
+                on_hands = " or ".join(f"hand={hand}" for hand in on)
+                groups[group] = (options, f"{default}; object={obj} on {on_hands}: {picked}")
     return groups
 
 

@@ -364,7 +364,7 @@ MOVED_KEYS = {
 # sweep naming the old one fails naming the new one (cli.precheck), and a run folder saved
 # under the old name reads under the new one (with_current_names). Decision 0022.
 RENAMED_OPTIONS = {
-    ("hand", "paper"): ("pinning", "its palm pins the object"),
+    ("hand", "paper"): ("pinning", "its palm pins the object; the default is now hand=opposed"),
     ("experiment", "workspace_paper"): ("workspace_pinning", "it runs on hand=pinning"),
 }
 
@@ -648,7 +648,7 @@ class ProxexpConfig:
     # Each group's default option (Hydra's defaults list; conf/config.yaml orders them).
     defaults: list[Any] = field(
         default_factory=lambda: [
-            {"hand": "pinning"},
+            {"hand": "opposed"},
             {"backend": "sim"},
             {"task": "paper"},
             {"object": PAPER_OBJECT},

@@ -21,6 +21,8 @@ from proxexp.trial.runner import run_experiment
 # world's, so a fit has a known error in the beliefs to find.
 WRONG_BELIEFS = ["dynamics.palm_friction=1.0", "dynamics.tip_friction=1.0"]
 SHORT = ["task.timeout_s=5", "controller=scripted", *WRONG_BELIEFS]
+# The simulation's runs on hand=pinning, whose fingertips press the object onto the palm.
+SIM_HAND = "hand=pinning"
 
 LINE = re.compile(
     r"(?P<label>[a-z -]+), (?P<what>no motion|before|after): one step mean (?P<one>[0-9.]+) "
@@ -46,7 +48,7 @@ def sim_runs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("calibrate")
     runs = []
     for name, seed in (("fit", 0), ("held", 50)):
-        cfg = compose_config(*SHORT, "trials=2", f"seed={seed}")
+        cfg = compose_config(SIM_HAND, *SHORT, "trials=2", f"seed={seed}")
         run_experiment(cfg, folder / name)
         runs.append(folder / name)
     return runs

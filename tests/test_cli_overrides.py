@@ -53,13 +53,17 @@ def test_bad_value_inside_a_sweep_fails_before_any_job(tmp_path):
 def test_run_help_lists_config_groups_and_options():
     result = runner.invoke(app, ["run", "--help"])
     assert result.exit_code == 0
+    output = " ".join(result.output.split())  # as wrapped for the terminal
     for text in [
         "modality: fiducial, proximity, tactile",
-        "controller: gait, mppi, scripted (default: mppi; object=box: gait)",
+        "hand: lab, opposed, pinning (default: opposed)",
+        # The box brings the gait on the hands it is written for; hand=opposed names MPPI.
+        "controller: gait, mppi, scripted (default: mppi; object=box on hand=lab or "
+        "hand=pinning: gait)",
         "backend: real, sim",
         "hydra/launcher",
     ]:
-        assert text in result.output
+        assert text in output
 
 
 def test_cfg_job_prints_the_composed_config():

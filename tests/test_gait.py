@@ -8,6 +8,7 @@ from cli_fixtures import compose_config, proxexp_process
 from proxexp.config import GaitConfig, GaitMode, GaitPhase, GaitStep, to_dataclass
 from proxexp.control.gait import GaitController
 from proxexp.control.state import ControlState
+from proxexp.validation import validate
 from proxexp.world import Action
 
 GOAL_X = 0.045
@@ -143,6 +144,7 @@ def test_a_gait_that_cannot_be_played_is_refused_naming_the_problem(change, said
 def test_a_wrong_gait_override_is_refused_before_any_trial(tmp_path):
     result = proxexp_process(
         "run",
+        "hand=pinning",
         "controller=gait",
         "controller.phases.0.steps.0.mode=strok",
         f"hydra.run.dir={tmp_path / 'r'}",
@@ -155,7 +157,8 @@ def test_a_wrong_gait_override_is_refused_before_any_trial(tmp_path):
 def test_the_shipped_gait_composes_and_every_step_names_one_of_its_modes(hand):
     from proxexp.objects import BoxConfig, shape_from_config
 
-    cfg = to_dataclass(compose_config("object=box", "controller=gait").controller, GaitConfig)
+    composed = compose_config("hand=pinning", "object=box")
+    cfg = to_dataclass(composed.controller, GaitConfig)
     # would raise on a step without its mode
     GaitController(cfg, goal_x=GOAL_X, hand=hand, shape=shape_from_config(BoxConfig()))
     assert [len(phase.steps) for phase in cfg.phases] == [1, 2, 2, 6, 2]
@@ -164,7 +167,11 @@ def test_the_shipped_gait_composes_and_every_step_names_one_of_its_modes(hand):
 def test_a_task_whose_goal_is_not_to_the_right_is_refused_before_any_trial(tmp_path):
     # The paper's task mirrored: from 30 mm right of the midline to 30 mm left of it.
     result = proxexp_process(
-        "run", "controller=gait", "task.start_mm=[30,45]", f"hydra.run.dir={tmp_path / 'r'}"
+        "run",
+        "hand=pinning",
+        "controller=gait",
+        "task.start_mm=[30,45]",
+        f"hydra.run.dir={tmp_path / 'r'}",
     )
     assert result.returncode != 0
     assert "task.goal_mm: controller=gait pushes the object toward +x" in result.stderr
@@ -175,6 +182,7 @@ def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path)
     run_dir = tmp_path / "gait"
     result = proxexp_process(
         "run",
+        "hand=pinning",
         "object=box",
         "controller=gait",
         "modality=fiducial",
@@ -194,7 +202,11 @@ def test_under_the_gait_the_first_stroke_drags_the_box_toward_the_goal(tmp_path)
 
 def test_the_gait_on_a_palm_the_fingers_pass_through_is_refused_naming_the_fix(tmp_path):
     result = proxexp_process(
-        "run", "object=box", "backend.solid_palm=false", f"hydra.run.dir={tmp_path}/r"
+        "run",
+        "hand=pinning",
+        "object=box",
+        "backend.solid_palm=false",
+        f"hydra.run.dir={tmp_path}/r",
     )
     assert result.returncode != 0
     assert "backend.solid_palm: controller=gait needs a palm the fingers cannot pass" in (
@@ -273,6 +285,7 @@ def test_the_readmes_corner_hook_override_turns_the_shipped_hook_into_a_corner_p
     from proxexp.objects import shape_from_config
 
     composed = compose_config(
+        "hand=pinning",
         "object=box",
         "object.depth_mm=64",
         "controller.modes.hook.place_on_corner_deg=38",
@@ -316,6 +329,7 @@ def test_in_the_world_a_placing_step_brings_the_fingertip_beside_the_box(tmp_pat
     from proxexp.trial.trial import run_trial
 
     cfg = compose_config(
+        "hand=pinning",
         "object=box",
         "controller=gait",
         "modality=fiducial",
@@ -342,12 +356,14 @@ def test_in_the_world_a_placing_step_brings_the_fingertip_beside_the_box(tmp_pat
     "overrides, controller",
     [
         ([], "mppi"),
-        (["object=box"], "gait"),
+        # The default hand, hand=opposed: the gait is written for hand=pinning.
+        (["object=box"], "mppi"),
+        (["object=box", "hand=pinning"], "gait"),
         (["object=box", "hand=lab"], "gait"),
-        (["object=box", "hand=opposed"], "mppi"),  # the gait is written for hand=pinning
-        (["object=box", "controller=mppi"], "mppi"),
-        (["object=box", "controller=scripted"], "scripted"),
-        (["hand=opposed"], "mppi"),
+        (["object=box", "hand=opposed"], "mppi"),
+        (["object=box", "hand=pinning", "controller=mppi"], "mppi"),
+        (["object=box", "hand=pinning", "controller=scripted"], "scripted"),
+        (["hand=pinning"], "mppi"),
         (["hand=opposed", "controller=scripted"], "scripted"),
     ],
 )
@@ -355,3 +371,12 @@ def test_the_box_brings_the_gait_except_on_hand_opposed_and_the_command_line_pic
     overrides, controller
 ):
     assert compose_config(*overrides).controller.name == controller
+
+
+def test_the_box_on_the_default_hand_runs_with_mppi_on_that_hands_model():
+    # proxexp run object=box: hand=opposed's MPPI (hand_controller/opposed_mppi.yaml), which
+    # validation accepts, not the gait it would refuse on this hand.
+    cfg = compose_config("object=box")
+    assert (cfg.hand.name, cfg.controller.name) == ("opposed", "mppi")
+    assert cfg.dynamics.substep_s == 0.025
+    validate(cfg)

@@ -14,7 +14,13 @@ from cli_fixtures import proxexp_process
 from proxexp.analysis import analyze
 from proxexp.trial.results import TRIAL_COLUMNS
 
-SHORT = ["task.timeout_s=0.5", "backend.placement_hold_s=0.1", "backend.placement_timeout_s=20"]
+# The physical hand's description, on the emulated bus and in the runs, as the docs' commands.
+SHORT = [
+    "hand=lab",
+    "task.timeout_s=0.5",
+    "backend.placement_hold_s=0.1",
+    "backend.placement_timeout_s=20",
+]
 
 
 def proxexp(*args: str) -> subprocess.CompletedProcess:
@@ -27,7 +33,7 @@ def emulator(tmp_path_factory):
     journal = tmp_path_factory.mktemp("emulate") / "journal.jsonl"
     udp = free_udp_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "proxexp.cli", "emulate", f"--journal={journal}",
+        [sys.executable, "-m", "proxexp.cli", "emulate", f"--journal={journal}", "hand=lab",
          f"backend.fiducial.udp_port={udp}"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip

@@ -203,6 +203,18 @@ def test_a_run_saved_under_the_hands_old_name_replays_identical(tmp_path):
     assert "name: paper" in (run_dir / "config.yaml").read_text()  # only read
 
 
+def test_a_key_an_older_config_lacks_takes_the_runs_hand_value_not_the_default_hands(tmp_path):
+    # hand=pinning's motors run at 1 rad/s, the default hand=opposed's at 0.5: a config.yaml
+    # written before the key existed replays with its own hand's.
+    overrides = ["hand=pinning", "controller=scripted", "task.timeout_s=1", "trials=1"]
+    run_dir = tmp_path / "run"
+    run_experiment(compose_config(*overrides), run_dir, overrides)
+    _edit_config(run_dir, "  motor_max_speed_rad_s: 1.0\n", "")
+    result = invoke_replay(run_dir)
+    assert result.exit_code == 0, result.output
+    assert "replay: 1/1 trials identical" in result.output
+
+
 @pytest.mark.parametrize(
     ("damage", "args", "said"),
     [

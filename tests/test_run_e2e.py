@@ -235,8 +235,9 @@ def test_a_shard_of_trials_reproduces_the_same_trials_of_a_whole_run(tmp_path):
 
 def test_a_box_trial_runs_end_to_end_and_its_run_folder_reloads_the_box(tmp_path):
     # The world builds the box, the grasp search finds its preset grasp, the filter tracks its
-    # position and orientation under the box's controller (the gait) for 2 s; the terminal
-    # reports both errors; the run folder names the object and the controller.
+    # position and orientation for 2 s under the default hand's controller for it (MPPI on
+    # hand=opposed: the gait is written for hand=pinning); the terminal reports both errors;
+    # the run folder names the object, the hand and the controller.
     from omegaconf import OmegaConf
 
     from proxexp.analysis.figures import shape_of
@@ -249,7 +250,7 @@ def test_a_box_trial_runs_end_to_end_and_its_run_folder_reloads_the_box(tmp_path
     assert result.returncode == 0, result.stderr
     table = pd.read_csv(run_dir / "trials.csv")
     assert table["status"].tolist() == ["ok"]
-    assert table["controller"].tolist() == ["gait"]
+    assert table["controller"].tolist() == ["mppi"]
     assert table["avg_pose_err_mm"].iloc[0] < 10.0
     theta_err = table["avg_theta_err_deg"].iloc[0]
     assert 0.0 < theta_err < 10.0
@@ -257,4 +258,6 @@ def test_a_box_trial_runs_end_to_end_and_its_run_folder_reloads_the_box(tmp_path
     assert "avg orientation err: " in result.stderr
     steps = pd.read_csv(run_dir / "trials" / "trial_0000" / "steps.csv")
     assert set(steps["phase"]) == {"approach", "control"}  # the fingertips reached the box
-    assert isinstance(shape_of(OmegaConf.load(run_dir / "config.yaml")), Box)
+    saved = OmegaConf.load(run_dir / "config.yaml")
+    assert isinstance(shape_of(saved), Box)
+    assert (saved.hand.name, saved.dynamics.substep_s) == ("opposed", 0.025)

@@ -8,10 +8,12 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 
 from proxexp.cli import CONF_DIR
 
-# A tuning seed (100 and up, never reported) that is easy under the defaults: of seeds 100-109
-# with a 10 s timeout, proximity and tactile both reach the goal on seed 107, in 2.3 and 3.5 s
-# with pose errors of 1.7 and 2.1 mm. A trial is the same on every machine, so a sweep that runs
-# but does not manipulate fails here, inside TIMEOUT_S, and the code as it is passes anywhere.
+# A tuning seed (100 and up, never reported) that is easy on hand=pinning, the hand it was
+# chosen on: of seeds 100-109 with a 10 s timeout, proximity and tactile both reach the goal on
+# seed 107, in 2.3 and 3.5 s with pose errors of 1.7 and 2.1 mm. A trial is the same on every
+# machine, so a sweep that runs but does not manipulate fails here, inside TIMEOUT_S, and the
+# code as it is passes anywhere.
+HAND = "hand=pinning"
 EASY_SEED = 107
 TIMEOUT_S = 10.0
 # Table I (docs/findings.md): filter errors of 1-2 mm; a tracking filter stays well below this.
@@ -25,6 +27,7 @@ def sweep(tmp_path_factory):
         "run",
         "-m",
         "modality=proximity,tactile,fiducial",
+        HAND,
         "trials=2",
         f"seed={EASY_SEED}",
         f"task.timeout_s={TIMEOUT_S}",

@@ -143,14 +143,19 @@ def test_refusal_names_the_key_and_what_is_allowed(overrides, key, message):
 @pytest.mark.parametrize(
     ("overrides", "key", "where"),
     [
-        # Too small: at the paper's start no fingertip pose touches it without a link inside it.
-        (["object.radius_mm=30"], "object.radius_mm", "task.start_mm"),
-        # Too large for the fingers to reach round it.
-        (["object.radius_mm=50"], "object.radius_mm", "task.start_mm"),
+        # Too small for hand=pinning: at the paper's start no fingertip pose touches it without
+        # a link inside it.
+        (["hand=pinning", "object.radius_mm=30"], "object.radius_mm", "task.start_mm"),
+        # Too large for its fingers to reach round it.
+        (["hand=pinning", "object.radius_mm=50"], "object.radius_mm", "task.start_mm"),
         # A goal the fingertips cannot reach, from a start they can.
         (["task.goal_mm=[0,200]"], "task.goal_mm", "task.goal_mm"),
         # A box too deep for hand=pinning's fingertips to reach its top corners: both sizes named.
-        (["object=box", "object.depth_mm=80"], "object.width_mm, object.depth_mm", "task.start_mm"),
+        (
+            ["hand=pinning", "object=box", "object.depth_mm=80"],
+            "object.width_mm, object.depth_mm",
+            "task.start_mm",
+        ),
     ],
 )
 def test_an_object_that_does_not_fit_the_hand_is_refused_naming_the_pose(overrides, key, where):

@@ -21,11 +21,12 @@ from proxexp.validation import ConfigError, validate
     ("overrides", "key", "words"),
     [
         # Too far out for the fingers at one end only: that end is named.
-        (["task.start_mm=[-110,45]", "task.goal_mm=[45,45]"], "task.start_mm", "does not fit"),
-        (["task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
+        (["hand=pinning", "task.start_mm=[-110,45]", "task.goal_mm=[45,45]"], "task.start_mm",
+         "does not fit"),
+        (["hand=pinning", "task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
         (["hand=opposed", "task.goal_mm=[100,45]"], "task.goal_mm", "does not fit"),
         # Too big at both ends: the radius is what does not fit.
-        (["object.radius_mm=90", "task.start_mm=[-45,95]"], "object.radius_mm",
+        (["hand=pinning", "object.radius_mm=90", "task.start_mm=[-45,95]"], "object.radius_mm",
          "does not fit"),
         (["hand=opposed", "object.radius_mm=70"], "object.radius_mm", "does not fit"),
         (["hand.finger_mount_deg=[10]"], "hand.finger_mount_deg", "[left, right]"),

@@ -25,8 +25,14 @@ from proxexp.world.emulated_bus import Fault
 from proxexp.world.real import BusError, PortLost, RealWorld
 
 HAND = HandDescription.from_config(HandConfig())
-# Short trials: the approach takes about 1.4 s of wall clock, control this long after it.
-SHORT = ["task.timeout_s=0.5", "backend.placement_hold_s=0.1", "backend.placement_timeout_s=10"]
+# Short trials: the approach takes about 1.4 s of wall clock, control this long after it. The
+# physical hand's description, as every command for it takes (the emulated plant's values).
+SHORT = [
+    "hand=lab",
+    "task.timeout_s=0.5",
+    "backend.placement_hold_s=0.1",
+    "backend.placement_timeout_s=10",
+]
 # Packets into the second trial when the emulated adapter is pulled: about 30 to open the
 # bus and place the object, then 5 per 30 Hz tick, so some 20 ticks into its approach.
 UNPLUG_INTO_TRIAL = 150

@@ -8,7 +8,7 @@ defaults:
   - backend: sim
   - task: paper
   - object: cylinder
-  - hand: pinning
+  - hand: opposed
   - modality: proximity
   - filter: pf
   - dynamics: quasistatic

@@ -43,7 +43,9 @@ def sections() -> list[Section]:
         ),
         Section(
             "hand",
-            "`hand=pinning` (default), `opposed`, `lab`: `proxexp/conf/hand/`.",
+            "`hand=opposed` (default), `pinning`, `lab`: `proxexp/conf/hand/`. The schema's "
+            "defaults are hand=pinning's; `proxexp/conf/hand/opposed.yaml` sets its own geometry "
+            "and motor speed.",
             (("hand.", c.HandConfig), ("hand.tof.", c.ToFBeamConfig)),
         ),
         Section(

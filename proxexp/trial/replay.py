@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from rich.console import Console
 
-from proxexp.config import compose_run_config, with_current_names
+from proxexp.config import CONF_DIR, compose_run_config, with_current_names
 from proxexp.trial.build import Components
 from proxexp.trial.results import RunFolder, library_versions, source_commit
 from proxexp.trial.runner import run_trial_of, trial_seed
@@ -320,6 +320,11 @@ def _typed_config(loaded: DictConfig, run_dir: Path) -> DictConfig:
         for group in SCHEMA_GROUPS
         if OmegaConf.select(loaded, f"{group}.name", default=None) is not None
     ]
+    # The run's hand too, where this proxexp has its file: a key an older config.yaml lacks
+    # then takes that hand's value (and its hand_controller's), not the default hand's.
+    hand = OmegaConf.select(loaded, "hand.name", default=None)
+    if hand is not None and (CONF_DIR / "hand" / f"{hand}.yaml").is_file():
+        choices.append(f"hand={hand}")
     path = run_dir / "config.yaml"
     try:
         cfg = OmegaConf.merge(compose_run_config(choices), loaded)

@@ -1,6 +1,7 @@
 # @package _global_
-# Objects of other sizes (the paper's future work): radius 32 to 44 mm, what the default hand
-# grasps at the paper's start (validation refuses 31 and 46 mm), 5 trials each.
+# Objects of other sizes (the paper's future work): radius 32 to 44 mm, which both hands grasp
+# at the paper's start (validation refuses below 26 and above 50 mm on the default hand,
+# hand=opposed, and below 32 and above 45 mm on hand=pinning), 5 trials each.
 trials: 5
 hydra:
   mode: MULTIRUN
