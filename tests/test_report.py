@@ -118,6 +118,17 @@ def test_bench_block_tabulates_key_value_lines(tmp_path, monkeypatch):
     )
 
 
+def test_a_bench_line_saved_under_a_hands_old_name_shows_its_new_name(tmp_path, monkeypatch):
+    # Saved before hand=paper became hand=pinning (decision 0022); the file is left as it is.
+    saved = "hand=paper object=box mppi_hz=277.4\nhand=opposed object=box mppi_hz=179.8\n"
+    (tmp_path / "mppi.txt").write_text(saved)
+    doc = tmp_path / "bench.md"
+    doc.write_text("<!-- report: bench mppi.txt -->\n<!-- /report -->\n")
+    assert run(tmp_path, monkeypatch, "bench.md").exit_code == 0
+    assert "| pinning | box | 277.4 |\n| opposed | box | 179.8 |" in doc.read_text()
+    assert (tmp_path / "mppi.txt").read_text() == saved
+
+
 @pytest.mark.parametrize(
     "text, message",
     [

@@ -88,13 +88,16 @@ def cloud_block(paths: list[Path]) -> str:
 
 
 def bench_block(paths: list[Path]) -> str:
-    """A benchmark's saved output as a table: one row per line of ``key=value`` pairs."""
+    """A benchmark's saved output as a table: one row per line of ``key=value`` pairs, an
+    option renamed since it was saved (``hand=paper``) under its new name."""
+    from proxexp.config import RENAMED_OPTIONS
+
     rows = []
     for path in paths:
         for line in path.read_text(encoding="utf-8").splitlines():
             pairs = [w.split("=", 1) for w in line.split() if "=" in w]
             if pairs:
-                rows.append(dict(pairs))
+                rows.append({k: RENAMED_OPTIONS.get((k, v), (v,))[0] for k, v in pairs})
     if not rows:
         return f"*{paths[0].as_posix()} holds no `key=value` line.*"
     keys = list(dict.fromkeys(k for row in rows for k in row))
