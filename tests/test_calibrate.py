@@ -21,6 +21,8 @@ from proxexp.trial.runner import run_experiment
 # world's, so a fit has a known error in the beliefs to find.
 WRONG_BELIEFS = ["dynamics.palm_friction=1.0", "dynamics.tip_friction=1.0"]
 SHORT = ["task.timeout_s=5", "controller=scripted", *WRONG_BELIEFS]
+# The simulation's runs on hand=pinning, whose fingertips press the object onto the palm.
+SIM_HAND = "hand=pinning"
 
 LINE = re.compile(
     r"(?P<label>[a-z -]+), (?P<what>no motion|before|after): one step mean (?P<one>[0-9.]+) "
@@ -46,7 +48,7 @@ def sim_runs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("calibrate")
     runs = []
     for name, seed in (("fit", 0), ("held", 50)):
-        cfg = compose_config(*SHORT, "trials=2", f"seed={seed}")
+        cfg = compose_config(SIM_HAND, *SHORT, "trials=2", f"seed={seed}")
         run_experiment(cfg, folder / name)
         runs.append(folder / name)
     return runs
@@ -147,6 +149,20 @@ def test_runs_of_another_hand_are_not_fitted_together(sim_runs, tmp_path):
     assert code == 2
     assert "its hand differs" in output and "(name)" in output
     assert "one model is fitted to one hand and object" in output
+
+
+def test_a_run_saved_under_the_hands_old_name_is_fitted_with_its_new_name(sim_runs, tmp_path):
+    # A copy of the fitting run as saved before hand=paper became hand=pinning (decision 0022).
+    fit, _ = sim_runs
+    old = tmp_path / "old"
+    shutil.copytree(fit, old)
+    config = OmegaConf.load(old / "config.yaml")
+    assert config.hand.name == "pinning"
+    config.hand.name = "paper"
+    OmegaConf.save(config, old / "config.yaml")
+    target = tmp_path / "calibrated.yaml"
+    code, output = calibrate(str(fit), str(old), "--out", str(target), "--max-evaluations", "5")
+    assert code == 0, output
 
 
 def test_held_out_runs_of_another_object_are_refused(sim_runs, tmp_path):

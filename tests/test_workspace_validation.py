@@ -21,11 +21,12 @@ from proxexp.validation import ConfigError, validate
     ("overrides", "key", "words"),
     [
         # Too far out for the fingers at one end only: that end is named.
-        (["task.start_mm=[-110,45]", "task.goal_mm=[45,45]"], "task.start_mm", "does not fit"),
-        (["task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
+        (["hand=pinning", "task.start_mm=[-110,45]", "task.goal_mm=[45,45]"], "task.start_mm",
+         "does not fit"),
+        (["hand=pinning", "task.goal_mm=[110,45]"], "task.goal_mm", "does not fit"),
         (["hand=opposed", "task.goal_mm=[100,45]"], "task.goal_mm", "does not fit"),
         # Too big at both ends: the radius is what does not fit.
-        (["object.radius_mm=90", "task.start_mm=[-45,95]"], "object.radius_mm",
+        (["hand=pinning", "object.radius_mm=90", "task.start_mm=[-45,95]"], "object.radius_mm",
          "does not fit"),
         (["hand=opposed", "object.radius_mm=70"], "object.radius_mm", "does not fit"),
         (["hand.finger_mount_deg=[10]"], "hand.finger_mount_deg", "[left, right]"),
@@ -55,7 +56,7 @@ def test_a_path_whose_middle_the_hand_cannot_hold_is_refused(monkeypatch):
     assert "half-way" in str(err.value) and "(0.0, 45.0) mm" in str(err.value)
 
 
-@pytest.mark.parametrize("hand", ["paper", "opposed"])
+@pytest.mark.parametrize("hand", ["pinning", "opposed"])
 def test_the_papers_task_is_feasible_for_both_hands(monkeypatch, hand):
     searched = searched_poses(monkeypatch)
     validate(compose_config(f"hand={hand}"))
@@ -82,7 +83,7 @@ def _sweep_jobs(experiment: str) -> list[list[str]]:
     return _expand_sweeps([f"{key}={value}" for key, value in params.items()])
 
 
-@pytest.mark.parametrize("hand", ["paper", "opposed"])
+@pytest.mark.parametrize("hand", ["pinning", "opposed"])
 def test_workspace_sweep_spans_nine_pairs_not_only_mirrors_and_radii_30_to_50(hand):
     jobs = _sweep_jobs(f"workspace_{hand}")
     values = [dict(o.split("=", 1) for o in job) for job in jobs]
@@ -94,7 +95,7 @@ def test_workspace_sweep_spans_nine_pairs_not_only_mirrors_and_radii_30_to_50(ha
     assert {float(v["object.radius_mm"]) for v in values} == {30.0, 40.0, 50.0}
 
 
-@pytest.mark.parametrize("hand", ["paper", "opposed"])
+@pytest.mark.parametrize("hand", ["pinning", "opposed"])
 def test_every_condition_of_the_workspace_sweep_is_feasible_for_its_hand(monkeypatch, hand):
     # The largest object is the hardest: if it fits at every pair, so do the smaller ones
     # (checked once when the sweeps were chosen; the sweep's precheck checks them all).
