@@ -88,6 +88,9 @@ class HandConfig:
     """
 
     name: str = "pinning"  # the option's name: pinning, opposed or lab
+    # A design that exists in simulation only (hand=opposed): backend=real refuses it, so the
+    # physical hand is never driven with another hand's geometry (pass hand=lab).
+    simulated_only: bool = False
     # Geometry (ours; chosen so the paper's task is feasible, see tests/test_hand.py).
     base_half_spacing_mm: float = 100.0  # half the distance between the finger bases
     # Joint axis to joint axis, proximal first; the last to the fingertip arc's centre (ours).

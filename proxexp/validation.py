@@ -398,6 +398,12 @@ def _validate_real_backend(real: RealBackendConfig, hand: HandDescription) -> No
     from proxexp.bus.budget import tick_budget
     from proxexp.bus.tables import TICKS_PER_REV
 
+    _require(
+        not hand.config.simulated_only,
+        "hand",
+        f"hand={hand.config.name} exists in simulation only; backend=real drives the physical "
+        "hand: pass hand=lab (its measured geometry, docs/hardware.md)",
+    )
     _require(bool(real.port), "backend.port", "must name the serial port, e.g. /dev/ttyUSB0")
     _require(
         real.baud_rate in SDK_BAUD_RATES,

@@ -39,7 +39,7 @@ def test_the_budget_counts_the_bytes_the_packets_really_have():
 
 
 def test_the_default_baud_rate_passes_and_the_factory_one_is_refused():
-    validate(compose_config("backend=real"))
-    slow = compose_config("backend=real", "backend.baud_rate=57600")
+    validate(compose_config("hand=lab", "backend=real"))
+    slow = compose_config("hand=lab", "backend=real", "backend.baud_rate=57600")
     with pytest.raises(ValueError, match="backend.baud_rate: one tick needs 36.2 ms"):
         validate(slow)

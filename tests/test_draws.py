@@ -160,5 +160,5 @@ def test_a_malformed_range_is_refused_naming_its_key(override, key):
 
 def test_a_real_bench_cannot_draw_its_object():
     with pytest.raises(ConfigError, match="only the simulation can draw") as err:
-        validate(compose_config("backend=real", "draws.object_scale=[0.9,1.1]"))
+        validate(compose_config("hand=lab", "backend=real", "draws.object_scale=[0.9,1.1]"))
     assert err.value.key == "draws"

@@ -83,5 +83,15 @@ def test_emulate_refuses_a_bad_fault_or_override_with_exit_2():
     runner = CliRunner()
     result = runner.invoke(app, ["emulate", "--fault", "dorp:11"])
     assert result.exit_code == 2 and "unknown kind 'dorp'" in result.output
-    result = runner.invoke(app, ["emulate", "backend.baud_rate=57600"])
+    result = runner.invoke(app, ["emulate", "hand=lab", "backend.baud_rate=57600"])
     assert result.exit_code == 2 and "backend.baud_rate: one tick needs" in result.output
+
+
+def test_the_real_backend_refuses_a_hand_that_exists_in_simulation_only():
+    """The default hand (hand=opposed) is a simulated design: the physical hand is never
+    driven with its geometry; the refusal names the hand to pass."""
+    from proxexp.validation import ConfigError
+
+    with pytest.raises(ConfigError, match="hand=opposed exists in simulation only.*hand=lab"):
+        validate(compose_config("backend=real"))
+    validate(compose_config("hand=lab", "backend=real"))

@@ -109,12 +109,12 @@ REFUSALS = [
     (["backend.fiducial.sigma_mm=-1"], "backend.fiducial.sigma_mm", "must be >= 0"),
     (["backend.fiducial.latency_s=-0.01"], "backend.fiducial.latency_s", "must be >= 0"),
     (
-        ["backend=real", "backend.fiducial.latency_s=-0.01"],
+        ["backend=real", "hand=lab", "backend.fiducial.latency_s=-0.01"],
         "backend.fiducial.latency_s",
         "must be >= 0",
     ),
     (
-        ["backend=real", "backend.fiducial.sigma_mm=0"],
+        ["backend=real", "hand=lab", "backend.fiducial.sigma_mm=0"],
         "backend.fiducial.sigma_mm",
         "must be > 0",
     ),
@@ -290,7 +290,7 @@ def test_a_cone_too_fine_for_pybullets_ray_batch_is_refused_on_sim_only():
         "on backend=sim, which returns nothing above 16383"
     )
     # The real hand casts no rays in PyBullet: the filter's own caster takes any fan.
-    validate(composed("backend=real", "hand.tof.cone_rays=5000"))
+    validate(composed("backend=real", "hand=lab", "hand.tof.cone_rays=5000"))
 
 
 def test_a_backend_without_its_own_checks_is_refused_not_waved_through():

@@ -91,8 +91,8 @@ def test_a_missing_port_fails_fast_naming_it():
 
 def test_cli_with_a_missing_port_exits_2_with_the_message(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "proxexp.cli", "run", "backend=real", "backend.port=/dev/ttyNOPE",
-         "trials=1", f"hydra.run.dir={tmp_path / 'run'}"],
+        [sys.executable, "-m", "proxexp.cli", "run", "backend=real", "hand=lab",
+         "backend.port=/dev/ttyNOPE", "trials=1", f"hydra.run.dir={tmp_path / 'run'}"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert result.returncode == 2

@@ -4,6 +4,7 @@ defaults:
   - hand_schema
   - _self_
 name: lab
+simulated_only: false  # the hand on the bench
 # Geometry: calipers on the hand, with every joint at 0 (fingers straight, encoders at zero).
 base_half_spacing_mm: 100.0  # half the distance between the two base joints' axes
 link_lengths_mm: [60.0, 30.0, 30.0]  # joint axis to joint axis; the last to the fingertip arc's centre

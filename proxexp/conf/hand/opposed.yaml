@@ -7,6 +7,7 @@ defaults:
   - override /controller@_global_.controller: mppi
   - _self_
 name: opposed
+simulated_only: true  # no such hand is built: backend=real refuses it
 base_half_spacing_mm: 85.0
 finger_mount_deg: [-65.0, -65.0]
 link_lengths_mm: [40.0, 20.0, 45.0]
