@@ -1,9 +1,7 @@
 # @package _global_
-# Off the tuned conditions, on hand=pinning: each trial draws, from its own seed, the
+# Off the tuned conditions, on the default hand: each trial draws, from its own seed, the
 # object's size, the placement error's spread, the support's friction, and its start and goal
 # in the hand's workspace (draws are refused and drawn again where validation refuses them).
-defaults:
-  - override /hand: pinning
 trials: 30
 draws:
   object_scale: [0.75, 1.25]  # the cylinder's radius 30-50 mm, the box's 60-100 by 45-75 mm

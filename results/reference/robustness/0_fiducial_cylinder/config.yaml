@@ -1,26 +1,26 @@
 hand:
-  name: paper
-  base_half_spacing_mm: 100.0
+  name: opposed
+  base_half_spacing_mm: 85.0
   link_lengths_mm:
-  - 60.0
-  - 30.0
-  - 30.0
+  - 40.0
+  - 20.0
+  - 45.0
   link_radius_mm: 8.0
   finger_mount_deg:
-  - 0.0
-  - 0.0
+  - -65.0
+  - -65.0
   joint_zero_offsets_deg:
   - 0.0
   - 0.0
   - 0.0
   palm_thickness_mm: 20.0
-  palm_surface_mm: 5.0
+  palm_surface_mm: -40.0
   hand_height_mm: 40.0
   sensors_per_finger: 4
   sensor_arc_radius_mm: 15.0
   sensor_spacing_deg: 25.0
   pdms_thickness_mm: 15.0
-  sensor_center_angle_deg: 60.0
+  sensor_center_angle_deg: 20.0
   tof_max_range_mm: 255.0
   tof_min_range_mm: 10.0
   tof_rate_hz: 30.0
@@ -29,7 +29,7 @@ hand:
   encoder_rate_hz: 30.0
   encoder_bits: 12
   motor_pulley_radius_mm: 10.0
-  motor_max_speed_rad_s: 1.0
+  motor_max_speed_rad_s: 0.5
   motor_min_rad: 0.0
   motor_max_rad: 6.0
   tendon_moment_arms_mm:
@@ -123,7 +123,7 @@ filter:
   recovery_spread_deg: 10.0
 dynamics:
   name: quasistatic
-  substep_s: 0.1
+  substep_s: 0.025
   contact_tolerance_mm: 0.5
   palm_friction: 0.05
   tip_friction: 0.0
@@ -138,11 +138,11 @@ controller:
   lambda_: 0.1
   c_contact: 0.1
   c_goal: 200.0
-  goal_height_weight: 1.0
+  goal_height_weight: 0.0
   brake_configs: null
   switch_threshold: 0.25
   rate_hz: 5.0
-  motor_noise_sigma_rad: 0.3
+  motor_noise_sigma_rad: 0.7
 draws:
   object_scale:
   - 0.75

@@ -1,26 +1,26 @@
 hand:
-  name: paper
-  base_half_spacing_mm: 100.0
+  name: opposed
+  base_half_spacing_mm: 85.0
   link_lengths_mm:
-  - 60.0
-  - 30.0
-  - 30.0
+  - 40.0
+  - 20.0
+  - 45.0
   link_radius_mm: 8.0
   finger_mount_deg:
-  - 0.0
-  - 0.0
+  - -65.0
+  - -65.0
   joint_zero_offsets_deg:
   - 0.0
   - 0.0
   - 0.0
   palm_thickness_mm: 20.0
-  palm_surface_mm: 5.0
+  palm_surface_mm: -40.0
   hand_height_mm: 40.0
   sensors_per_finger: 4
   sensor_arc_radius_mm: 15.0
   sensor_spacing_deg: 25.0
   pdms_thickness_mm: 15.0
-  sensor_center_angle_deg: 60.0
+  sensor_center_angle_deg: 20.0
   tof_max_range_mm: 255.0
   tof_min_range_mm: 10.0
   tof_rate_hz: 30.0
@@ -29,7 +29,7 @@ hand:
   encoder_rate_hz: 30.0
   encoder_bits: 12
   motor_pulley_radius_mm: 10.0
-  motor_max_speed_rad_s: 1.0
+  motor_max_speed_rad_s: 0.5
   motor_min_rad: 0.0
   motor_max_rad: 6.0
   tendon_moment_arms_mm:
@@ -124,7 +124,7 @@ filter:
   recovery_spread_deg: 10.0
 dynamics:
   name: quasistatic
-  substep_s: 0.1
+  substep_s: 0.025
   contact_tolerance_mm: 0.5
   palm_friction: 0.05
   tip_friction: 0.0
@@ -133,195 +133,17 @@ dynamics:
   contact_stiffness_n_per_m: null
   joint_damping_nms_per_rad: null
 controller:
-  name: gait
-  hands:
-  - paper
-  - lab
+  name: mppi
+  rollouts: 297
+  horizon: 10
+  lambda_: 0.1
+  c_contact: 0.1
+  c_goal: 200.0
+  goal_height_weight: 0.0
+  brake_configs: null
+  switch_threshold: 0.25
   rate_hz: 5.0
-  modes:
-    stroke:
-      brakes:
-      - false
-      - true
-      - true
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 4.0
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    release:
-      brakes:
-      - true
-      - false
-      - false
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 0.5
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    straighten_distal:
-      brakes:
-      - true
-      - true
-      - false
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 0.3
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    straighten_proximal:
-      brakes:
-      - false
-      - true
-      - true
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 0.3
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    straighten_middle:
-      brakes:
-      - true
-      - false
-      - true
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 0.3
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    set_proximal:
-      brakes:
-      - false
-      - true
-      - true
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 1.0
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    hook:
-      brakes:
-      - true
-      - true
-      - false
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 3.0
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    push:
-      brakes:
-      - true
-      - false
-      - true
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 5.0
-      - 0.3
-      place_left_at_y_mm: null
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-    place:
-      brakes:
-      - true
-      - true
-      - true
-      - false
-      - true
-      - true
-      motor_targets_rad:
-      - 0.3
-      - 0.3
-      place_left_at_y_mm: 40.0
-      place_on_corner_deg: null
-      place_clearance_mm: 1.0
-  phases:
-  - steps:
-    - mode: stroke
-      duration_s: 5.0
-      ramp_s: 0.0
-    until_x_mm: null
-    max_repeats: 1
-  - steps:
-    - mode: release
-      duration_s: 4.0
-      ramp_s: 0.0
-    - mode: stroke
-      duration_s: 5.0
-      ramp_s: 0.0
-    until_x_mm: -12.0
-    max_repeats: 2
-  - steps:
-    - mode: straighten_distal
-      duration_s: 2.0
-      ramp_s: 0.0
-    - mode: straighten_proximal
-      duration_s: 2.0
-      ramp_s: 0.0
-    until_x_mm: null
-    max_repeats: 1
-  - steps:
-    - mode: hook
-      duration_s: 2.0
-      ramp_s: 0.0
-    - mode: push
-      duration_s: 2.0
-      ramp_s: 0.0
-    - mode: straighten_distal
-      duration_s: 2.0
-      ramp_s: 0.0
-    - mode: straighten_proximal
-      duration_s: 2.0
-      ramp_s: 0.0
-    - mode: straighten_middle
-      duration_s: 2.0
-      ramp_s: 0.0
-    - mode: set_proximal
-      duration_s: 2.0
-      ramp_s: 0.0
-    until_x_mm: null
-    max_repeats: 2
-  - steps:
-    - mode: place
-      duration_s: 3.0
-      ramp_s: 0.0
-    - mode: straighten_distal
-      duration_s: 3.0
-      ramp_s: 0.0
-    until_x_mm: null
-    max_repeats: 1
-  stop_past_goal_mm: 5.0
-  resume_short_mm: 5.0
+  motor_noise_sigma_rad: 0.7
 draws:
   object_scale:
   - 0.75
