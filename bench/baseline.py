@@ -7,7 +7,9 @@ same inputs and waits; the parent then asks them in turns to time a number of ca
 the machine's load falls on both alike, and takes the median of each side's repeats.
 
 The workers run the working tree's bench script against either package, so the bench's own
-code is the same on both sides; the baseline must offer the API the bench uses.
+code is the same on both sides; the baseline must offer the API the bench uses. An option
+renamed since the baseline (``proxexp.config.RENAMED_OPTIONS``) is given to its worker by the
+name the baseline's config folder has (:func:`as_named_in`).
 """
 
 from __future__ import annotations
@@ -100,6 +102,24 @@ def checked_out(ref: str) -> Iterator[Path]:
             subprocess.run([*git, "worktree", "remove", "--force", str(tree)], check=True)
 
 
+def as_named_in(tree: Path, argv: Sequence[str]) -> list[str]:
+    """``argv`` with each ``group=option`` that ``tree``'s config lacks but knew under an older
+    name (``proxexp.config.RENAMED_OPTIONS``: ``hand=pinning`` was ``hand=paper``) by that
+    name, so one command line times the same option on both sides."""
+    from proxexp.config import RENAMED_OPTIONS
+
+    older = {(group, new): old for (group, old), (new, _) in RENAMED_OPTIONS.items()}
+    conf = tree / "proxexp" / "conf"
+    named = []
+    for arg in argv:
+        group, _, option = arg.partition("=")
+        old = older.get((group.lstrip("+"), option))
+        if old is not None and not (conf / group.lstrip("+") / f"{option}.yaml").exists():
+            arg = f"{group}={old}"
+        named.append(arg)
+    return named
+
+
 def compare(
     script: str, argv: Sequence[str], ref: str, calls: int, repeats: int = 11
 ) -> dict[str, tuple[float, float]]:
@@ -116,7 +136,10 @@ def compare(
         Per function name, ``(ours, baseline)``: the median seconds per call.
     """
     with checked_out(ref) as tree:
-        workers = [Worker(Path(script), argv, REPOSITORY), Worker(Path(script), argv, tree)]
+        workers = [
+            Worker(Path(script), argv, REPOSITORY),
+            Worker(Path(script), as_named_in(tree, argv), tree),
+        ]
         try:
             names = workers[0].names
             runs: dict[str, list[list[float]]] = {name: [[], []] for name in names}

@@ -39,3 +39,14 @@ def test_a_worker_times_the_calls_it_is_asked_for(tmp_path):
     finally:
         worker.close()
     assert worker.process.returncode == 0
+
+
+def test_a_renamed_option_reaches_an_older_baseline_by_its_old_name(tmp_path):
+    baseline = _baseline()
+    (tmp_path / "proxexp" / "conf" / "hand").mkdir(parents=True)
+    (tmp_path / "proxexp" / "conf" / "hand" / "paper.yaml").write_text("name: paper\n")
+    argv = ["--steps", "5", "hand=pinning", "object=box"]
+    assert baseline.as_named_in(tmp_path, argv) == ["--steps", "5", "hand=paper", "object=box"]
+    # A baseline that has the new name keeps it.
+    (tmp_path / "proxexp" / "conf" / "hand" / "pinning.yaml").write_text("name: pinning\n")
+    assert baseline.as_named_in(tmp_path, argv) == argv
