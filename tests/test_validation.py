@@ -253,7 +253,8 @@ def test_every_modality_runs_on_both_shipped_backends(monkeypatch, backend, moda
             return check(config, hand)
 
         monkeypatch.setitem(validation.BACKEND_CHECKS, schema, recorded)
-    cfg = composed(f"backend={backend}", f"modality={modality}")
+    hand = ["hand=lab"] if backend == "real" else []  # the real backend drives the lab's hand
+    cfg = composed(f"backend={backend}", f"modality={modality}", *hand)
     validate(cfg)
     # Passing means the backend delivers what the modality reads and its own checks ran.
     needs = validation.ESTIMATOR_NEEDS[validation.Estimator(cfg.modality.estimator)]

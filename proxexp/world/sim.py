@@ -162,6 +162,16 @@ def hand_urdf(hand: HandDescription, backend: SimBackendConfig) -> str:
     return "".join(parts)
 
 
+def compile_physics_step(hand: HandDescription) -> None:
+    """Compile (or load from numba's cache) the physics step's kernel, on the argument types
+    :meth:`SimWorld._physics_step` passes, before a trial's clock starts."""
+    zeros = np.zeros(N_JOINTS)
+    motors = np.zeros(N_FINGERS)
+    physics_step(
+        hand.actuation.packed, motors, motors, 0.0, zeros, zeros, zeros, motors.copy(), zeros.copy()
+    )
+
+
 class SimWorld:
     """The hand and the object in a headless PyBullet world of its own.
 
