@@ -117,7 +117,12 @@ def test_runs_of_the_real_hand_over_the_emulated_bus_are_fitted(tmp_path):
     assert code == 0, output
     errors = errors_of(output)
     before, after = errors[("fitting runs", "before")], errors[("fitting runs", "after")]
-    assert after[1] < before[1], (before, after)
+    # What the fit minimises: each horizon's mean error against predicting no motion's, summed
+    # (one of the two may get worse where the other gains more).
+    still = errors[("fitting runs", "no motion")]
+    assert sum(a / s for a, s in zip(after, still, strict=True)) < sum(
+        b / s for b, s in zip(before, still, strict=True)
+    ), (before, after, still)
     assert ("held-out runs", "after") in errors
 
 
