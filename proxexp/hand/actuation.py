@@ -22,10 +22,8 @@ block, which keeps its sub-step fast).
 
 Rounding: the operations keep the order the world, model and approach each used, so logged runs
 stay bit-identical (``r_j T - k_j q_j - preload`` is not regrouped as ``r_j T - (k_j q_j +
-preload)``). The tendon excursion is a matrix product over the joint axis, which numpy hands
-to BLAS (fused multiply-adds) where the joint axis is contiguous in memory, as in the world's
-hand-order angles, and sums in order where it is not, as in the model's joint-first blocks:
-world and model may differ in the last bit of a tension, as they always did.
+preload)``). The tendon excursion sums the joints in order, ``(r_0 q_0 + r_1 q_1) + r_2 q_2``,
+in numpy's sums over three values and in the compiled :func:`physics_step` the world steps with.
 """
 
 from __future__ import annotations
