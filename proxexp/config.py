@@ -49,6 +49,13 @@ class Estimator(str, Enum):
     fiducial = "fiducial"
 
 
+class ContactSolve(str, Enum):
+    """How the dynamics model resolves the fingertips' contacts with the object."""
+
+    sequential = "sequential"  # the fingers move against a still object, then it is pushed out
+    joint = "joint"  # fingers and object together, with the fingertips' Coulomb friction
+
+
 class Reading(str, Enum):
     """A kind of measurement a backend can deliver to the estimators."""
 
@@ -480,6 +487,12 @@ class DynamicsConfig:
     # toward the palm (decision 0013). For a shape that turns
     # only the joints' part applies.
     tip_stick: bool = False
+    # sequential: each sub-step moves the fingers against the object where it is, then pushes
+    # it by the force beyond its friction (tip_friction and tip_stick apply). joint: the
+    # fingertips' contact forces, with Coulomb friction at the hand's fingertip_friction (stick
+    # and slide), and the object's motion solved together (tip_friction and tip_stick unused):
+    # a fingertip drags what it sticks to, and two can hold it (decision 0023).
+    contact: ContactSolve = ContactSolve.sequential
     # The model's belief of the object's Coulomb coefficient on its support, as proxexp
     # calibrate fits it; null: task.support_friction.
     support_friction: float | None = None

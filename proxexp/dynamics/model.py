@@ -41,10 +41,18 @@ Each touching fingertip's friction resists its finger's joints. Beyond the hold 
 slides against ``tip_friction`` as without it (no kinetic friction at 0.8: the prediction
 jumps at the limit).
 
+With ``dynamics.contact=joint`` the fingertips' contacts are solved with the fingers and the
+object together instead (:func:`.substep.joint_substep` says how): Coulomb friction at the
+hand's ``fingertip_friction`` at each fingertip, which sticks or slides, so a fingertip drags
+what it sticks to, two hold what their friction cones can balance, and a finger pushing an
+object that yields is not slowed as if it met a wall. ``tip_friction`` and ``tip_stick`` are
+the sequential solve's and are not used there.
+
 Every contact's depth and direction comes from the object's shape (:mod:`proxexp.objects`).
-Not modelled: fingertip friction dragging the object along with a fingertip's tangential
-motion (``tip_stick`` slows the finger but puts no tangential force back on the object),
-finger-finger contact, the links resisting a turn (they only push the object out).
+In the sequential solve, not modelled: fingertip friction dragging the object along with a
+fingertip's tangential motion (``tip_stick`` slows the finger but puts no tangential force
+back on the object), finger-finger contact, the links resisting a turn (they only push the
+object out).
 """
 
 from __future__ import annotations
@@ -52,7 +60,7 @@ from __future__ import annotations
 import numpy as np
 
 import proxexp.dynamics.substep as substep
-from proxexp.config import DynamicsConfig, TaskConfig
+from proxexp.config import ContactSolve, DynamicsConfig, TaskConfig
 from proxexp.dynamics.layout import (
     A_BRAKES,
     A_MOTOR,
@@ -76,6 +84,12 @@ from proxexp.objects import ALIGNED, ObjectShape
 
 MM = 1e-3
 GRAVITY = 9.81
+# The joint contact solve's sticking fingertip, a regularisation of a rigid tangent: its
+# tangential stiffness over the normal's, so stiff that a held object creeps microns a step.
+TANGENT_STIFFNESS_RATIO = 10.0
+# ...and the farthest a fingertip that can reach the object travels in one piece of a
+# sub-step [m]: the contact is linearised at each piece's start.
+JOINT_TRAVEL = 2e-3
 
 
 def make_state(
@@ -240,6 +254,13 @@ class HandDynamics:
             size_b=shape.size[1],
             turns=self.turns,
             tip_stick=self.tip_stick,
+            # The joint solve's: a shape's turn on its support meets its friction at the
+            # footprint's outline, where the world's support touches it (a cylinder's rim, a
+            # box's corners); a sticking contact's tangent is a spring this stiff.
+            spin_torque=self.support_force * shape.reach(),
+            k_tangent=TANGENT_STIFFNESS_RATIO * self.k_contact,
+            joint_solve=cfg.contact == ContactSolve.joint,
+            joint_travel=JOINT_TRAVEL,
             # A link farther than this from an object's centre cannot touch it (1 mm to spare).
             link_reach=hand.link_radius + shape.reach() + 1e-3,
             palm_reach=self.palm_radius + shape.reach() + 1e-3,  # the same, from its axis

@@ -39,7 +39,8 @@ SHAPE_CODE, SIZE_A, SIZE_B, TURNS, TIP_STICK, LINK_REACH, PALM_REACH = 26, 27, 2
 ARMS, SPRINGS, TENDON, LENGTHS = 33, 36, 39, 42  # (3,) each, per joint
 BASE_X, BASE_Y, FLEX = 45, 47, 49  # (2,) each, per finger
 HEADINGS = 51  # (6,): joint j of finger f at HEADINGS + 2 j + f
-N_CONSTANTS = 57
+SPIN_TORQUE, K_TANGENT, JOINT_SOLVE, JOINT_TRAVEL = 57, 58, 59, 60
+N_CONSTANTS = 61
 
 _Q, _QDOT, _OBJ, _MOTOR, _CONTACT = 0, QDOT.start, OBJ_XY.start, MOTOR.start, CONTACT.start
 _A_MOTOR, _A_BRAKES = A_MOTOR.start, A_BRAKES.start
@@ -53,7 +54,22 @@ W_Q, W_MOTOR, W_PX, W_PY = 0, 6, 8, 16
 W_HEADING, W_COS, W_SIN = 24, 30, 36
 W_PEN, W_NX, W_NY = 42, 44, 46
 W_TARGET, W_BRAKED = 48, 50
-N_ROOM = 56
+# ...and what :func:`joint_substep` works in: per fingertip contact, its contact point's free
+# motion along the normal and tangent, its compliance through the finger's free joints (nn,
+# nt, tt), its lever from the object's centre, its regime; per joint, its torque without
+# contact, its gain h / (damping + h stiffness) and its contact point's motion per radian;
+# the object's wrench at rest and its stiffness (3 x 3, row-major); per joint, whether its
+# brake slips (the sign of its torque beyond the hold, 0 where it holds or is released); per
+# contact, its normal force at the last motion tried.
+W_VN, W_VT, W_CNN, W_CNT, W_CTT, W_RX, W_RY, W_REGIME = 56, 58, 60, 62, 64, 66, 68, 70
+W_TAU, W_GAIN, W_JX, W_JY = 72, 78, 84, 90
+W_WRENCH, W_STIFF, W_SLIPPING, W_FN = 96, 99, 108, 114
+N_ROOM = 116
+
+# The most pieces :func:`joint_substep` cuts a sub-step into.
+MAX_SPLITS = 16
+# A fingertip contact's regime in :func:`joint_substep`.
+OPEN, STICK, SLIP_UP, SLIP_DOWN = 0.0, 1.0, 2.0, 3.0
 
 # An object's position beyond any part of the hand [m].
 _OUT_OF_REACH = 1e3
@@ -369,11 +385,396 @@ def substep(c, w, ox, oy, ot, ct, st, known, h):
     return ox, oy, ot, ct, st, known
 
 
+# ------------------------------------------------------------------ the joint contact solve
+@compiled(inline=True)
+def _contact_force(c, w, i, ux, uy, ut):
+    """Fingertip contact ``i``'s regime and its normal and tangential force on the object
+    ``(regime, fn, ft)`` when the object moves by ``(ux, uy, ut)`` in this sub-step."""
+    nx, ny = w[W_NX + i], w[W_NY + i]
+    rx, ry = w[W_RX + i], w[W_RY + i]
+    # The object's contact point moves by (ux - ut ry, uy + ut rx); along n and t = (-ny, nx):
+    along_n = nx * ux + ny * uy + (rx * ny - ry * nx) * ut
+    along_t = -ny * ux + nx * uy + (rx * nx + ry * ny) * ut
+    depth = w[W_PEN + i] + (w[W_VN + i] - along_n)
+    slide = w[W_VT + i] - along_t
+    if not depth > 0.0:
+        return OPEN, 0.0, 0.0
+    m00 = 1.0 / c[K_CONTACT] + w[W_CNN + i]
+    m01 = w[W_CNT + i]
+    m11 = 1.0 / c[K_TANGENT] + w[W_CTT + i]
+    det = m00 * m11 - m01 * m01
+    fn = (m11 * depth - m01 * slide) / det
+    ft = (m00 * slide - m01 * depth) / det
+    mu = c[STICK_FRICTION]
+    if fn > 0.0 and abs(ft) <= mu * fn:
+        return STICK, fn, ft
+    up = ft > 0.0 or (ft == 0.0 and slide >= 0.0)
+    sigma = 1.0 if up else -1.0
+    den = m00 + sigma * mu * m01
+    if not den > 0.5 * m00:
+        # The friction on the finger would drive it into the object about as fast as the
+        # normal force pushes it out (a wedge): the finger jams, and the contact holds.
+        return (STICK, fn, ft) if fn > 0.0 else (OPEN, 0.0, 0.0)
+    fn = depth / den
+    if not fn > 0.0:
+        return OPEN, 0.0, 0.0
+    return (SLIP_UP if up else SLIP_DOWN), fn, sigma * mu * fn
+
+
+@compiled(inline=True)
+def _assemble(c, w):
+    """The object's wrench ``(fx, fy, torque)`` with it at rest and its stiffness (the
+    wrench's loss per unit motion), from the contacts in their room's regimes."""
+    for a in range(3):
+        w[W_WRENCH + a] = 0.0
+    for a in range(9):
+        w[W_STIFF + a] = 0.0
+    mu = c[STICK_FRICTION]
+    for i in range(2):
+        regime = w[W_REGIME + i]
+        if regime == OPEN:
+            continue
+        nx, ny = w[W_NX + i], w[W_NY + i]
+        rx, ry = w[W_RX + i], w[W_RY + i]
+        gn = (nx, ny, rx * ny - ry * nx)  # the wrench of a unit normal force, and its motion
+        gt = (-ny, nx, rx * nx + ry * ny)  # ...of a unit tangential force
+        depth = w[W_PEN + i] + w[W_VN + i]
+        slide = w[W_VT + i]
+        m00 = 1.0 / c[K_CONTACT] + w[W_CNN + i]
+        m01 = w[W_CNT + i]
+        m11 = 1.0 / c[K_TANGENT] + w[W_CTT + i]
+        if regime == STICK:
+            det = m00 * m11 - m01 * m01
+            i00, i01, i11 = m11 / det, -m01 / det, m00 / det
+            fn = i00 * depth + i01 * slide
+            ft = i01 * depth + i11 * slide
+            for a in range(3):
+                w[W_WRENCH + a] += gn[a] * fn + gt[a] * ft
+                for b in range(3):
+                    w[W_STIFF + 3 * a + b] += gn[a] * (i00 * gn[b] + i01 * gt[b]) + gt[a] * (
+                        i01 * gn[b] + i11 * gt[b]
+                    )
+        else:
+            # Sliding: the friction at the cone's edge, which follows the normal force.
+            sigma = mu if regime == SLIP_UP else -mu
+            den = m00 + sigma * m01
+            for a in range(3):
+                pushed = gn[a] + sigma * gt[a]
+                w[W_WRENCH + a] += pushed * depth / den
+                for b in range(3):
+                    w[W_STIFF + 3 * a + b] += pushed * gn[b] / den
+
+
+@compiled(inline=True)
+def _relaxed(w, scale, f2, t2):
+    """``v = (scale K + M^2)^-1 W`` for the room's wrench ``W`` and stiffness ``K``, ``M`` the
+    limit surface's axes ``(f, f, t)`` (``f2, t2`` their squares), and the support's
+    dissipation ``|M v|`` at it: ``(vx, vy, vt, dissipation)``."""
+    k = W_STIFF
+    a00, a01, a02 = scale * w[k] + f2, scale * w[k + 1], scale * w[k + 2]
+    a10, a11, a12 = scale * w[k + 3], scale * w[k + 4] + f2, scale * w[k + 5]
+    a20, a21, a22 = scale * w[k + 6], scale * w[k + 7], scale * w[k + 8] + t2
+    wx, wy, wt = w[W_WRENCH], w[W_WRENCH + 1], w[W_WRENCH + 2]
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    vx = (c00 * wx + (a02 * a21 - a01 * a22) * wy + (a01 * a12 - a02 * a11) * wt) / det
+    vy = (c01 * wx + (a00 * a22 - a02 * a20) * wy + (a02 * a10 - a00 * a12) * wt) / det
+    vt = (c02 * wx + (a01 * a20 - a00 * a21) * wy + (a00 * a11 - a01 * a10) * wt) / det
+    return vx, vy, vt, math.sqrt(f2 * (vx * vx + vy * vy) + t2 * vt * vt)
+
+
+@compiled(inline=True)
+def _object_motion(w, f_max, t_max):
+    """How the object moves ``(ux, uy, ut)`` under the room's wrench ``W`` and stiffness ``K``.
+
+    The support's friction is an ellipsoidal limit surface with axes ``M = (f_max, f_max,
+    t_max)``: a wrench within it leaves the object at rest. Beyond it the object moves by the
+    ``u`` at which the contacts' relaxed wrench ``W - K u`` lies on the surface, at the
+    point whose normal is ``u`` (maximal dissipation): ``K u + M^2 u / |M u| = W``. With
+    ``u = s v``, ``(s K + M^2) v = W`` and ``|M v| = 1``: ``|M v|`` falls from ``|W|`` (in
+    the surface's measure) at ``s = 0`` as ``s`` grows, and ``s`` is found by bracketing and
+    regula falsi (Illinois).
+    """
+    wx, wy, wt = w[W_WRENCH], w[W_WRENCH + 1], w[W_WRENCH + 2]
+    f2, t2 = f_max * f_max, t_max * t_max
+    outside = (wx * wx + wy * wy) / f2 + wt * wt / t2
+    if not outside > 1.0:
+        return 0.0, 0.0, 0.0
+    # A first bracket: the scale at which the contacts' stiffness matches the surface's.
+    lo, g_lo = 0.0, math.sqrt(outside) - 1.0
+    hi = f2 / _maximum(w[W_STIFF] + w[W_STIFF + 4], 1e-9)
+    vx, vy, vt, dissipation = _relaxed(w, hi, f2, t2)
+    g_hi = dissipation - 1.0
+    if g_hi != g_hi:
+        return 0.0, 0.0, 0.0
+    for _ in range(24):
+        if not g_hi > 0.0:
+            break
+        bx, by, bt, b_diss = _relaxed(w, 4.0 * hi, f2, t2)
+        if b_diss != b_diss:
+            break
+        lo, g_lo = hi, g_hi
+        hi, vx, vy, vt, g_hi = 4.0 * hi, bx, by, bt, b_diss - 1.0
+    if g_hi > 0.0:
+        # Nothing stiff resists the push in some direction (a sliding contact's friction
+        # along it): the object slides as far as the bracket, which the reach then bounds.
+        return hi * vx, hi * vy, hi * vt
+    scale, side = hi, 0
+    for _ in range(30):
+        scale = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        vx, vy, vt, dissipation = _relaxed(w, scale, f2, t2)
+        g = dissipation - 1.0
+        if abs(g) <= 1e-6 or g != g:
+            break
+        if g > 0.0:
+            lo, g_lo = scale, g
+            if side == 1:
+                g_hi = 0.5 * g_hi
+            side = 1
+        else:
+            hi, g_hi = scale, g
+            if side == -1:
+                g_lo = 0.5 * g_lo
+            side = -1
+    if dissipation != dissipation:
+        return 0.0, 0.0, 0.0
+    return scale * vx, scale * vy, scale * vt
+
+
+@compiled(inline=True)
+def _within_reach(w, ux, uy, ut):
+    """The object's motion scaled down to what its touching fingertips can move it by in the
+    sub-step: no farther than their contact points' free motion and depth (a sliding contact
+    is linearised along its normal only, and would let a push carry the object on)."""
+    reach, lever = 0.0, 0.0
+    for i in range(2):
+        if w[W_REGIME + i] == OPEN:
+            continue
+        move = abs(w[W_VN + i]) + abs(w[W_VT + i]) + _maximum(w[W_PEN + i], 0.0)
+        reach = _maximum(reach, move)
+        lever = _maximum(lever, math.sqrt(w[W_RX + i] ** 2 + w[W_RY + i] ** 2))
+    travel = math.sqrt(ux * ux + uy * uy) + abs(ut) * lever
+    if travel > reach:
+        scale = reach / travel
+        return ux * scale, uy * scale, ut * scale
+    return ux, uy, ut
+
+
+@compiled(inline=True)
+def _moment(w, k, f, fn, ft):
+    """Joint ``k``'s torque from fingertip ``f``'s contact force ``(fn, ft)`` on the object
+    (its finger feels the opposite: the torque opposing it)."""
+    nx, ny = w[W_NX + f], w[W_NY + f]
+    return w[W_JX + k] * (fn * nx - ft * ny) + w[W_JY + k] * (fn * ny + ft * nx)
+
+
+@compiled(inline=True)
+def _finger_motion(c, w, f):
+    """Fingertip ``f``'s contact point's free motion along its normal and tangent, and its
+    compliance there, through the joints that move: the released ones and the braked ones
+    that slip (with the torque beyond their hold)."""
+    nx, ny = w[W_NX + f], w[W_NY + f]
+    vn, vt, cnn, cnt, ctt = 0.0, 0.0, 0.0, 0.0, 0.0
+    for j in range(3):
+        k = 2 * j + f
+        braked = w[W_BRAKED + k] != 0.0
+        slipping = w[W_SLIPPING + k]
+        if braked and slipping == 0.0:
+            continue
+        tau = w[W_TAU + k] - slipping * c[BRAKE_HOLD] if braked else w[W_TAU + k]
+        gain = w[W_GAIN + k]
+        jn = w[W_JX + k] * nx + w[W_JY + k] * ny
+        jt = -w[W_JX + k] * ny + w[W_JY + k] * nx
+        vn += jn * gain * tau
+        vt += jt * gain * tau
+        cnn += gain * jn * jn
+        cnt += gain * jn * jt
+        ctt += gain * jt * jt
+    w[W_VN + f], w[W_VT + f] = vn, vt
+    w[W_CNN + f], w[W_CNT + f], w[W_CTT + f] = cnn, cnt, ctt
+
+
+@compiled(inline=True)
+def _prepare(c, w, ox, oy, ct, st, h):
+    """Each fingertip's contact with the object at ``(ox, oy)`` and its contact point's free
+    motion and compliance over ``h`` (:func:`_finger_motion`), into the room; returns the
+    longest free travel of a fingertip that can reach the object in it."""
+    for f in range(2):
+        depth, nx, ny = tip_contact(c, w, f, ox, oy, ct, st)
+        w[W_PEN + f], w[W_NX + f], w[W_NY + f] = depth, nx, ny
+        cx = w[W_PX + 6 + f] + c[TIP_RADIUS] * nx
+        cy = w[W_PY + 6 + f] + c[TIP_RADIUS] * ny
+        w[W_RX + f] = cx - ox
+        w[W_RY + f] = cy - oy
+        excursion = (
+            w[W_Q + f] * c[ARMS] + w[W_Q + 2 + f] * c[ARMS + 1] + w[W_Q + 4 + f] * c[ARMS + 2]
+        )
+        stretch = c[PULLEY] * w[W_MOTOR + f] - excursion
+        tension = c[K_TENDON] * _maximum(stretch, 0.0)
+        taut = 1.0 if stretch > 0.0 else 0.0
+        for j in range(3):
+            k = 2 * j + f
+            # The contact point's motion per radian of joint k: flex * (c - p) rotated by 90 deg.
+            w[W_JX + k] = -(cy - w[W_PY + k]) * c[FLEX + f]
+            w[W_JY + k] = (cx - w[W_PX + k]) * c[FLEX + f]
+            tau = c[ARMS + j] * tension - c[SPRINGS + j] * w[W_Q + k] - c[PRELOAD]
+            w[W_TAU + k] = tau
+            w[W_GAIN + k] = h / (c[DAMPING] + h * (c[SPRINGS + j] + c[TENDON + j] * taut))
+            w[W_SLIPPING + k] = _sign(_slip(tau, c[BRAKE_HOLD])) if w[W_BRAKED + k] != 0.0 else 0.0
+        _finger_motion(c, w, f)
+
+    travel = 0.0
+    for f in range(2):
+        move = math.sqrt(w[W_VN + f] ** 2 + w[W_VT + f] ** 2)
+        if w[W_PEN + f] + move > 0.0:
+            travel = _maximum(travel, move)
+    return travel
+
+
+@compiled(inline=True)
+def joint_substep(c, w, ox, oy, ot, ct, st, known, h):
+    """:func:`substep` with the fingertips' contacts and the object solved together.
+
+    The contact problem, quasi-static over the sub-step and linearised at its start: the
+    unknowns are each fingertip contact's normal and tangential force and the object's
+    motion ``(x, y, theta)``. A finger's free joints follow their torque (tendon, springs,
+    preload, and the contact force's moment) through the joint damping, integrated
+    semi-implicitly in their own stiffness, so each contact point moves by its free motion
+    less its compliance times the force on it. Each contact is a penalty spring along the
+    normal (``k_contact``) and a stiff spring along the tangent (``k_tangent``, a
+    regularisation of sticking) with Coulomb friction at ``stick_friction``: it sticks
+    where the tangential force lies within the cone and slides at the cone's edge
+    otherwise, dragging the object along the fingertip's motion. The object meets the
+    support's friction as an ellipsoidal limit surface (force and the footprint's torque,
+    plus the palm's where pressed onto it): a wrench within it leaves the object at rest,
+    beyond it the object slides and turns until the contacts' wrench is back on it.
+
+    It is solved per rollout, a small complementarity problem by active sets: each contact's
+    regime (open, stuck, sliding either way) and each braked joint's (holding, slipping
+    either way) is fixed, which makes the contacts' wrench on the object linear in its
+    motion; the object's motion then solves the maximal-dissipation condition on the limit
+    surface (:func:`_object_motion`); the regimes are decided again at that motion, up to
+    six times (a slide the motion reverses sticks); the joints then move under the final
+    forces. A fingertip that would travel more than ``joint_travel`` in the sub-step is
+    followed in as many shorter ones (at most :data:`MAX_SPLITS`), each linearised at its
+    start. Where the friction on a finger
+    would drive it into the object (a wedge) the finger jams and the contact holds.
+
+    Not modelled: the links and the palm in the joint solve (the object is pushed out of
+    them afterwards, as rigid bodies, and the palm's friction takes the push pressing the
+    object onto it), a sliding contact's friction bounding the object's motion (the motion
+    is limited to what the touching fingertips can move it by, :func:`_within_reach`), a
+    sticking contact's memory from one sub-step to the next (the stiff tangent lets a held
+    object creep microns a step), a cylinder's turn beyond the sub-step (its orientation is
+    not tracked), finger-finger contact.
+    """
+    # A fingertip that would travel far in the sub-step is followed in shorter ones: the
+    # contact is linearised at each one's start.
+    travel = _prepare(c, w, ox, oy, ct, st, h)
+    splits = 1
+    if travel > c[JOINT_TRAVEL]:
+        splits = min(int(math.ceil(travel / c[JOINT_TRAVEL])), MAX_SPLITS)
+    for _ in range(splits):
+        ox, oy, ot, ct, st = _joint_part(c, w, ox, oy, ot, ct, st, h / splits)
+    return ox, oy, ot, ct, st, False
+
+
+@compiled(inline=True)
+def _joint_part(c, w, ox, oy, ot, ct, st, h):
+    """:func:`joint_substep`'s step of ``h``, its fingertips followed in one."""
+    step = c[MOTOR_SPEED] * h
+    for f in range(2):
+        w[W_MOTOR + f] = motor_step(w[W_MOTOR + f], w[W_TARGET + f], step)
+    _prepare(c, w, ox, oy, ct, st, h)
+
+    # The palm carries a push pressing the object resting on it onto it, and adds its friction.
+    if c[TURNS] != 0.0:
+        below = primitives.support(int(c[SHAPE_CODE]), c[SIZE_A], c[SIZE_B], 0.0, -1.0, ct, st)
+    else:
+        below = c[BELOW]
+    on_palm = oy - c[PALM_SURFACE] <= below + c[PALM_TOLERANCE]
+    pivot = primitives.support(int(c[SHAPE_CODE]), c[SIZE_A], c[SIZE_B], 1.0, 0.0, ct, st)
+
+    ux, uy, ut = 0.0, 0.0, 0.0
+    for i in range(2):
+        w[W_REGIME + i], w[W_FN + i], _ = _contact_force(c, w, i, ux, uy, ut)
+    for _ in range(6):
+        _assemble(c, w)
+        palm_load = _maximum(-w[W_WRENCH + 1], 0.0) if on_palm else 0.0
+        w[W_WRENCH + 1] += palm_load
+        f_max = _maximum(c[SUPPORT_FORCE] + c[PALM_FRICTION] * palm_load, 1e-9)
+        t_max = _maximum(c[SPIN_TORQUE] + palm_load * pivot, 1e-12)
+        ux, uy, ut = _object_motion(w, f_max, t_max)
+        if on_palm and uy < 0.0:
+            uy = 0.0
+        ux, uy, ut = _within_reach(w, ux, uy, ut)
+        changed = False
+        for i in range(2):
+            regime, fn, ft = _contact_force(c, w, i, ux, uy, ut)
+            w[W_FN + i] = fn
+            was = w[W_REGIME + i]
+            if (was == SLIP_UP and regime == SLIP_DOWN) or (was == SLIP_DOWN and regime == SLIP_UP):
+                # The motion solved for one way of sliding reverses it: the slide passes
+                # through rest, and the contact sticks.
+                regime = STICK
+            if regime != w[W_REGIME + i]:
+                w[W_REGIME + i] = regime
+                changed = True
+            # A brake slips where the contact's moment and its finger's torque beat its hold.
+            moved = False
+            for j in range(3):
+                k = 2 * j + i
+                if w[W_BRAKED + k] == 0.0:
+                    continue
+                tau = w[W_TAU + k] - _moment(w, k, i, fn, ft)
+                slipping = _sign(_slip(tau, c[BRAKE_HOLD]))
+                if slipping != w[W_SLIPPING + k]:
+                    w[W_SLIPPING + k] = slipping
+                    moved = True
+            if moved:
+                _finger_motion(c, w, i)
+                changed = True
+        if not changed:
+            break
+
+    turned = False
+    for f in range(2):
+        _, fn, ft = _contact_force(c, w, f, ux, uy, ut)
+        for j in range(3):
+            k = 2 * j + f
+            before = w[W_Q + k]
+            tau = w[W_TAU + k] - _moment(w, k, f, fn, ft)
+            braked = w[W_BRAKED + k] != 0.0
+            if braked:
+                tau = _slip(tau, c[BRAKE_HOLD])
+            if braked and tau == 0.0:
+                after = _clip(before, c[Q_LO], c[Q_HI])
+            else:
+                after = _clip(before + w[W_GAIN + k] * tau, c[Q_LO], c[Q_HI])
+            w[W_Q + k] = after
+            turned = turned or not _same(after, before)
+    if turned:
+        points(c, w)
+    ox = ox + ux
+    oy = oy + uy
+    if c[TURNS] != 0.0 and ut != 0.0:
+        ot = ot + ut
+        ct, st = math.cos(ot), math.sin(ot)
+    ox, oy = push_out_of_rigid(c, w, ox, oy, ct, st)
+    return ox, oy, ot, ct, st
+
+
 @compiled(refcounts=False)
 def substeps(c, w, ox, oy, ot, ct, st, known, h, n):
     """:func:`substep` ``n`` times, as it returns: one call for a run of sub-steps, compiled
     without reference counts (it keeps no array), as a call of a function that counts them
     costs two atomic counts per array."""
+    if c[JOINT_SOLVE] != 0.0:
+        for _ in range(n):
+            ox, oy, ot, ct, st, known = joint_substep(c, w, ox, oy, ot, ct, st, known, h)
+        return ox, oy, ot, ct, st, known
     for _ in range(n):
         ox, oy, ot, ct, st, known = substep(c, w, ox, oy, ot, ct, st, known, h)
     return ox, oy, ot, ct, st, known
