@@ -161,5 +161,12 @@ def test_the_filter_predicts_every_hypothesis_as_the_joint_solve_steps_it(shape)
 
 
 def test_an_unknown_contact_solve_is_refused_naming_the_choices():
-    with pytest.raises(Exception, match=r"'sideways', expected one of \[sequential, joint\]"):
+    with pytest.raises(Exception) as caught:
         compose_config("dynamics.contact=sideways")
+    messages, error = [], caught.value
+    while error is not None:  # the override's error, and the schema's beneath it
+        messages.append(str(error))
+        error = error.__cause__ or error.__context__
+    said = "\n".join(messages)
+    assert "dynamics.contact" in said
+    assert "'sideways', expected one of [sequential, joint]" in said

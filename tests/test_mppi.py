@@ -285,6 +285,8 @@ def test_hand_mppi_pushes_the_object_toward_the_goal_in_its_own_model():
             "dynamics.tip_stick=true",
             "controller.goal_height_weight=0.3",
         ],
+        ["hand=opposed", "dynamics.contact=joint"],
+        ["hand=opposed", "object=box", "dynamics.contact=joint"],
     ],
 )
 def test_the_compiled_rollouts_cost_what_stepping_the_model_and_summing_the_cost_does(overrides):

@@ -181,6 +181,8 @@ def rollout_costs(c, state, sequences, modes, n_sub, h, dt, cost, out):
         while i < n_steps:
             t = i // n_sub
             for f in range(2):
+                if i == t * n_sub:  # a model step starts with no contact's stretch carried
+                    w[substep.W_CARRY + f] = 0.0
                 w[substep.W_TARGET + f] = substep._clip(
                     sequences[k, t, f], c[substep.MOTOR_MIN], c[substep.MOTOR_MAX]
                 )

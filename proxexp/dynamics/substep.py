@@ -60,11 +60,12 @@ W_TARGET, W_BRAKED = 48, 50
 # contact, its gain h / (damping + h stiffness) and its contact point's motion per radian;
 # the object's wrench at rest and its stiffness (3 x 3, row-major); per joint, whether its
 # brake slips (the sign of its torque beyond the hold, 0 where it holds or is released); per
-# contact, its normal force at the last motion tried.
+# contact, its normal force at the last motion tried, and the tangential force its stuck
+# contact carries over from the last piece of a sub-step (zero where it is open).
 W_VN, W_VT, W_CNN, W_CNT, W_CTT, W_RX, W_RY, W_REGIME = 56, 58, 60, 62, 64, 66, 68, 70
 W_TAU, W_GAIN, W_JX, W_JY = 72, 78, 84, 90
-W_WRENCH, W_STIFF, W_SLIPPING, W_FN = 96, 99, 108, 114
-N_ROOM = 116
+W_WRENCH, W_STIFF, W_SLIPPING, W_FN, W_CARRY = 96, 99, 108, 114, 116
+N_ROOM = 118
 
 # The most pieces :func:`joint_substep` cuts a sub-step into.
 MAX_SPLITS = 16
@@ -396,7 +397,7 @@ def _contact_force(c, w, i, ux, uy, ut):
     along_n = nx * ux + ny * uy + (rx * ny - ry * nx) * ut
     along_t = -ny * ux + nx * uy + (rx * nx + ry * ny) * ut
     depth = w[W_PEN + i] + (w[W_VN + i] - along_n)
-    slide = w[W_VT + i] - along_t
+    slide = w[W_VT + i] - along_t + w[W_CARRY + i] / c[K_TANGENT]
     if not depth > 0.0:
         return OPEN, 0.0, 0.0
     m00 = 1.0 / c[K_CONTACT] + w[W_CNN + i]
@@ -439,7 +440,7 @@ def _assemble(c, w):
         gn = (nx, ny, rx * ny - ry * nx)  # the wrench of a unit normal force, and its motion
         gt = (-ny, nx, rx * nx + ry * ny)  # ...of a unit tangential force
         depth = w[W_PEN + i] + w[W_VN + i]
-        slide = w[W_VT + i]
+        slide = w[W_VT + i] + w[W_CARRY + i] / c[K_TANGENT]
         m00 = 1.0 / c[K_CONTACT] + w[W_CNN + i]
         m01 = w[W_CNT + i]
         m11 = 1.0 / c[K_TANGENT] + w[W_CTT + i]
@@ -644,7 +645,8 @@ def joint_substep(c, w, ox, oy, ot, ct, st, known, h):
     semi-implicitly in their own stiffness, so each contact point moves by its free motion
     less its compliance times the force on it. Each contact is a penalty spring along the
     normal (``k_contact``) and a stiff spring along the tangent (``k_tangent``, a
-    regularisation of sticking) with Coulomb friction at ``stick_friction``: it sticks
+    regularisation of sticking, whose stretch a stuck contact keeps) with Coulomb friction at
+    ``stick_friction``: it sticks
     where the tangential force lies within the cone and slides at the cone's edge
     otherwise, dragging the object along the fingertip's motion. The object meets the
     support's friction as an ellipsoidal limit surface (force and the footprint's torque,
@@ -666,9 +668,10 @@ def joint_substep(c, w, ox, oy, ot, ct, st, known, h):
     them afterwards, as rigid bodies, and the palm's friction takes the push pressing the
     object onto it), a sliding contact's friction bounding the object's motion (the motion
     is limited to what the touching fingertips can move it by, :func:`_within_reach`), a
-    sticking contact's memory from one sub-step to the next (the stiff tangent lets a held
-    object creep microns a step), a cylinder's turn beyond the sub-step (its orientation is
-    not tracked), finger-finger contact.
+    stuck contact's stretch from one model step to the next (it is carried from piece to
+    piece and sub-step to sub-step of a step, and starts from none at a step's start), a
+    cylinder's turn beyond the sub-step (its orientation is not tracked), finger-finger
+    contact.
     """
     # A fingertip that would travel far in the sub-step is followed in shorter ones: the
     # contact is linearised at each one's start.
@@ -741,7 +744,9 @@ def _joint_part(c, w, ox, oy, ot, ct, st, h):
 
     turned = False
     for f in range(2):
-        _, fn, ft = _contact_force(c, w, f, ux, uy, ut)
+        regime, fn, ft = _contact_force(c, w, f, ux, uy, ut)
+        # The tangent's spring keeps its stretch into the next piece, as a stuck contact does.
+        w[W_CARRY + f] = ft if regime != OPEN else 0.0
         for j in range(3):
             k = 2 * j + f
             before = w[W_Q + k]
@@ -813,8 +818,12 @@ def advance(c, w, ox, oy, ot, action, row, n_sub, h):
 @compiled
 def rollout_room():
     """``(N_ROOM,)`` the array a batch loop lends each rollout in turn (its slots are the
-    ``W_`` constants), the links' headings nan (none computed yet)."""
-    return np.full(N_ROOM, np.nan)
+    ``W_`` constants), the links' headings nan (none computed yet), no contact's tangential
+    force carried."""
+    w = np.full(N_ROOM, np.nan)
+    w[W_CARRY] = 0.0
+    w[W_CARRY + 1] = 0.0
+    return w
 
 
 @compiled
@@ -824,6 +833,7 @@ def step_row(c, state, i, action, row, n_sub, h, dt, out, o, w):
     loop's room (:func:`rollout_room`)."""
     for f in range(2):
         w[W_MOTOR + f] = state[i, _MOTOR + f]
+        w[W_CARRY + f] = 0.0
         for j in range(3):
             w[W_Q + 2 * j + f] = state[i, _Q + 3 * f + j]
     ox, oy, ot, ct, st, known = advance(
