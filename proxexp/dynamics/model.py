@@ -84,9 +84,10 @@ from proxexp.objects import ALIGNED, ObjectShape
 
 MM = 1e-3
 GRAVITY = 9.81
-# The joint contact solve's sticking fingertip, a regularisation of a rigid tangent: its
-# tangential stiffness over the normal's, so stiff that a held object creeps microns a step.
-TANGENT_STIFFNESS_RATIO = 10.0
+# The joint contact solve's stuck fingertip: its tangential stiffness over the normal's. A
+# soft elastomer's is of order one (Mindlin's ratio, 2(1 - nu) / (2 - nu), is about 0.7 for
+# PDMS); 1, as 0.3, 3 and 10 were no better on tuning seeds' logs (decision 0023).
+TANGENT_STIFFNESS_RATIO = 1.0
 # ...and the farthest a fingertip that can reach the object travels in one piece of a
 # sub-step [m]: the contact is linearised at each piece's start.
 JOINT_TRAVEL = 2e-3
