@@ -27,6 +27,7 @@ from proxexp.config import ContactSolve, DynamicsConfig, SimBackendConfig, to_da
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import MOTOR, OBJ_THETA, OBJ_XY, HandDynamics, Q, make_action
 from proxexp.objects import Box, BoxConfig, shape_from_config
+from proxexp.trial.build import Components
 from proxexp.world.base import Action
 from proxexp.world.sim import SimWorld
 
@@ -172,3 +173,24 @@ def test_an_unknown_contact_solve_is_refused_naming_the_choices():
     said = "\n".join(messages)
     assert "dynamics.contact" in said
     assert "'sideways', expected one of [sequential, joint]" in said
+
+
+def test_a_hypothesis_deep_in_a_fingertip_is_pushed_out_not_lost():
+    # A box hypothesis of a proximity trial's filter (hand=opposed, seed 108, horizon 15),
+    # 10 mm inside the left fingertip: its push-out met a wrench no stiffness resisted in one
+    # direction, and the solve returned nan, which stopped the trial.
+    cfg = compose_config("object=box", "dynamics.contact=joint")
+    parts = Components.from_config(cfg)
+    model = HandDynamics(
+        parts.hand, parts.shape, parts.task, to_dataclass(cfg.dynamics, DynamicsConfig), PERIOD
+    )
+    q = [1.2363885150358267, 0.8697671067311585, 1.0783884938836057]
+    q += [1.0400389741864646, 0.3528155812136975, 0.9418642037617837]
+    action = make_action(
+        [3.4539997449793485, 0.16932660816147915], [False, True, True, True, True, False]
+    )
+    pose = np.array([[0.024012347956898238, -0.012741314366747497, 1.5381217986697868]])
+    motors = np.array([3.1888256200053395, 2.482614873884791])
+    predicted = model.predict_object(pose, np.array(q), motors, action, 1 / 30)
+    assert np.isfinite(predicted).all()
+    assert predicted[0, 1] > pose[0, 1] + 5e-3  # pushed out of the fingertip

@@ -508,13 +508,13 @@ def _object_motion(w, f_max, t_max):
     hi = f2 / _maximum(w[W_STIFF] + w[W_STIFF + 4], 1e-9)
     vx, vy, vt, dissipation = _relaxed(w, hi, f2, t2)
     g_hi = dissipation - 1.0
-    if g_hi != g_hi:
+    if not math.isfinite(g_hi):
         return 0.0, 0.0, 0.0
     for _ in range(24):
         if not g_hi > 0.0:
             break
         bx, by, bt, b_diss = _relaxed(w, 4.0 * hi, f2, t2)
-        if b_diss != b_diss:
+        if not math.isfinite(b_diss):  # the system is singular there
             break
         lo, g_lo = hi, g_hi
         hi, vx, vy, vt, g_hi = 4.0 * hi, bx, by, bt, b_diss - 1.0
@@ -524,6 +524,8 @@ def _object_motion(w, f_max, t_max):
         return hi * vx, hi * vy, hi * vt
     scale, side = hi, 0
     for _ in range(30):
+        if not g_lo > g_hi:
+            break
         scale = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
         vx, vy, vt, dissipation = _relaxed(w, scale, f2, t2)
         g = dissipation - 1.0
@@ -539,7 +541,7 @@ def _object_motion(w, f_max, t_max):
             if side == -1:
                 g_lo = 0.5 * g_lo
             side = -1
-    if dissipation != dissipation:
+    if not math.isfinite(scale * dissipation):
         return 0.0, 0.0, 0.0
     return scale * vx, scale * vy, scale * vt
 
@@ -557,6 +559,8 @@ def _within_reach(w, ux, uy, ut):
         reach = _maximum(reach, move)
         lever = _maximum(lever, math.sqrt(w[W_RX + i] ** 2 + w[W_RY + i] ** 2))
     travel = math.sqrt(ux * ux + uy * uy) + abs(ut) * lever
+    if not math.isfinite(travel):
+        return 0.0, 0.0, 0.0
     if travel > reach:
         scale = reach / travel
         return ux * scale, uy * scale, ut * scale
