@@ -60,12 +60,12 @@ W_TARGET, W_BRAKED = 48, 50
 # contact, its gain h / (damping + h stiffness) and its contact point's motion per radian;
 # the object's wrench at rest and its stiffness (3 x 3, row-major); per joint, whether its
 # brake slips (the sign of its torque beyond the hold, 0 where it holds or is released); per
-# contact, its normal force at the last motion tried, and the tangential force its stuck
-# contact carries over from the last piece of a sub-step (zero where it is open).
+# contact, the tangential force its stuck contact carries over from the last piece of a
+# sub-step (zero where it is open).
 W_VN, W_VT, W_CNN, W_CNT, W_CTT, W_RX, W_RY, W_REGIME = 56, 58, 60, 62, 64, 66, 68, 70
 W_TAU, W_GAIN, W_JX, W_JY = 72, 78, 84, 90
-W_WRENCH, W_STIFF, W_SLIPPING, W_FN, W_CARRY = 96, 99, 108, 114, 116
-N_ROOM = 118
+W_WRENCH, W_STIFF, W_SLIPPING, W_CARRY = 96, 99, 108, 114
+N_ROOM = 116
 
 # The most pieces :func:`joint_substep` cuts a sub-step into.
 MAX_SPLITS = 16
@@ -198,6 +198,15 @@ def push_out_of_rigid(c, w, ox, oy, ct, st):
     return ox + depth * dx / norm, oy + depth * dy / norm
 
 
+@compiled(inline=True)
+def _tendon(c, w, f):
+    """Finger ``f``'s tendon tension in room ``w`` and 1.0 where it is taut (else 0.0)."""
+    # The tendon's excursion sums the joints in order.
+    excursion = w[W_Q + f] * c[ARMS] + w[W_Q + 2 + f] * c[ARMS + 1] + w[W_Q + 4 + f] * c[ARMS + 2]
+    stretch = c[PULLEY] * w[W_MOTOR + f] - excursion
+    return c[K_TENDON] * _maximum(stretch, 0.0), 1.0 if stretch > 0.0 else 0.0
+
+
 # ------------------------------------------------------------------ dynamics
 @compiled
 def held(pen0, pen1, nx0, ny0, nx1, ny1, force0, force1, fx, fy, stick_friction):
@@ -289,13 +298,7 @@ def substep(c, w, ox, oy, ot, ct, st, known, h):
         # Contact point on the PDMS surface; the force on the finger is -force * n.
         cx = w[W_PX + 6 + f] + c[TIP_RADIUS] * tnx
         cy = w[W_PY + 6 + f] + c[TIP_RADIUS] * tny
-        # The tendon's excursion sums the joints in order.
-        excursion = (
-            w[W_Q + f] * c[ARMS] + w[W_Q + 2 + f] * c[ARMS + 1] + w[W_Q + 4 + f] * c[ARMS + 2]
-        )
-        stretch = c[PULLEY] * w[W_MOTOR + f] - excursion
-        tension = c[K_TENDON] * _maximum(stretch, 0.0)
-        taut = 1.0 if stretch > 0.0 else 0.0
+        tension, taut = _tendon(c, w, f)
         for j in range(3):
             k = 2 * j + f
             # Flexion torque per unit push at the joint: lever (contact - joint) x n.
@@ -613,12 +616,7 @@ def _prepare(c, w, ox, oy, ct, st, h):
         cy = w[W_PY + 6 + f] + c[TIP_RADIUS] * ny
         w[W_RX + f] = cx - ox
         w[W_RY + f] = cy - oy
-        excursion = (
-            w[W_Q + f] * c[ARMS] + w[W_Q + 2 + f] * c[ARMS + 1] + w[W_Q + 4 + f] * c[ARMS + 2]
-        )
-        stretch = c[PULLEY] * w[W_MOTOR + f] - excursion
-        tension = c[K_TENDON] * _maximum(stretch, 0.0)
-        taut = 1.0 if stretch > 0.0 else 0.0
+        tension, taut = _tendon(c, w, f)
         for j in range(3):
             k = 2 * j + f
             # The contact point's motion per radian of joint k: flex * (c - p) rotated by 90 deg.
@@ -706,7 +704,7 @@ def _joint_part(c, w, ox, oy, ot, ct, st, h):
 
     ux, uy, ut = 0.0, 0.0, 0.0
     for i in range(2):
-        w[W_REGIME + i], w[W_FN + i], _ = _contact_force(c, w, i, ux, uy, ut)
+        w[W_REGIME + i] = _contact_force(c, w, i, ux, uy, ut)[0]
     for _ in range(6):
         _assemble(c, w)
         palm_load = _maximum(-w[W_WRENCH + 1], 0.0) if on_palm else 0.0
@@ -720,7 +718,6 @@ def _joint_part(c, w, ox, oy, ot, ct, st, h):
         changed = False
         for i in range(2):
             regime, fn, ft = _contact_force(c, w, i, ux, uy, ut)
-            w[W_FN + i] = fn
             was = w[W_REGIME + i]
             if (was == SLIP_UP and regime == SLIP_DOWN) or (was == SLIP_DOWN and regime == SLIP_UP):
                 # The motion solved for one way of sliding reverses it: the slide passes
