@@ -512,6 +512,23 @@ class ControllerConfig:
 
 
 @dataclass
+class RegraspConfig:
+    """Grasping the object again where it is estimated when MPPI has stopped moving it toward
+    the goal (ours, not the paper's): the hand opens, then the approach brings it to the
+    preset grasp of the estimated pose, and MPPI starts again from there."""
+
+    # Re-grasp when the estimate has come no closer to the goal across the hand, by
+    # progress_mm, than its best so far for this long [s] of control; null: never.
+    after_s: float | None = None
+    progress_mm: float = 2.0  # what counts as coming closer [mm]
+    # The opening: brakes released, motors to their minimum, until every joint is within
+    # open_tol_deg of zero...
+    open_tol_deg: float = 5.0
+    open_max_s: float = 3.0  # ...or this long has passed [s]
+    max_count: int = 3  # the most re-grasps in one trial
+
+
+@dataclass
 class MPPIConfig(ControllerConfig):
     """Hybrid MPPI (design §4): one braking configuration per rollout."""
 
@@ -534,6 +551,7 @@ class MPPIConfig(ControllerConfig):
     rate_hz: float = 5.0  # control rate (paper)
     # Sampling noise on the two motor targets (not in the paper; decision 0009).
     motor_noise_sigma_rad: float = 0.3
+    regrasp: RegraspConfig = field(default_factory=RegraspConfig)  # when progress stops (ours)
 
 
 @dataclass

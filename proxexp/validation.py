@@ -279,6 +279,16 @@ def _check_mppi(parts: _Parts) -> None:
         "controller.switch_threshold",
         "must be in [0, 1)",
     )
+    regrasp = ctrl.regrasp
+    _require(
+        regrasp.after_s is None or regrasp.after_s > 0,
+        "controller.regrasp.after_s",
+        f"must be > 0 s, or null for no re-grasps, got {regrasp.after_s}",
+    )
+    _require(regrasp.progress_mm > 0, "controller.regrasp.progress_mm", "must be > 0 mm")
+    _require(regrasp.open_tol_deg > 0, "controller.regrasp.open_tol_deg", "must be > 0 deg")
+    _require(regrasp.open_max_s >= 0, "controller.regrasp.open_max_s", "must be >= 0 s")
+    _require(regrasp.max_count >= 0, "controller.regrasp.max_count", "must be >= 0")
 
 
 def _check_gait(parts: _Parts) -> None:

@@ -97,7 +97,7 @@ def sections() -> list[Section]:
         Section(
             "controller=mppi",
             "Hybrid MPPI (default): `proxexp/conf/controller/mppi.yaml`.",
-            (("controller.", c.MPPIConfig),),
+            (("controller.", c.MPPIConfig), ("controller.regrasp.", c.RegraspConfig)),
         ),
         Section(
             "controller=gait",

@@ -23,6 +23,7 @@ from proxexp.config import (
     ModalityConfig,
     MPPIConfig,
     RealBackendConfig,
+    RegraspConfig,
     ScriptedConfig,
     SimBackendConfig,
     TaskConfig,
@@ -113,6 +114,18 @@ class Components:
         from proxexp.control.approach import JointPositionApproach
 
         return JointPositionApproach(self.hand, self.contact_q)
+
+    def make_regrasp(self):
+        """The trial's :class:`~proxexp.control.regrasp.Regrasp`, or None where its controller
+        does not re-grasp (MPPI with ``controller.regrasp.after_s`` set does)."""
+        settings = self.cfg.controller.get("regrasp")
+        if settings is None or settings.after_s is None:
+            return None
+        from proxexp.control.regrasp import Regrasp
+
+        cfg = to_dataclass(settings, RegraspConfig)
+        goal_x = float(self.goal_xy[0])
+        return Regrasp(self.hand, self.shape, goal_x, cfg, self.task.approach_timeout_s)
 
     def make_estimator(self, rng: np.random.Generator) -> TrialEstimator:
         return ESTIMATORS[Estimator(self.cfg.modality.estimator)](self, rng)

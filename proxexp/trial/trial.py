@@ -140,24 +140,42 @@ def _control(
     estimate = est_prev = estimator.estimate()
     orientation = estimator.orientation()  # None where the shape has none that matters
     next_snapshot = 0.0
+    regrasp = components.make_regrasp()
+    if regrasp is not None:
+        regrasp.watch(0.0, estimate)
     while True:
-        if tick % ticks_per_control == 0:
-            state = ControlState(
-                t=obs.t - t_contact,
-                q=obs.joint_angles,
-                qdot=(obs.joint_angles - prev.joint_angles) / dt,
-                motors=obs.motor_positions,
-                object_xy=estimate,
-                object_vel=(estimate - est_prev) / dt,
-                object_theta=_or_aligned(orientation),
-            )
-            action = controller.command(state)
+        t = obs.t - t_contact
+        if regrasp is not None and regrasp.active:
+            # A re-grasp drives the hand every tick, as the approach does, until it holds the
+            # object again; the controller then starts afresh on the next tick.
+            action = regrasp.action(t, obs)
+        elif tick % ticks_per_control == 0:
+            if regrasp is not None and regrasp.due(t, estimate):
+                regrasp.start(t, estimate, orientation)
+            if regrasp is not None and regrasp.active:
+                action = regrasp.action(t, obs)
+            else:
+                state = ControlState(
+                    t=t,
+                    q=obs.joint_angles,
+                    qdot=(obs.joint_angles - prev.joint_angles) / dt,
+                    motors=obs.motor_positions,
+                    object_xy=estimate,
+                    object_vel=(estimate - est_prev) / dt,
+                    object_theta=_or_aligned(orientation),
+                )
+                action = controller.command(state)
+        phase = "regrasp" if regrasp is not None and regrasp.active else "control"
         prev, est_prev = obs, estimate
         obs = progress.obs = world.step(action)
         estimator.step(prev, obs, action)
         estimate = estimator.estimate()
         orientation = estimator.orientation()
         tick += 1
+        if regrasp is not None and regrasp.finished(obs.t - t_contact, obs):
+            controller.reset(action)
+            regrasp.watch(obs.t - t_contact, estimate)
+            tick = 0  # the next tick is a control tick
         if on_tick:
             on_tick(obs)
         cloud = _cloud_on_control_tick(components, estimator, obs, tick % ticks_per_control)
@@ -165,9 +183,9 @@ def _control(
         log.add(
             obs,
             action,
-            "control",
+            phase,
             t_contact,
-            brake_config_of(action.brakes),
+            brake_config_of(action.brakes) if phase == "control" else -1,
             estimate=estimate if logged else None,
             orientation=orientation if logged else None,
             covariance=estimator.covariance() if logged else None,
@@ -197,7 +215,8 @@ def _summary(
 ) -> dict:
     """The trial's row of ``trials.csv``, from its per-step log and where it ended."""
     obs, t_contact, success_t = progress.obs, progress.t_contact, progress.success_t
-    control = steps[steps["phase"] == "control"]
+    # After first contact: the controller's steps and any re-grasp's.
+    control = steps[steps["phase"] != "approach"]
     goal_dist = float(portable.norm(obs.true_xy - components.goal_xy)) * M_TO_MM
     summary = {
         **_summary_head(components.cfg, trial, seed),
