@@ -218,7 +218,7 @@ class LoggedStep:
 
     Attributes:
         t: trial time [s]; t_contact: time since first contact [s], NaN before it.
-        phase: ``approach`` or ``control``.
+        phase: ``approach``, ``control`` or ``regrasp``.
         q: ``(6,)`` joint angles [rad] (see :func:`logged_joint_angles`).
         ranges: ``(S,)`` the readings as reported [m], or None when not logged.
         object_xy: ``(2,)`` the true object (the tracker's where no truth is logged) [m].

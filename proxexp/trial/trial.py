@@ -2,7 +2,9 @@
 
 All joints at zero -> joint-position control to the preset pose that touches the object at
 its nominal start -> first contact -> the controller until the object is within
-``success_tol_mm`` of the goal across the hand (success) or ``timeout_s`` has passed.
+``success_tol_mm`` of the goal across the hand (success) or ``timeout_s`` has passed. Where
+the controller re-grasps (``controller.regrasp``), a stalled object is grasped again where it
+is estimated (:mod:`proxexp.control.regrasp`) within that time.
 """
 
 from __future__ import annotations
