@@ -102,20 +102,32 @@ def checked_out(ref: str) -> Iterator[Path]:
             subprocess.run([*git, "worktree", "remove", "--force", str(tree)], check=True)
 
 
+# Keys added since older baselines, with the one behaviour those baselines had and a line of
+# the schema that has the key: an override asking for that behaviour is left out for a tree
+# whose schema lacks the key (its code does nothing else).
+ADDED_KEYS = {"dynamics.contact": ("sequential", "contact: ContactSolve")}
+
+
 def as_named_in(tree: Path, argv: Sequence[str]) -> list[str]:
-    """``argv`` with each ``group=option`` that ``tree``'s config lacks but knew under an older
-    name (``proxexp.config.RENAMED_OPTIONS``: ``hand=pinning`` was ``hand=paper``) by that
-    name, so one command line times the same option on both sides."""
+    """``argv`` as ``tree``'s config knows it, so one command line times the same option on
+    both sides: each ``group=option`` that ``tree`` lacks but knew under an older name
+    (``proxexp.config.RENAMED_OPTIONS``: ``hand=pinning`` was ``hand=paper``) by that name,
+    and each ``key=value`` of :data:`ADDED_KEYS` that asks for what ``tree`` always did left
+    out (``dynamics.contact=sequential`` before the joint contact solve)."""
     from proxexp.config import RENAMED_OPTIONS
 
     older = {(group, new): old for (group, old), (new, _) in RENAMED_OPTIONS.items()}
     conf = tree / "proxexp" / "conf"
+    schema = (tree / "proxexp" / "config.py").read_text()
     named = []
     for arg in argv:
         group, _, option = arg.partition("=")
         old = older.get((group.lstrip("+"), option))
         if old is not None and not (conf / group.lstrip("+") / f"{option}.yaml").exists():
             arg = f"{group}={old}"
+        added = ADDED_KEYS.get(group.lstrip("+"))
+        if added is not None and option == added[0] and added[1] not in schema:
+            continue
         named.append(arg)
     return named
 

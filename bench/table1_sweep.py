@@ -62,7 +62,9 @@ def main() -> None:
     out = args.out or Path(tempfile.mkdtemp(prefix="table1_")) / "sweep"
     if args.baseline:
         with baseline.checked_out(args.baseline) as tree:
-            theirs, _ = sweep(out.with_name(out.name + "_baseline"), extra, tree)
+            theirs, _ = sweep(
+                out.with_name(out.name + "_baseline"), baseline.as_named_in(tree, extra), tree
+            )
         ours, trials = sweep(out, extra)
         per_trial = trials["wall_time_s"]
         print(

@@ -45,8 +45,21 @@ def test_a_renamed_option_reaches_an_older_baseline_by_its_old_name(tmp_path):
     baseline = _baseline()
     (tmp_path / "proxexp" / "conf" / "hand").mkdir(parents=True)
     (tmp_path / "proxexp" / "conf" / "hand" / "paper.yaml").write_text("name: paper\n")
+    (tmp_path / "proxexp" / "config.py").write_text("")
     argv = ["--steps", "5", "hand=pinning", "object=box"]
     assert baseline.as_named_in(tmp_path, argv) == ["--steps", "5", "hand=paper", "object=box"]
     # A baseline that has the new name keeps it.
     (tmp_path / "proxexp" / "conf" / "hand" / "pinning.yaml").write_text("name: pinning\n")
+    assert baseline.as_named_in(tmp_path, argv) == argv
+
+
+def test_asking_for_what_an_older_baseline_always_did_leaves_the_key_out_there(tmp_path):
+    baseline = _baseline()
+    (tmp_path / "proxexp" / "conf").mkdir(parents=True)
+    (tmp_path / "proxexp" / "config.py").write_text("class DynamicsConfig:\n    substep_s: float\n")
+    argv = ["hand=opposed", "dynamics.contact=sequential"]
+    assert baseline.as_named_in(tmp_path, argv) == ["hand=opposed"]
+    # What it could not do is passed on (and refused there); a baseline with the key keeps it.
+    assert baseline.as_named_in(tmp_path, ["dynamics.contact=joint"]) == ["dynamics.contact=joint"]
+    (tmp_path / "proxexp" / "config.py").write_text("    contact: ContactSolve = x\n")
     assert baseline.as_named_in(tmp_path, argv) == argv
