@@ -41,7 +41,8 @@ CONTROL_S = 1.5
 
 # Every simulated configuration a reported figure comes from: both hands, both objects, the
 # three modalities, and each controller (MPPI, the box's gait on hand=pinning, the scripted
-# pushes), and the model's joint contact solve. Each names its hand, whichever is the default.
+# pushes), and both contact solves of the model (hand=pinning's sequential, hand=opposed's
+# MPPI's joint). Each names its hand, whichever is the default.
 CONFIGURATIONS: dict[str, list[str]] = {
     "pinning_cylinder_proximity": ["hand=pinning"],
     "pinning_cylinder_tactile": ["hand=pinning", "modality=tactile"],
@@ -52,7 +53,6 @@ CONFIGURATIONS: dict[str, list[str]] = {
     "opposed_cylinder_tactile": ["hand=opposed", "modality=tactile"],
     "opposed_cylinder_fiducial": ["hand=opposed", "modality=fiducial"],
     "opposed_box_proximity": ["hand=opposed", "object=box"],
-    "opposed_box_proximity_joint_contact": ["hand=opposed", "object=box", "dynamics.contact=joint"],
 }
 
 
