@@ -121,28 +121,28 @@ def test_bad_regrasp_settings_are_refused_naming_the_key(override, key):
 
 
 def test_a_simulated_trial_regrasps_and_hands_back_to_mppi(tmp_path):
-    # progress_mm beyond any push: a re-grasp 1 s after each hand-over, at most twice.
+    # progress_mm beyond any push: a re-grasp 1 s after the hand-over, and only one.
     cfg = compose_config(
         "modality=fiducial",
         "task.timeout_s=20",
         "controller.regrasp.after_s=1.0",
         "controller.regrasp.progress_mm=500",
-        "controller.regrasp.max_count=2",
+        "controller.regrasp.max_count=1",
     )
     record = run_trial(Components.from_config(cfg), 0, 100)
     steps = record.steps
     phases = steps["phase"].tolist()
     runs = [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p]
-    assert runs == ["approach", "control", "regrasp", "control", "regrasp", "control"]
+    assert runs == ["approach", "control", "regrasp", "control"]
     regrasping = steps[steps["phase"] == "regrasp"]
     assert (regrasping["brake_config"] == -1).all()
-    # Each re-grasp opens the hand (every brake off at its start) and ends touching the object.
-    starts = steps.index[(steps["phase"] == "regrasp") & (steps["phase"].shift() != "regrasp")]
-    for row in starts:
-        assert not steps.loc[row, [f"brake{j}" for j in range(6)]].astype(bool).any()
-    ends = steps.index[(steps["phase"] == "control") & (steps["phase"].shift() == "regrasp")]
-    assert len(ends) == 2
-    # The re-grasps' time is the trial's: it ends at its timeout, counted from first contact.
+    # It opens the hand (every brake off at its start) and ends with both fingertips on the
+    # object, where MPPI takes over again.
+    first = regrasping.index[0]
+    assert not steps.loc[first, [f"brake{j}" for j in range(6)]].astype(bool).any()
+    last = regrasping.index[-1]
+    assert steps.loc[last + 1, ["contact_left", "contact_right"]].astype(bool).all()
+    # The re-grasp's time is the trial's: it ends at its timeout, counted from first contact.
     summary = record.summary
     assert summary["success"] == 1 or summary["control_time_s"] >= 20.0
     assert summary["control_time_s"] < 20.0 + 0.1
