@@ -1,5 +1,6 @@
 hand:
   name: opposed
+  simulated_only: true
   base_half_spacing_mm: 85.0
   link_lengths_mm:
   - 40.0
@@ -130,6 +131,10 @@ dynamics:
   palm_friction: 0.05
   tip_friction: 0.0
   tip_stick: false
+  contact: joint
+  support_friction: null
+  contact_stiffness_n_per_m: null
+  joint_damping_nms_per_rad: null
 controller:
   name: mppi
   rollouts: 297
@@ -142,6 +147,19 @@ controller:
   switch_threshold: 0.25
   rate_hz: 5.0
   motor_noise_sigma_rad: 0.7
+  regrasp:
+    after_s: null
+    progress_mm: 2.0
+    open_tol_deg: 5.0
+    open_max_s: 3.0
+    max_count: 3
+draws:
+  object_scale: null
+  placement_sigma_scale: null
+  support_friction_scale: null
+  start_region_mm: null
+  goal_region_mm: null
+  max_draws: 200
 trials: 2
 first_trial: 0
 seed: 0
