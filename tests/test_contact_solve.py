@@ -36,14 +36,20 @@ BOX = shape_from_config(BoxConfig())
 
 
 def models(hand, shape, task):
-    """The sequential solve (frictionless fingertips, the default) and the joint one."""
+    """The sequential solve (frictionless fingertips, hand=pinning's) and the joint one."""
     return (HandDynamics(hand, shape, task, d, dt=PERIOD) for d in (DYNAMICS, JOINT))
 
 
 def test_the_joint_solve_is_chosen_by_the_dynamics_group():
-    cfg = compose_config("dynamics.contact=joint")
+    cfg = compose_config("hand=pinning", "dynamics.contact=joint")
     assert to_dataclass(cfg.dynamics, DynamicsConfig).contact == ContactSolve.joint
-    assert compose_config().dynamics.contact == ContactSolve.sequential
+    # hand=opposed's MPPI plans on the joint solve (decision 0024); the rest stay sequential.
+    assert compose_config().dynamics.contact == ContactSolve.joint
+    assert compose_config("object=box").dynamics.contact == ContactSolve.joint
+    assert compose_config("hand=pinning").dynamics.contact == ContactSolve.sequential
+    scripted = compose_config("controller=scripted")
+    assert scripted.dynamics.contact == ContactSolve.sequential
+    assert compose_config("dynamics.contact=sequential").dynamics.contact == "sequential"
 
 
 def test_two_fingertips_hold_a_squeezed_object_that_frictionless_ones_let_sink():
