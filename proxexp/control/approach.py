@@ -188,6 +188,11 @@ class JointPositionApproach:
         command = self._actuation.clip_motor(self._command)
         return Action(motor_targets=command.copy(), brakes=self.brakes())
 
+    def holds(self, obs: Observation) -> bool:
+        """Is the approach over at ``obs``: both fingertips touch the object, or it is
+        :meth:`done`?"""
+        return bool(np.all(obs.contacts)) or self.done(obs)
+
     def done(self, obs: Observation | None = None) -> bool:
         """True once both fingers have reached their targets and closed to contact (or given
         up closing after ``close_max_rad``)."""

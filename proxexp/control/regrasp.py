@@ -134,11 +134,7 @@ class Regrasp:
         run out of time? The re-grasp then ends and the controller takes over."""
         if self.stage is not Stage.approaching:
             return False
-        ended = (
-            bool(np.all(obs.contacts))
-            or self._approach.done(obs)
-            or t - self._since >= self.approach_timeout
-        )
+        ended = self._approach.holds(obs) or t - self._since >= self.approach_timeout
         if ended:
             self.stage = Stage.idle
         return ended

@@ -109,7 +109,7 @@ def _approach(components: Components, world, log: StepLog, progress: _Progress, 
         log.add(obs, action, "approach", None, -1)
         if on_tick:
             on_tick(obs)
-        if obs.contacts.all() or approach.done(obs) or obs.t >= components.task.approach_timeout_s:
+        if approach.holds(obs) or obs.t >= components.task.approach_timeout_s:
             break
     progress.t_contact = obs.t
     return action
@@ -147,27 +147,27 @@ def _control(
         regrasp.watch(0.0, estimate)
     while True:
         t = obs.t - t_contact
-        if regrasp is not None and regrasp.active:
+        control_tick = tick % ticks_per_control == 0
+        if control_tick and regrasp is not None and not regrasp.active:
+            if regrasp.due(t, estimate):
+                regrasp.start(t, estimate, orientation)
+        regrasping = regrasp is not None and regrasp.active
+        if regrasping:
             # A re-grasp drives the hand every tick, as the approach does, until it holds the
             # object again; the controller then starts afresh on the next tick.
             action = regrasp.action(t, obs)
-        elif tick % ticks_per_control == 0:
-            if regrasp is not None and regrasp.due(t, estimate):
-                regrasp.start(t, estimate, orientation)
-            if regrasp is not None and regrasp.active:
-                action = regrasp.action(t, obs)
-            else:
-                state = ControlState(
-                    t=t,
-                    q=obs.joint_angles,
-                    qdot=(obs.joint_angles - prev.joint_angles) / dt,
-                    motors=obs.motor_positions,
-                    object_xy=estimate,
-                    object_vel=(estimate - est_prev) / dt,
-                    object_theta=_or_aligned(orientation),
-                )
-                action = controller.command(state)
-        phase = "regrasp" if regrasp is not None and regrasp.active else "control"
+        elif control_tick:
+            state = ControlState(
+                t=t,
+                q=obs.joint_angles,
+                qdot=(obs.joint_angles - prev.joint_angles) / dt,
+                motors=obs.motor_positions,
+                object_xy=estimate,
+                object_vel=(estimate - est_prev) / dt,
+                object_theta=_or_aligned(orientation),
+            )
+            action = controller.command(state)
+        phase = "regrasp" if regrasping else "control"
         prev, est_prev = obs, estimate
         obs = progress.obs = world.step(action)
         estimator.step(prev, obs, action)
