@@ -48,6 +48,27 @@ def _joint_grid(step_deg: float, joint_min: float, joint_max: float) -> np.ndarr
     return np.stack([m.ravel() for m in mesh], axis=-1)
 
 
+def _grid_fingertips(hand: HandDescription, finger: int, step_deg: float) -> np.ndarray:
+    """``(G, 2)`` the fingertip centre of ``finger`` in every pose of the joint grid [m].
+
+    The grid's kinematics do not depend on the object, and they are most of a grasp
+    search: computed once per hand geometry and kept (read-only).
+    """
+    key = (_hashable(dataclasses.asdict(hand.config)), finger, step_deg)
+    if key not in _GRID_FINGERTIPS:
+        grid = _joint_grid(step_deg, hand.joint_min, hand.joint_max)
+        q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
+        q[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = grid
+        tips = np.ascontiguousarray(hand.fingertip_centers(q)[:, finger, :])
+        tips.flags.writeable = False
+        _GRID_FINGERTIPS[key] = tips
+    return _GRID_FINGERTIPS[key]
+
+
+# The grid's fingertip centres, per hand geometry, finger and grid step (each 1.5 MB).
+_GRID_FINGERTIPS: dict[tuple, np.ndarray] = {}
+
+
 def finger_contacts(
     hand: HandDescription,
     finger: int,
@@ -74,18 +95,24 @@ def finger_contacts(
         theta: the object's orientation [rad] (a box's; the task's nominal is aligned).
     """
     grid = _joint_grid(step_deg, hand.joint_min, hand.joint_max)
+    center = np.asarray(object_xy, dtype=float)
+    tips = _grid_fingertips(hand, finger, step_deg)
+    press = shape.disc_penetration(
+        tips[:, 0], tips[:, 1], hand.fingertip_radius, center[0], center[1], theta
+    )
+    # Only a thin shell of the grid presses the object as deep as asked: the rest of the
+    # checks need only those poses (each pose's figures are its own, whatever else is asked).
+    shell = np.flatnonzero(np.abs(press.depth - penetration) <= tolerance)
+    grid = grid[shell]
     q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
     q[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = grid
+    tip = tips[shell]
     capsules = hand.capsules(q)
-    center = np.asarray(object_xy, dtype=float)
-    tip = hand.fingertip_centers(q)[:, finger, :]
-    press = shape.disc_penetration(
-        tip[:, 0], tip[:, 1], hand.fingertip_radius, center[0], center[1], theta
-    )
-    towards = np.stack([press.dx, press.dy], axis=-1) / press.norm[:, None]  # tip -> object
-    touching = np.abs(press.depth - penetration) <= tolerance
+    towards = np.stack([press.dx[shell], press.dy[shell]], axis=-1) / press.norm[shell, None]
     links = np.flatnonzero((capsules.finger == finger) & ~capsules.is_fingertip)
-    clearance = np.min([-_depth(shape, capsules, k, center, theta) for k in links], axis=0)
+    clearance = np.min(
+        [-_depth(shape, capsules, k, center, theta) for k in links], axis=0, initial=np.inf
+    )
     origins, directions = hand.sensor_poses(q)
     sensors = hand.sensor_finger() == finger
     mean_dir = directions[:, sensors].mean(axis=1)
@@ -97,7 +124,7 @@ def finger_contacts(
     above_palm = (points[:, 1:, 1].min(axis=-1) >= floor + hand.link_radius) & (
         tip[:, 1] >= floor + hand.fingertip_radius
     )
-    keep = touching & (clearance >= 0.0) & above_palm
+    keep = (clearance >= 0.0) & above_palm
     gaps = approach_clearance(hand, finger, grid[keep], center, shape, theta=theta)
     keep[keep] = gaps >= approach_margin
     return FingerContacts(
