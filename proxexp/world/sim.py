@@ -41,7 +41,8 @@ from proxexp.hand import (
 )
 from proxexp.hand.actuation import physics_step
 from proxexp.objects import ALIGNED, ObjectShape
-from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, beam_fan, cone_angles
+from proxexp.portable import compiled
+from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, cone_angles
 from proxexp.world.base import Action, Observation
 
 MM = 1e-3
@@ -162,14 +163,49 @@ def hand_urdf(hand: HandDescription, backend: SimBackendConfig) -> str:
     return "".join(parts)
 
 
-def compile_physics_step(hand: HandDescription) -> None:
-    """Compile (or load from numba's cache) the physics step's kernel, on the argument types
-    :meth:`SimWorld._physics_step` passes, before a trial's clock starts."""
+def compile_world_kernels(hand: HandDescription) -> None:
+    """Compile (or load from numba's cache) the world's kernels, the physics step's and the
+    rays', on the argument types :class:`SimWorld` passes, before a trial's clock starts."""
     zeros = np.zeros(N_JOINTS)
     motors = np.zeros(N_FINGERS)
     physics_step(
         hand.actuation.packed, motors, motors, 0.0, zeros, zeros, zeros, motors.copy(), zeros.copy()
     )
+    modules = np.zeros((1, 2))
+    ray_ends(modules, modules, np.ones(1), np.zeros(1), 1.0, 0.0, np.empty((1, 3)), np.empty((1, 3)))
+
+
+class _RayFan:
+    """What the rays of one zone model share from tick to tick: the cosines and sines of their
+    offsets from a module's normal ``(R,)``, and the rows of each finger's modules' rays
+    (module-major, ``R`` per module)."""
+
+    def __init__(self, hand: HandDescription, model: ToFModel):
+        offsets = cone_angles(hand, model)
+        self.cos, self.sin = portable.cos(offsets), portable.sin(offsets)
+        self.per_module = len(offsets)
+        finger = np.repeat(hand.sensor_finger(), self.per_module)
+        self.n = len(finger)
+        self.rows = [np.flatnonzero(finger == f) for f in range(N_FINGERS)]
+
+
+@compiled
+def ray_ends(origins, directions, cos, sin, length, height, ray_from, ray_to):
+    """The rays of every module ``(M, 2)`` at ``origins`` facing ``directions``, each turned by
+    the offsets whose cosines and sines are ``cos``, ``sin`` ``(R,)`` (:func:`proxexp.sensing.beam_fan`'s
+    arithmetic), ``length`` long at ``height``: their ends into ``ray_from`` and ``ray_to``
+    ``(M * R, 3)``, module-major."""
+    n_rays = len(cos)
+    for m in range(origins.shape[0]):
+        dx, dy = directions[m, 0], directions[m, 1]
+        for k in range(n_rays):
+            i = m * n_rays + k
+            ray_from[i, 0] = origins[m, 0]
+            ray_from[i, 1] = origins[m, 1]
+            ray_from[i, 2] = height
+            ray_to[i, 0] = origins[m, 0] + length * (cos[k] * dx - sin[k] * dy)
+            ray_to[i, 1] = origins[m, 1] + length * (sin[k] * dx + cos[k] * dy)
+            ray_to[i, 2] = height
 
 
 class SimWorld:
@@ -242,6 +278,7 @@ class SimWorld:
         self._motor_target = np.zeros(N_FINGERS)
         self._brakes = np.ones(N_JOINTS, dtype=bool)
         self._extra_torque = np.zeros(N_JOINTS)
+        self._fans: dict[ToFModel, _RayFan] = {}  # the rays each zone model casts
         self._object_push = np.zeros(2)
         self._pushing = False
 
@@ -546,32 +583,38 @@ class SimWorld:
     def _sample_fiducial(self) -> None:
         self.fiducial.sample(self.t, self.object_pose())
 
-    def _raycast(self, model: ToFModel) -> np.ndarray:
+    def _raycast(self, model: ToFModel, q: np.ndarray | None = None) -> np.ndarray:
+        """The true ranges of the modules with the joints at ``q`` ``(6,)`` (where they are if
+        None): see :meth:`noise_free_ranges`."""
         hand = self.hand
-        q = self.joint_positions()
+        q = self.joint_positions() if q is None else q
         origins, directions = hand.sensor_poses(q)  # (8, 2) each
-        rays = beam_fan(directions, cone_angles(hand, model))  # (8, R, 2)
-        n_rays = rays.shape[1]
-        start = np.broadcast_to(origins[:, None, :], rays.shape)
-        end = start + hand.tof_max_range * rays
-        z = np.full((*rays.shape[:2], 1), hand.hand_height)
-        ray_from = np.concatenate([start, z], axis=-1).reshape(-1, 3)
-        ray_to = np.concatenate([end, z], axis=-1).reshape(-1, 3)
-        fractions = np.ones(ray_from.shape[0])
-        finger = hand.sensor_finger()
-        for f in range(N_FINGERS):
+        fan = self._fans.get(model)
+        if fan is None:
+            fan = self._fans[model] = _RayFan(hand, model)
+        ray_from, ray_to = np.empty((fan.n, 3)), np.empty((fan.n, 3))
+        ray_ends(
+            origins,
+            directions,
+            fan.cos,
+            fan.sin,
+            hand.tof_max_range,
+            hand.hand_height,
+            ray_from,
+            ray_to,
+        )
+        fractions = np.ones(fan.n)
+        for f, rows in enumerate(fan.rows):
             # A module sits inside its own fingertip's PDMS: its rays skip that disc only
             # (Bullet also ignores a convex shape a ray starts in; the mask does not rely on it).
-            mask = GROUP_ALL & ~GROUP_TIP[f]
-            rows = np.repeat(finger == f, n_rays)
             hits = p.rayTestBatch(
                 ray_from[rows].tolist(),
                 ray_to[rows].tolist(),
-                collisionFilterMask=mask,
+                collisionFilterMask=GROUP_ALL & ~GROUP_TIP[f],
                 physicsClientId=self._client,
             )
             fractions[rows] = [h[2] if h[0] >= 0 else 1.0 for h in hits]
-        dist = fractions.reshape(-1, n_rays).min(axis=1) * hand.tof_max_range
+        dist = fractions.reshape(-1, fan.per_module).min(axis=1) * hand.tof_max_range
         return np.clip(dist, hand.tof_min_range, hand.tof_max_range)
 
     def _contacts(self) -> np.ndarray:
@@ -585,7 +628,7 @@ class SimWorld:
 
     def _observe(self) -> Observation:
         q, _ = self._joint_state()
-        true_ranges = self._raycast(self.hand.tof_model)
+        true_ranges = self._raycast(self.hand.tof_model, q)
         tag = self.fiducial.reading(self.t)
         pose = self.object_pose()
         return Observation(
