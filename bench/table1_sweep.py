@@ -5,13 +5,15 @@ cores, analysis at the end) into a fresh sweep folder and reports the wall time 
 5-minute target (design §8), the summed per-trial wall times (what one core would need), and
 Table I from the sweep's own analysis.
 
-With ``--baseline REF`` it runs the same sweep twice, once with commit ``REF``'s code (from a
-temporary worktree) and once with this tree's, one after the other, and ends with
-``table1_wall_s=A baseline_wall_s=B ratio_vs_baseline=B/A`` (how many times faster this tree
-is). Trials are the same bytes on both sides where the change kept them, so both sweeps do the
-same work.
+With ``--baseline REF`` it runs the same sweep with commit ``REF``'s code (from a temporary
+worktree) and with this tree's, ``--repeats`` times each (2 by default), in turns: baseline,
+this tree, this tree, baseline, ... (a shared machine's speed drifts by a half over minutes,
+and the turns weigh that on both alike). It ends with ``pair_ratios=...`` (each turn's pair)
+and ``table1_wall_s=A baseline_wall_s=B ratio_vs_baseline=B/A``, the mean walls and how many
+times faster this tree is. Trials are the same bytes on both sides where the change kept
+them, so both sweeps do the same work.
 
-    python bench/table1_sweep.py [--out DIR] [--baseline REF] [EXTRA OVERRIDES...]
+    python bench/table1_sweep.py [--out DIR] [--baseline REF [--repeats 2]] [EXTRA OVERRIDES...]
 """
 
 from __future__ import annotations
@@ -58,17 +60,35 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=None, help="sweep folder (default: a temp dir)")
     parser.add_argument("--baseline", metavar="REF", help="a commit to time the sweep against")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=2,
+        help="with --baseline: sweeps of each side, in turns (ABBA); the walls are their means",
+    )
     args, extra = parser.parse_known_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="table1_")) / "sweep"
     if args.baseline:
+        ours_walls, theirs_walls = [], []
         with baseline.checked_out(args.baseline) as tree:
-            theirs, _ = sweep(
-                out.with_name(out.name + "_baseline"), baseline.as_named_in(tree, extra), tree
-            )
-        ours, trials = sweep(out, extra)
+            theirs_extra = baseline.as_named_in(tree, extra)
+            for r in range(args.repeats):
+                # Pairs in turn, ABBA: a machine that slows or speeds up over the run weighs
+                # on both sides alike.
+                sides = ("baseline", "ours") if r % 2 == 0 else ("ours", "baseline")
+                for side in sides:
+                    if side == "baseline":
+                        folder = out.with_name(f"{out.name}_baseline_{r}")
+                        theirs_walls.append(sweep(folder, theirs_extra, tree)[0])
+                    else:
+                        wall, trials = sweep(out.with_name(f"{out.name}_{r}"), extra)
+                        ours_walls.append(wall)
         per_trial = trials["wall_time_s"]
+        ours, theirs = sum(ours_walls) / len(ours_walls), sum(theirs_walls) / len(theirs_walls)
+        pairs = ",".join(f"{b / a:.2f}" for a, b in zip(ours_walls, theirs_walls, strict=True))
         print(
             f"trials={len(trials)} per_trial_wall_s={per_trial.mean():.1f} "
+            f"repeats={args.repeats} pair_ratios={pairs} "
             f"table1_wall_s={ours:.0f} baseline_wall_s={theirs:.0f} "
             f"ratio_vs_baseline={theirs / ours:.2f}"
         )
