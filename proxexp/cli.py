@@ -25,6 +25,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 from typer.core import TyperCommand
 
+from proxexp import checked_jobs
 from proxexp.config import CONF_DIR, register_configs
 from proxexp.viz.show import show_command
 
@@ -299,6 +300,7 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
     from proxexp.validation import ConfigError, validate
 
     compose_errors = (HydraException, OmegaConfBaseException, ValueError)
+    checked_jobs.forget()
     options = " or ".join(f"object={name}" for name in OBJECT_OPTIONS)
     for override in overrides:
         key = override.split("=", 1)[0].lstrip("+~")
@@ -337,6 +339,7 @@ def precheck(overrides: list[str], mode: RunMode | None) -> None:
                 raise BadOverride(f"bad value in {label}\n{err}") from None
             except (OmegaConfBaseException, ValueError, TypeError) as err:
                 raise BadOverride(_format_hydra_error(err)) from None
+            checked_jobs.mark_checked(job)
 
 
 # Plain keys whose value changes nothing else in the composed config: a job that differs from

@@ -107,3 +107,28 @@ def test_a_sweep_longer_than_the_check_says_that_later_jobs_went_unchecked(monke
     assert "the sweep has more than 2 jobs; only the first were checked" in capsys.readouterr().err
     with pytest.raises(cli.BadOverride, match="trials: must be a whole number >= 1, got 0"):
         cli.precheck(["trials=0,1,2"], RunMode.MULTIRUN)
+
+
+def test_the_sweeper_composes_again_only_the_jobs_the_check_left(monkeypatch):
+    from hydra.plugins.sweeper import Sweeper
+
+    from hydra_plugins.proxexp_sweeper.proxexp_sweeper import ProxexpSweeper
+
+    composed = []  # the batches Hydra's own check would compose
+    monkeypatch.setattr(
+        Sweeper, "validate_batch_is_legal", lambda self, batch: composed.append(batch)
+    )
+    monkeypatch.setattr(cli, "PRECHECK_MAX_JOBS", 2)
+    sweeper = ProxexpSweeper(max_batch_size=None)
+    cli.precheck(["trials=1,2,3"], RunMode.MULTIRUN)  # the third job goes unchecked
+    sweeper.validate_batch_is_legal([["trials=1"], ["trials=2"], ["trials=3"]])
+    assert composed == [[["trials=3"]]]
+    composed.clear()
+    cli.precheck(["trials=1,2"], RunMode.MULTIRUN)  # a new command line: only its own jobs
+    sweeper.validate_batch_is_legal([["trials=1"], ["trials=2"], ["trials=3"]])
+    assert composed == [[["trials=3"]]]
+
+
+def test_sweeps_run_through_proxexps_sweeper(hydra_on_conf):
+    cfg = compose(config_name="config", return_hydra_config=True)
+    assert cfg.hydra.sweeper._target_.endswith("proxexp_sweeper.ProxexpSweeper")

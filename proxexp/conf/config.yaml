@@ -18,6 +18,8 @@ defaults:
   - optional hand_controller: ${hand}_${controller}
   # Sweeps use every core of this machine; see hydra/launcher/ for a Slurm cluster.
   - override hydra/launcher: joblib
+  # Hydra's basic sweeper, but it does not compose again the jobs `proxexp run` checked.
+  - override hydra/sweeper: proxexp
   # The terminal and the run folder's log file show the same lines (proxexp/logs.py).
   - override hydra/job_logging: proxexp
   - _self_

@@ -172,7 +172,9 @@ def compile_world_kernels(hand: HandDescription) -> None:
         hand.actuation.packed, motors, motors, 0.0, zeros, zeros, zeros, motors.copy(), zeros.copy()
     )
     modules = np.zeros((1, 2))
-    ray_ends(modules, modules, np.ones(1), np.zeros(1), 1.0, 0.0, np.empty((1, 3)), np.empty((1, 3)))
+    ray_ends(
+        modules, modules, np.ones(1), np.zeros(1), 1.0, 0.0, np.empty((1, 3)), np.empty((1, 3))
+    )
 
 
 class _RayFan:
@@ -192,9 +194,9 @@ class _RayFan:
 @compiled
 def ray_ends(origins, directions, cos, sin, length, height, ray_from, ray_to):
     """The rays of every module ``(M, 2)`` at ``origins`` facing ``directions``, each turned by
-    the offsets whose cosines and sines are ``cos``, ``sin`` ``(R,)`` (:func:`proxexp.sensing.beam_fan`'s
-    arithmetic), ``length`` long at ``height``: their ends into ``ray_from`` and ``ray_to``
-    ``(M * R, 3)``, module-major."""
+    the offsets whose cosines and sines are ``cos``, ``sin`` ``(R,)``, ``length`` long at
+    ``height``: their ends into ``ray_from`` and ``ray_to`` ``(M * R, 3)``, module-major.
+    The arithmetic is :func:`proxexp.sensing.beam_fan`'s."""
     n_rays = len(cos)
     for m in range(origins.shape[0]):
         dx, dy = directions[m, 0], directions[m, 1]
