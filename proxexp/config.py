@@ -479,7 +479,7 @@ class DynamicsConfig:
     # 0: a pushing fingertip moves with the object; at the hand's 0.8 the model predicts that
     # no push ever moves it (decision 0008).
     tip_friction: float | None = 0.0
-    # The fingertips' static friction, Coulomb at the hand's fingertip_friction. A push that
+    # The fingertips' static friction, Coulomb at fingertip_friction (below). A push that
     # the two touching fingertips' friction can balance leaves the object where it is, and a
     # joint turning a touching fingertip across the object is resisted by up to that friction
     # times its lever. false: frictionless fingertips, as every table was run.
@@ -489,7 +489,7 @@ class DynamicsConfig:
     tip_stick: bool = False
     # sequential: each sub-step moves the fingers against the object where it is, then pushes
     # it by the force beyond its friction (tip_friction and tip_stick apply). joint: the
-    # fingertips' contact forces, with Coulomb friction at the hand's fingertip_friction (stick
+    # fingertips' contact forces, with Coulomb friction at fingertip_friction (below) (stick
     # and slide), and the object's motion solved together (tip_friction and tip_stick unused):
     # a fingertip drags what it sticks to, and two can hold it (decision 0023).
     contact: ContactSolve = ContactSolve.sequential
@@ -502,6 +502,9 @@ class DynamicsConfig:
     # ...of every joint's viscous damping [Nm s/rad], how fast a finger follows its tendon and
     # so how far it pushes in a step; null: the hand's joint_damping_nms_per_rad.
     joint_damping_nms_per_rad: float | None = None
+    # ...of the fingertips' Coulomb coefficient on the object where they stick or slide (the
+    # joint solve's friction, and tip_stick's); null: the hand's fingertip_friction.
+    fingertip_friction: float | None = None
 
 
 @dataclass

@@ -182,3 +182,41 @@ def test_held_out_runs_of_another_object_are_refused(sim_runs, tmp_path):
     )
     assert code == 2
     assert "its object differs" in output and "(radius_mm)" in output
+
+
+def test_the_fit_searches_the_friction_the_runs_contact_solve_reads(tmp_path):
+    # The joint solve's fingertips stick and slide at fingertip_friction and never read
+    # tip_friction: a fit to its runs moves the first, and leaves the second as it was.
+    cfg = compose_config(
+        SIM_HAND,
+        "task.timeout_s=5",
+        "controller=scripted",
+        "dynamics.contact=joint",
+        "dynamics.fingertip_friction=2.5",
+        "dynamics.tip_friction=1.0",
+        "trials=2",
+    )
+    run_experiment(cfg, tmp_path / "joint")
+    target = tmp_path / "joint_fit.yaml"
+    code, output = calibrate(
+        str(tmp_path / "joint"), "--out", str(target), "--max-evaluations", "60"
+    )
+    assert code == 0, output
+    saved = OmegaConf.load(target)
+    assert saved.contact == "joint"
+    assert saved.tip_friction == 1.0, "a belief the joint solve does not read was searched"
+    assert saved.fingertip_friction != 2.5, "the joint solve's friction was not fitted"
+    assert 0.0 <= saved.fingertip_friction <= 3.0
+
+
+def test_the_sequential_solve_fits_the_fingertips_sticking_friction_only_with_tip_stick():
+    from proxexp.dynamics.calibrate import beliefs_of
+
+    def keys(**values):
+        return {b.key for b in beliefs_of(DynamicsConfig(**values))}
+
+    assert "fingertip_friction" not in keys() and "tip_friction" in keys()
+    assert {"fingertip_friction", "tip_friction"} <= keys(tip_stick=True)
+    assert "tip_friction" not in keys(contact="joint") and "fingertip_friction" in keys(
+        contact="joint"
+    )

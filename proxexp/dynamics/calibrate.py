@@ -7,12 +7,16 @@ moves the beliefs that decide how far a push carries the object and what holds i
 
 * ``support_friction``: what a push must beat before the object slides;
 * ``palm_friction``: what an object pressed onto the palm must beat;
-* ``tip_friction``: the fingertips' friction against the object sliding across them;
+* ``tip_friction``: the fingertips' friction against the object sliding across them, in the
+  sequential contact solve;
+* ``fingertip_friction``: the fingertips' Coulomb coefficient where they stick or slide, in the
+  joint contact solve (and the sequential one's ``tip_stick``);
 * ``contact_stiffness_n_per_m``: how deep a fingertip presses for a given force, so how far
   the object gives before the finger stops;
 * ``joint_damping_nms_per_rad``: how fast a finger follows its tendon, so how far it pushes
   within one step.
 
+A belief the runs' model does not read (``tip_friction`` in the joint solve) is not searched.
 The tendon's stiffness, the springs and the geometry are the hand's measured description, not
 beliefs, and stay. The objective is the mean one-step error plus the mean ten-step error, each
 over what predicting no motion would err (so the two weigh alike); scipy's Powell search, which
@@ -39,6 +43,7 @@ from scipy.optimize import differential_evolution, minimize
 
 from proxexp import portable
 from proxexp.config import (
+    ContactSolve,
     DynamicsConfig,
     HandConfig,
     MPPIConfig,
@@ -70,9 +75,19 @@ BELIEFS = (
     Belief("support_friction", 0.0, 1.5, log=False),
     Belief("palm_friction", 0.0, 1.5, log=False),
     Belief("tip_friction", 0.0, 1.5, log=False),
+    Belief("fingertip_friction", 0.0, 3.0, log=False),
     Belief("contact_stiffness_n_per_m", 300.0, 30000.0, log=True),
     Belief("joint_damping_nms_per_rad", 0.005, 0.5, log=True),
 )
+
+
+def beliefs_of(dynamics: DynamicsConfig) -> tuple[Belief, ...]:
+    """The beliefs the model under ``dynamics`` reads: the sequential solve's fingertips slide
+    against ``tip_friction`` and stick at ``fingertip_friction`` only with ``tip_stick``; the
+    joint solve's stick and slide at ``fingertip_friction``."""
+    joint = dynamics.contact == ContactSolve.joint
+    unread = {"tip_friction"} if joint else set() if dynamics.tip_stick else {"fingertip_friction"}
+    return tuple(b for b in BELIEFS if b.key not in unread)
 
 
 class CalibrationError(ValueError):
@@ -251,6 +266,7 @@ def believed(logs: LoggedRuns, dynamics: DynamicsConfig) -> dict[str, float]:
         "support_friction": float(support),
         "palm_friction": float(model.palm_friction),
         "tip_friction": float(model.tip_friction),
+        "fingertip_friction": float(model.stick_friction),
         "contact_stiffness_n_per_m": float(model.k_contact),
         "joint_damping_nms_per_rad": float(model.joint_damping),
     }
@@ -275,21 +291,23 @@ def fit(logs: LoggedRuns, max_evaluations: int = 1500) -> tuple[DynamicsConfig, 
     scale_one = max(zero.one_mean, 1e-6)
     scale_ten = max(zero.ten_mean, 1e-6)
 
+    beliefs = beliefs_of(logs.dynamics)
+
     def config_of(x: np.ndarray) -> DynamicsConfig:
-        values = {b.key: _from_search(b, float(v)) for b, v in zip(BELIEFS, x, strict=True)}
+        values = {b.key: _from_search(b, float(v)) for b, v in zip(beliefs, x, strict=True)}
         return replace(logs.dynamics, **values)
 
     def objective(x: np.ndarray) -> float:
         e = model_errors(logs, config_of(x))
         return e.one_mean / scale_one + e.ten_mean / scale_ten
 
-    x0 = np.array([_to_search(b, start[b.key]) for b in BELIEFS])
-    bounds = [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in BELIEFS]
+    x0 = np.array([_to_search(b, start[b.key]) for b in beliefs])
+    bounds = [(math.log(b.low), math.log(b.high)) if b.log else (b.low, b.high) for b in beliefs]
     # The quasi-static model's error is flat in a belief over wide ranges (a push that does not
     # beat the support's friction moves nothing, however much it falls short), so a local
     # search from the runs' beliefs stays where it starts: a population spread over the bounds
     # (the runs' beliefs among it) finds the basins, and Powell's search refines the best.
-    population = 8 * len(BELIEFS)
+    population = 8 * len(beliefs)
     evaluations = 0
 
     def counted(x: np.ndarray) -> float:

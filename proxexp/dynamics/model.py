@@ -218,7 +218,7 @@ class HandDynamics:
         self.palm_surface = hand.palm_surface_y
         self.palm_friction = float(cfg.palm_friction)
         self.tip_stick = bool(cfg.tip_stick)
-        self.stick_friction = hand_cfg.fingertip_friction
+        self.stick_friction = _belief(cfg.fingertip_friction, hand_cfg.fingertip_friction)
         self.palm_tolerance = self.contact_tolerance
         self._below = shape.support(0.0, -1.0, ALIGNED)
         # The numbers the compiled sub-step reads (proxexp.dynamics.substep), in its slots.
