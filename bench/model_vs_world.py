@@ -171,9 +171,10 @@ def main() -> None:
     parser.add_argument(
         "--set",
         nargs="*",
+        action="extend",
         default=[],
         metavar="KEY=VALUE",
-        help="the model's dynamics beliefs to change, e.g. tip_friction=0.4",
+        help="the model's dynamics beliefs to change, e.g. tip_friction=0.4 (repeatable)",
     )
     parser.add_argument(
         "--object",
