@@ -457,6 +457,25 @@ def _fail(message: str) -> None:
     raise typer.Exit(code=2)
 
 
+def _with_dynamics(logs, sets: list[str]):
+    """``logs`` whose model is theirs with the ``dynamics`` keys ``KEY=VALUE`` of ``sets``."""
+    from dataclasses import replace
+
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from proxexp.config import DynamicsConfig, to_dataclass
+
+    for item in sets:
+        if "=" not in item:
+            _calibrate_fail(f"--set {item}: expected KEY=VALUE, a key of the dynamics group")
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(logs.dynamics), OmegaConf.from_dotlist(sets))
+        return replace(logs, dynamics=to_dataclass(merged, DynamicsConfig))
+    except (OmegaConfBaseException, ValueError) as err:
+        _calibrate_fail(f"--set {' '.join(sets)}: {str(err).splitlines()[0]}")
+
+
 def _calibrate_fail(message: str) -> None:
     typer.echo(f"proxexp calibrate: error: {message}", err=True)
     raise typer.Exit(code=2)
@@ -647,6 +666,14 @@ def calibrate(
     out: Path | None = typer.Option(
         None, help="Write the option here (a file NAME.yaml) instead of conf/dynamics/."
     ),
+    set_: list[str] | None = typer.Option(
+        None,
+        "--set",
+        metavar="KEY=VALUE",
+        help="The model to fit, where it differs from the runs' own: a dynamics key "
+        "(repeatable), e.g. --set contact=joint to fit the joint contact solve to runs "
+        "logged with the sequential one.",
+    ),
 ) -> None:
     """Fit the model's friction, contact stiffness and damping beliefs to logged trials.
 
@@ -660,6 +687,7 @@ def calibrate(
 
     from proxexp.dynamics.calibrate import (
         CalibrationError,
+        beliefs_of,
         dynamics_yaml,
         fit,
         load_runs,
@@ -681,6 +709,8 @@ def calibrate(
         held = load_runs(holdout, like=run_dirs) if holdout else None
     except CalibrationError as err:
         _calibrate_fail(f"{err}")
+    if set_:
+        logs = _with_dynamics(logs, set_)
     fitted, evaluations = fit(logs, max_evaluations)
     lines = [f"{len(logs.episodes)} fitting trials, {evaluations} model evaluations"]
     sets = [("fitting runs", logs.episodes)]
@@ -692,14 +722,7 @@ def calibrate(
         lines.append(model_errors(logs, logs.dynamics, episodes).line(f"{label}, before"))
         lines.append(model_errors(logs, fitted, episodes).line(f"{label}, after"))
     fitted_values = ", ".join(
-        f"{key}={getattr(fitted, key):.4g}"
-        for key in (
-            "support_friction",
-            "palm_friction",
-            "tip_friction",
-            "contact_stiffness_n_per_m",
-            "joint_damping_nms_per_rad",
-        )
+        f"{b.key}={getattr(fitted, b.key):.4g}" for b in beliefs_of(logs.dynamics)
     )
     lines.append(f"fitted: {fitted_values}")
     report = "\n".join(lines)

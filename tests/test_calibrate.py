@@ -220,3 +220,26 @@ def test_the_sequential_solve_fits_the_fingertips_sticking_friction_only_with_ti
     assert "tip_friction" not in keys(contact="joint") and "fingertip_friction" in keys(
         contact="joint"
     )
+
+
+def test_set_fits_another_model_to_the_runs(sim_runs, tmp_path):
+    fit, _ = sim_runs  # logged with the sequential solve
+    target = tmp_path / "as_joint.yaml"
+    code, output = calibrate(
+        str(fit), "--set", "contact=joint", "--out", str(target), "--max-evaluations", "40"
+    )
+    assert code == 0, output
+    assert OmegaConf.load(target).contact == "joint"
+    assert "fingertip_friction=" in output and "tip_friction=" not in output.replace(
+        "fingertip_friction=", ""
+    )
+
+
+@pytest.mark.parametrize(
+    "value, said",
+    [("contcat=joint", "contcat"), ("contact=both", "both"), ("contact", "KEY=VALUE")],
+)
+def test_a_bad_set_is_refused_naming_it(sim_runs, tmp_path, value, said):
+    code, output = calibrate(str(sim_runs[0]), "--set", value, "--out", str(tmp_path / "x.yaml"))
+    assert code == 2 and said in output, output
+    assert not (tmp_path / "x.yaml").exists()
