@@ -27,7 +27,7 @@ from typer.core import TyperCommand
 
 from proxexp import checked_jobs
 from proxexp.config import CONF_DIR, register_configs
-from proxexp.viz.show import show_command
+from proxexp.viz.show_cli import show_command
 
 # Composing a job's config takes 0.2-0.4 s here: a longer sweep starts after checking this many.
 PRECHECK_MAX_JOBS = 256

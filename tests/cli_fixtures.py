@@ -11,7 +11,7 @@ from omegaconf import DictConfig
 from typer.testing import CliRunner
 
 from proxexp.config import compose_run_config
-from proxexp.viz.show import show_command
+from proxexp.viz.show_cli import show_command
 
 # rich's switches that would make a pipe count as a terminal (or a terminal not).
 TERMINAL_OVERRIDES = ("FORCE_COLOR", "TTY_COMPATIBLE")

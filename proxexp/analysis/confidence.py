@@ -37,7 +37,6 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import fisher_exact, mannwhitneyu, norm
 
 
 @dataclass(frozen=True)
@@ -128,6 +127,8 @@ def wilson_interval(k: int, n: int, level: float) -> tuple[float, float]:
         return math.nan, math.nan
     if not 0 <= k <= n:
         raise ValueError(f"successes must lie in 0..{n}, got {k}")
+    from scipy.stats import norm  # imported when used: it takes a second
+
     z = float(norm.ppf(0.5 + level / 2.0))
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
@@ -244,6 +245,8 @@ def resampled_power(
     shape = (settings.power_resamples, settings.power_n)
     xs = x[rng.integers(0, len(x), size=shape)]
     ys = y[rng.integers(0, len(y), size=shape)]
+    from scipy.stats import mannwhitneyu
+
     p = mannwhitneyu(xs, ys, alternative="two-sided", method="asymptotic", axis=1).pvalue
     # A draw whose values are all equal has no ranks to compare: scipy gives NaN; no finding.
     return float(np.mean(np.nan_to_num(p, nan=1.0) < settings.alpha))
@@ -253,6 +256,8 @@ def success_test(k1: int, n1: int, k2: int, n2: int) -> float:
     """Two-sided Fisher exact p-value of ``k1``/``n1`` successes against ``k2``/``n2``."""
     if n1 == 0 or n2 == 0:
         raise ValueError(f"a success test needs both groups non-empty (got {n1} and {n2})")
+    from scipy.stats import fisher_exact
+
     return float(fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue)
 
 

@@ -18,7 +18,6 @@ from itertools import combinations
 
 import numpy as np
 import pandas as pd
-from scipy.stats import mannwhitneyu
 
 from proxexp.analysis.confidence import (
     ConfidenceSettings,
@@ -177,6 +176,8 @@ def mann_whitney(x: np.ndarray, y: np.ndarray) -> UTest:
     has_ties = len(np.unique(np.concatenate([x, y]))) < n1 + n2
     # Mirrors scipy's 'auto' rule so the method we report is the one it used.
     method = "exact" if min(n1, n2) <= 8 and not has_ties else "asymptotic"
+    from scipy.stats import mannwhitneyu  # imported when used: it takes a second
+
     res = mannwhitneyu(x, y, alternative="two-sided", method=method)
     u = float(res.statistic)
     return UTest(n1, n2, u, float(res.pvalue), 1.0 - 2.0 * u / (n1 * n2), method)
