@@ -655,7 +655,11 @@ def calibrate(
         ..., metavar="RUN_DIR...", help="Run folders whose trials the model is fitted to."
     ),
     holdout: list[Path] | None = typer.Option(
-        None, "--holdout", metavar="RUN_DIR", help="Run folders kept out of the fit (repeatable)."
+        None,
+        "--holdout",
+        metavar="RUN_DIR",
+        help="A run folder kept out of the fit; repeat the flag for each (--holdout A --holdout "
+        "B: a folder after the first is fitted to).",
     ),
     name: str | None = typer.Option(
         None,
@@ -711,6 +715,10 @@ def calibrate(
         _calibrate_fail(f"{err}")
     if set_:
         logs = _with_dynamics(logs, set_)
+    # Said before the fit's minutes: `--holdout A B` holds out A and fits B.
+    typer.echo(f"fitting to: {', '.join(p.as_posix() for p in run_dirs)}")
+    if holdout:
+        typer.echo(f"holding out: {', '.join(p.as_posix() for p in holdout)}")
     fitted, evaluations = fit(logs, max_evaluations)
     lines = [f"{len(logs.episodes)} fitting trials, {evaluations} model evaluations"]
     sets = [("fitting runs", logs.episodes)]

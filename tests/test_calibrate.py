@@ -243,3 +243,15 @@ def test_a_bad_set_is_refused_naming_it(sim_runs, tmp_path, value, said):
     code, output = calibrate(str(sim_runs[0]), "--set", value, "--out", str(tmp_path / "x.yaml"))
     assert code == 2 and said in output, output
     assert not (tmp_path / "x.yaml").exists()
+
+
+def test_it_says_which_folders_it_fits_and_which_it_holds_out(sim_runs, tmp_path):
+    fit, held = sim_runs
+    # `--holdout A B` holds out A only: B is one more folder to fit, and the output says so.
+    code, output = calibrate(
+        str(fit), "--holdout", str(held), str(held), "--out", str(tmp_path / "x.yaml"),
+        "--max-evaluations", "20",
+    )  # fmt: skip
+    assert code == 0, output
+    assert f"fitting to: {fit.as_posix()}, {held.as_posix()}" in output
+    assert f"holding out: {held.as_posix()}" in output
