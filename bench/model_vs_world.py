@@ -108,7 +108,7 @@ def held_and_pushed(model, episodes) -> str:
     if still.any():
         lines.append(
             f"one step where the world held the object (moved < {STILL_MM:g} mm, n={still.sum()}):"
-            f" the model moved it mean={m[still].mean():.2f} median={np.median(m[still]):.2f} mm,"
+            f" the model moved it mean={m[still].mean():.3f} median={np.median(m[still]):.2f} mm,"
             f" {np.mean(ours[still, 1]):+.2f} mm in y on average"
         )
     pushed = w > MOVED_MM

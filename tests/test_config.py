@@ -51,3 +51,20 @@ def test_a_run_saved_under_a_renamed_option_reads_under_the_new_name():
     assert saved.hand.name == "paper" and saved.controller.hands == ["paper", "lab"]
     today = OmegaConf.create({"hand": {"name": "opposed"}, "controller": {"name": "mppi"}})
     assert with_current_names(today) == today
+
+
+FITTED_DYNAMICS = ("opposed_cylinder_fitted", "opposed_box_fitted")
+
+
+@pytest.mark.parametrize("option", FITTED_DYNAMICS)
+def test_the_shipped_fitted_beliefs_compose_as_dynamics_options(option):
+    from cli_fixtures import compose_config
+
+    from proxexp.validation import validate
+
+    object_name = "box" if "box" in option else "cylinder"
+    cfg = compose_config(f"dynamics={option}", f"object={object_name}")
+    validate(cfg)
+    assert cfg.dynamics.name == option and cfg.dynamics.contact == "joint"
+    # Fitted, so not the hand's own beliefs (decision 0025).
+    assert cfg.dynamics.fingertip_friction is not None and cfg.dynamics.palm_friction != 0.05

@@ -91,7 +91,10 @@ def sections() -> list[Section]:
         ),
         Section(
             "dynamics",
-            "`dynamics=quasistatic`: `proxexp/conf/dynamics/quasistatic.yaml`.",
+            "`dynamics=quasistatic` (default): `proxexp/conf/dynamics/quasistatic.yaml`; "
+            "`opposed_cylinder_fitted` and `opposed_box_fitted`, beliefs `proxexp calibrate` "
+            "fitted to hand=opposed's logged trials of each object (decision 0025), and what "
+            "calibrate writes.",
             (("dynamics.", c.DynamicsConfig),),
         ),
         Section(
