@@ -6,7 +6,7 @@ device reports, drawing every random number from a ``numpy.random.Generator`` it
 
 from proxexp.sensing.encoders import Encoders
 from proxexp.sensing.fiducial import FiducialTracker
-from proxexp.sensing.tof import ToFNoise, beam_fan, cone_angles, quantise_mm
+from proxexp.sensing.tof import ToFNoise, beam_fan, cone_angles, quantise_mm, turn_beams
 
 __all__ = [
     "Encoders",
@@ -15,4 +15,5 @@ __all__ = [
     "beam_fan",
     "cone_angles",
     "quantise_mm",
+    "turn_beams",
 ]

@@ -44,9 +44,14 @@ def beam_fan(directions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     Returns:
         ``(..., M, R, 2)`` unit ray directions.
     """
-    c, s = portable.cos(offsets), portable.sin(offsets)
+    return turn_beams(directions, portable.cos(offsets), portable.sin(offsets))
+
+
+def turn_beams(directions: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """:func:`beam_fan` for offsets whose cosines and sines ``(R,)`` are known (a caller that
+    casts the same fan every tick keeps them)."""
     dx, dy = directions[..., None, 0], directions[..., None, 1]
-    return np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)
+    return np.stack([cos * dx - sin * dy, sin * dx + cos * dy], axis=-1)
 
 
 def quantise_mm(ranges: np.ndarray) -> np.ndarray:

@@ -193,9 +193,9 @@ class Components:
         if cloud is not None:
             cloud_shape(self.hand, obs.joint_angles, cloud[0][:, :2], cloud[1])
         if self.cfg.backend.name == "sim":  # the simulated world's own kernel
-            from proxexp.world.sim import compile_world_kernels
+            from proxexp.world.sim import compile_physics_step
 
-            compile_world_kernels(self.hand)
+            compile_physics_step(self.hand)
         self._compiled_ahead = True
 
     def motion_model(self):

@@ -41,8 +41,7 @@ from proxexp.hand import (
 )
 from proxexp.hand.actuation import physics_step
 from proxexp.objects import ALIGNED, ObjectShape
-from proxexp.portable import compiled
-from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, cone_angles
+from proxexp.sensing import Encoders, FiducialTracker, ToFNoise, cone_angles, turn_beams
 from proxexp.world.base import Action, Observation
 
 MM = 1e-3
@@ -163,17 +162,13 @@ def hand_urdf(hand: HandDescription, backend: SimBackendConfig) -> str:
     return "".join(parts)
 
 
-def compile_world_kernels(hand: HandDescription) -> None:
-    """Compile (or load from numba's cache) the world's kernels, the physics step's and the
-    rays', on the argument types :class:`SimWorld` passes, before a trial's clock starts."""
+def compile_physics_step(hand: HandDescription) -> None:
+    """Compile (or load from numba's cache) the physics step's kernel, on the argument types
+    :meth:`SimWorld._physics_step` passes, before a trial's clock starts."""
     zeros = np.zeros(N_JOINTS)
     motors = np.zeros(N_FINGERS)
     physics_step(
         hand.actuation.packed, motors, motors, 0.0, zeros, zeros, zeros, motors.copy(), zeros.copy()
-    )
-    modules = np.zeros((1, 2))
-    ray_ends(
-        modules, modules, np.ones(1), np.zeros(1), 1.0, 0.0, np.empty((1, 3)), np.empty((1, 3))
     )
 
 
@@ -185,29 +180,8 @@ class _RayFan:
     def __init__(self, hand: HandDescription, model: ToFModel):
         offsets = cone_angles(hand, model)
         self.cos, self.sin = portable.cos(offsets), portable.sin(offsets)
-        self.per_module = len(offsets)
-        finger = np.repeat(hand.sensor_finger(), self.per_module)
-        self.n = len(finger)
+        finger = np.repeat(hand.sensor_finger(), len(offsets))
         self.rows = [np.flatnonzero(finger == f) for f in range(N_FINGERS)]
-
-
-@compiled
-def ray_ends(origins, directions, cos, sin, length, height, ray_from, ray_to):
-    """The rays of every module ``(M, 2)`` at ``origins`` facing ``directions``, each turned by
-    the offsets whose cosines and sines are ``cos``, ``sin`` ``(R,)``, ``length`` long at
-    ``height``: their ends into ``ray_from`` and ``ray_to`` ``(M * R, 3)``, module-major.
-    The arithmetic is :func:`proxexp.sensing.beam_fan`'s."""
-    n_rays = len(cos)
-    for m in range(origins.shape[0]):
-        dx, dy = directions[m, 0], directions[m, 1]
-        for k in range(n_rays):
-            i = m * n_rays + k
-            ray_from[i, 0] = origins[m, 0]
-            ray_from[i, 1] = origins[m, 1]
-            ray_from[i, 2] = height
-            ray_to[i, 0] = origins[m, 0] + length * (cos[k] * dx - sin[k] * dy)
-            ray_to[i, 1] = origins[m, 1] + length * (sin[k] * dx + cos[k] * dy)
-            ray_to[i, 2] = height
 
 
 class SimWorld:
@@ -594,18 +568,15 @@ class SimWorld:
         fan = self._fans.get(model)
         if fan is None:
             fan = self._fans[model] = _RayFan(hand, model)
-        ray_from, ray_to = np.empty((fan.n, 3)), np.empty((fan.n, 3))
-        ray_ends(
-            origins,
-            directions,
-            fan.cos,
-            fan.sin,
-            hand.tof_max_range,
-            hand.hand_height,
-            ray_from,
-            ray_to,
-        )
-        fractions = np.ones(fan.n)
+        rays = turn_beams(directions, fan.cos, fan.sin)  # (8, R, 2)
+        n_rays = rays.shape[1]
+        ray_from = np.empty((*rays.shape[:2], 3))
+        ray_from[..., :2] = origins[:, None, :]
+        ray_from[..., 2] = hand.hand_height
+        ray_to = ray_from.copy()
+        ray_to[..., :2] += hand.tof_max_range * rays
+        ray_from, ray_to = ray_from.reshape(-1, 3), ray_to.reshape(-1, 3)
+        fractions = np.ones(len(ray_from))
         for f, rows in enumerate(fan.rows):
             # A module sits inside its own fingertip's PDMS: its rays skip that disc only
             # (Bullet also ignores a convex shape a ray starts in; the mask does not rely on it).
@@ -616,7 +587,7 @@ class SimWorld:
                 physicsClientId=self._client,
             )
             fractions[rows] = [h[2] if h[0] >= 0 else 1.0 for h in hits]
-        dist = fractions.reshape(-1, fan.per_module).min(axis=1) * hand.tof_max_range
+        dist = fractions.reshape(-1, n_rays).min(axis=1) * hand.tof_max_range
         return np.clip(dist, hand.tof_min_range, hand.tof_max_range)
 
     def _contacts(self) -> np.ndarray:
