@@ -38,6 +38,7 @@ from proxexp.config import (
     SimBackendConfig,
     TaskConfig,
     to_dataclass,
+    with_dotlist,
 )
 from proxexp.control.brakes import BRAKE_CONFIGS
 from proxexp.dynamics import OBJ_THETA, OBJ_XY, HandDynamics, make_action, make_state
@@ -224,10 +225,7 @@ def main() -> None:
     )
     print(summary("zero-motion predictor, 10 steps", ten_moved))
     if args.set:
-        dynamics = to_dataclass(
-            OmegaConf.merge(OmegaConf.structured(dynamics), OmegaConf.from_dotlist(args.set)),
-            DynamicsConfig,
-        )
+        dynamics = with_dotlist(dynamics, args.set)
     if args.substep is not None:
         dynamics = replace(dynamics, substep_s=args.substep)
     for k in args.contact_stiffness:

@@ -461,17 +461,15 @@ def _with_dynamics(logs, sets: list[str]):
     """``logs`` whose model is theirs with the ``dynamics`` keys ``KEY=VALUE`` of ``sets``."""
     from dataclasses import replace
 
-    from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from proxexp.config import DynamicsConfig, to_dataclass
+    from proxexp.config import with_dotlist
 
     for item in sets:
         if "=" not in item:
             _calibrate_fail(f"--set {item}: expected KEY=VALUE, a key of the dynamics group")
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(logs.dynamics), OmegaConf.from_dotlist(sets))
-        return replace(logs, dynamics=to_dataclass(merged, DynamicsConfig))
+        return replace(logs, dynamics=with_dotlist(logs.dynamics, sets))
     except (OmegaConfBaseException, ValueError) as err:
         _calibrate_fail(f"--set {' '.join(sets)}: {str(err).splitlines()[0]}")
 

@@ -35,6 +35,13 @@ def to_dataclass(node: Any, schema: type) -> Any:
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema), node))
 
 
+def with_dotlist(value: Any, dotlist: list[str]) -> Any:
+    """The dataclass ``value`` with each ``KEY=VALUE`` of ``dotlist`` set, checked by its
+    schema as an override is (an unknown key or a wrong type raises OmegaConf's error)."""
+    merged = OmegaConf.merge(OmegaConf.structured(value), OmegaConf.from_dotlist(dotlist))
+    return to_dataclass(merged, type(value))
+
+
 class ToFModel(str, Enum):
     """How a ToF module's detection zone is ray cast."""
 
