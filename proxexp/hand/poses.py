@@ -48,6 +48,14 @@ def _joint_grid(step_deg: float, joint_min: float, joint_max: float) -> np.ndarr
     return np.stack([m.ravel() for m in mesh], axis=-1)
 
 
+def _finger_only(finger_q: np.ndarray, finger: int) -> np.ndarray:
+    """``(C, 6)`` hand poses with ``finger``'s joints at ``finger_q`` ``(C, 3)`` and the other
+    finger's straight."""
+    q = np.zeros((len(finger_q), N_FINGERS * JOINTS_PER_FINGER))
+    q[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = finger_q
+    return q
+
+
 def _grid_fingertips(hand: HandDescription, finger: int, step_deg: float) -> np.ndarray:
     """``(G, 2)`` the fingertip centre of ``finger`` in every pose of the joint grid [m].
 
@@ -56,9 +64,7 @@ def _grid_fingertips(hand: HandDescription, finger: int, step_deg: float) -> np.
     """
     key = (_hashable(dataclasses.asdict(hand.config)), finger, step_deg)
     if key not in _GRID_FINGERTIPS:
-        grid = _joint_grid(step_deg, hand.joint_min, hand.joint_max)
-        q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
-        q[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = grid
+        q = _finger_only(_joint_grid(step_deg, hand.joint_min, hand.joint_max), finger)
         tips = np.ascontiguousarray(hand.fingertip_centers(q)[:, finger, :])
         tips.flags.writeable = False
         _GRID_FINGERTIPS[key] = tips
@@ -104,8 +110,7 @@ def finger_contacts(
     # checks need only those poses (each pose's figures are its own, whatever else is asked).
     shell = np.flatnonzero(np.abs(press.depth - penetration) <= tolerance)
     grid = grid[shell]
-    q = np.zeros((len(grid), N_FINGERS * JOINTS_PER_FINGER))
-    q[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = grid
+    q = _finger_only(grid, finger)
     tip = tips[shell]
     capsules = hand.capsules(q)
     towards = np.stack([press.dx[shell], press.dy[shell]], axis=-1) / press.norm[shell, None]
@@ -172,9 +177,7 @@ def approach_clearance(
             q[:, stage] = t * targets[:, stage]
             paths.append(q)
     q_path = np.concatenate(paths)  # (stages * samples * C, 3)
-    q_full = np.zeros((len(q_path), N_FINGERS * JOINTS_PER_FINGER))
-    q_full[:, finger * JOINTS_PER_FINGER : (finger + 1) * JOINTS_PER_FINGER] = q_path
-    capsules = hand.capsules(q_full)
+    capsules = hand.capsules(_finger_only(q_path, finger))
     own = np.flatnonzero(capsules.finger == finger)
     center = np.asarray(object_xy, dtype=float)
     gaps = np.min([-_depth(shape, capsules, k, center, theta) for k in own], axis=0)
