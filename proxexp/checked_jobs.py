@@ -16,13 +16,23 @@ _CHECKED: set[tuple[str, ...]] = set()
 
 def mark_checked(job: Sequence[str]) -> None:
     """Remember that ``job``'s overrides, in this order, compose and validate."""
-    _CHECKED.add(tuple(job))
+    _CHECKED.add(_task_part(job))
 
 
 def unchecked(batch: Sequence[Sequence[str]]) -> list[Sequence[str]]:
     """The jobs of ``batch`` not marked checked (an override list in another order is another
     job here: later overrides of a key win, so the order is part of what was checked)."""
-    return [job for job in batch if tuple(job) not in _CHECKED]
+    return [job for job in batch if _task_part(job) not in _CHECKED]
+
+
+def _task_part(job: Sequence[str]) -> tuple[str, ...]:
+    """``job`` without its overrides of Hydra's own config (``hydra.sweep.dir=...``,
+    ``hydra/launcher=...``): Hydra sets those once for the whole sweep and leaves them out of
+    the jobs its sweeper checks and launches, so a job is known by the rest."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(list(job))
+    return tuple(text for text, o in zip(job, parsed, strict=True) if not o.is_hydra_override())
 
 
 def forget() -> None:

@@ -129,6 +129,38 @@ def test_the_sweeper_composes_again_only_the_jobs_the_check_left(monkeypatch):
     assert composed == [[["trials=3"]]]
 
 
+def test_the_sweeper_composes_no_job_again_when_the_command_sets_hydras_own_keys(
+    monkeypatch, tmp_path
+):
+    # Hydra hands its sweeper the command line without its own overrides (the sweep's folder,
+    # the launcher), so the jobs the check marked must be known without them too.
+    from hydra.plugins.sweeper import Sweeper
+
+    from hydra_plugins.proxexp_sweeper.proxexp_sweeper import ProxexpSweeper
+
+    command_line = [
+        "+experiment=table1",
+        "trials=1",
+        f"hydra.sweep.dir={tmp_path}/sweep",
+        "hydra/launcher=basic",
+    ]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        hydra_cfg = compose(
+            config_name="config", overrides=command_line, return_hydra_config=True
+        ).hydra
+    params = [f"{key}={value}" for key, value in hydra_cfg.sweeper.params.items()]
+    arguments = OverridesParser.create().parse_overrides(params + list(hydra_cfg.overrides.task))
+    (batch,) = BasicSweeper.split_arguments(arguments, max_batch_size=None)
+    assert len(batch) == 6 and not any(o.startswith("hydra") for job in batch for o in job)
+    composed = []
+    monkeypatch.setattr(
+        Sweeper, "validate_batch_is_legal", lambda self, batch: composed.append(batch)
+    )
+    cli.precheck(command_line, RunMode.MULTIRUN)
+    ProxexpSweeper(max_batch_size=None).validate_batch_is_legal(batch)
+    assert composed == []
+
+
 def test_sweeps_run_through_proxexps_sweeper(hydra_on_conf):
     cfg = compose(config_name="config", return_hydra_config=True)
     assert cfg.hydra.sweeper._target_.endswith("proxexp_sweeper.ProxexpSweeper")
