@@ -382,6 +382,7 @@ def hydra_job(cfg: DictConfig) -> None:
     from proxexp.world.real import BusError, Terminated
 
     hydra_cfg = HydraConfig.get()
+    _share_cores_with_the_sweep(hydra_cfg)
     try:
         run_experiment(cfg, Path(hydra_cfg.runtime.output_dir), list(hydra_cfg.overrides.task))
     except (ConfigError, RunFolderError, BusError) as err:
@@ -395,6 +396,21 @@ def hydra_job(cfg: DictConfig) -> None:
         # reads a death by SIGTERM as a stop it asked for, as the simulation dies: status 143.
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _share_cores_with_the_sweep(hydra_cfg: DictConfig) -> None:
+    """A sweep's jobs on the joblib launcher run ``hydra.launcher.n_jobs`` at once on this
+    machine's cores: each job's batches take its share of them (:mod:`proxexp.parallel`). A
+    single run, and a job the cluster gave its own cores, use all it may run on."""
+    from hydra.types import RunMode
+
+    from proxexp import parallel
+
+    target = str(hydra_cfg.launcher.get("_target_", ""))
+    if hydra_cfg.mode == RunMode.MULTIRUN and target.endswith("JoblibLauncher"):
+        from joblib import effective_n_jobs
+
+        parallel.share_cores(effective_n_jobs(hydra_cfg.launcher.n_jobs))
 
 
 def _completion_line_for_hydra() -> bool:

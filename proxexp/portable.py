@@ -47,7 +47,7 @@ if numba.config.USING_SVML:
 COMPILED: dict[str, numba.core.registry.CPUDispatcher] = {}
 
 
-def compiled(fn=None, *, inline=False, refcounts=True):
+def compiled(fn=None, *, inline=False, refcounts=True, nogil=False):
     """``fn`` compiled by numba on its first call, for the trial's hot paths.
 
     Without ``fastmath`` (IEEE ``+ - * /`` and ``sqrt`` in the order written, no fused
@@ -66,16 +66,22 @@ def compiled(fn=None, *, inline=False, refcounts=True):
       It then skips the two atomic reference counts per array argument that each call
       otherwise costs (numba's ``_nrt=False``; an allocation in it does not compile).
 
-    Neither changes an operation or its order: the bits are those of a plain call.
+    and one for a function that a thread runs on part of a batch (:mod:`proxexp.parallel`):
+
+    - ``nogil``: it releases the GIL while it runs, so other threads run Python or other
+      compiled calls meanwhile. It must write only what no other thread reads.
+
+    None changes an operation or its order: the bits are those of a plain call.
     """
     if fn is None:
-        return lambda fn: compiled(fn, inline=inline, refcounts=refcounts)
+        return lambda fn: compiled(fn, inline=inline, refcounts=refcounts, nogil=nogil)
     dispatcher = numba.njit(
         cache=True,
         fastmath=False,
         error_model="numpy",
         inline="always" if inline else "never",
         _nrt=refcounts,
+        nogil=nogil,
     )(fn)
     COMPILED[f"{fn.__module__}.{fn.__qualname__}"] = dispatcher
     return dispatcher

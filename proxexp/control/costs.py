@@ -1,8 +1,8 @@
 """The paper's cost (3) as scalar compiled functions, and MPPI's rollouts costed in one call.
 
-:func:`proxexp.control.mppi.paper_cost`'s batched callables and :func:`rollout_costs` are
+:func:`proxexp.control.mppi.paper_cost`'s batched callables and :func:`rollout_costs_part` are
 both built from :func:`contact_cost` and :func:`goal_cost`, so the cost is written once.
-:func:`rollout_costs` runs each rollout through the horizon with the model's compiled
+:func:`rollout_costs_part` runs each rollout through the horizon with the model's compiled
 sub-step (:mod:`proxexp.dynamics.substep`) and sums its cost as it goes: one call per MPPI
 command instead of a model step, a concatenation and two cost calls per step of the horizon.
 """
@@ -105,31 +105,49 @@ def sharing_order(modes, paths):
 
 
 @compiled
-def rollout_costs(c, state, sequences, modes, n_sub, h, dt, cost, out):
-    """The paper's cost of each rollout from ``state`` ``(21,)``.
+def rollout_plan(c, state, sequences, modes, n_sub, h):
+    """The order :func:`rollout_costs_part` runs the rollouts in (:func:`sharing_order`), and
+    how many first sub-steps each shares with the one before it in that order (``(K + 1,)``:
+    0 for the first, and a 0 after the last)."""
+    n_rollouts = sequences.shape[0]
+    paths = motor_paths(c, state, sequences, n_sub, h)
+    order = sharing_order(modes, paths)
+    shares = np.zeros(n_rollouts + 1, dtype=np.int64)
+    for p in range(1, n_rollouts):
+        shares[p] = _shared_start(modes, paths, order[p], order[p - 1])
+    return order, shares
+
+
+@compiled(nogil=True)
+def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out):
+    """The paper's cost of the rollouts ``order[lo:hi]`` from ``state`` ``(21,)``, into their
+    rows of ``out``.
 
     Every rollout starts from the one state, and its sub-steps depend on its targets only
     through its motors, which follow the targets alone (:func:`motor_paths`): two rollouts of
     one mode whose motors agree, bit for bit, over their first sub-steps (a target beyond
     what a motor reaches in a sub-step moves it as far as any other does) are in the same
-    state after them. So the rollouts run in an order (:func:`sharing_order`) in which each
+    state after them. So the rollouts run in an order (:func:`rollout_plan`) in which each
     takes the state after the sub-steps it shares with the one before it from that one's
     record, and computes only the rest. Its contacts at the end of a step are those the next
     step's first sub-step starts from, so they are computed once.
 
+    A part's first rollout shares nothing (a shared start is computed again, to the same
+    bits) and its last records nothing, so parts cut anywhere in the order run at once on
+    their own threads (:mod:`proxexp.parallel`) and give what the part ``0:K`` gives.
+
     Args:
         c: the model's constants (:func:`proxexp.dynamics.substep.pack`).
         sequences: ``(K, T, 2)`` motor targets; modes: ``(K, 6)`` each rollout's brakes.
+        order, shares: :func:`rollout_plan`'s; lo, hi: the part of ``order`` costed.
         n_sub, h, dt: the model's sub-steps per step, their length and the step's [s].
         cost: ``(c_contact, c_goal, goal_x, goal_y, height_scale)``.
         out: ``(K,)`` the costs: the running cost summed over the horizon, then the
             terminal cost added.
     """
     c_contact, c_goal, goal_x, goal_y, height_scale = cost[0], cost[1], cost[2], cost[3], cost[4]
-    n_rollouts, horizon, nu = sequences.shape
+    horizon = sequences.shape[1]
     n_steps = horizon * n_sub
-    paths = motor_paths(c, state, sequences, n_sub, h)
-    order = sharing_order(modes, paths)
     # The start, the same for every rollout: its joint points and contacts.
     start = substep.rollout_room()
     for f in range(2):
@@ -154,14 +172,12 @@ def rollout_costs(c, state, sequences, modes, n_sub, h, dt, cost, out):
     known_after = np.empty(n_steps, dtype=np.bool_)
     totals = np.empty(horizon)
     w = np.empty(substep.N_ROOM)
-    # How many first sub-steps each rollout shares with the one before it in the order: a
-    # rollout records only those the next one takes (those before them it took itself).
-    shares = np.zeros(n_rollouts + 1, dtype=np.int64)
-    for p in range(1, n_rollouts):
-        shares[p] = _shared_start(modes, paths, order[p], order[p - 1])
-    for p in range(n_rollouts):
+    # A rollout records only the sub-steps the next one takes (those before them it took
+    # itself).
+    for p in range(lo, hi):
         k = order[p]
-        shared, kept = shares[p], shares[p + 1]
+        shared = shares[p] if p > lo else 0
+        kept = shares[p + 1] if p + 1 < hi else 0
         if shared == 0:
             w[:] = start
             ox, oy, ot, ct, st = ox0, oy0, ot0, ct0, st0

@@ -23,14 +23,16 @@ One step of :meth:`HybridMPPI.command`:
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 import proxexp.control.costs as costs
-from proxexp import portable
+from proxexp import parallel, portable
 from proxexp.config import DynamicsConfig, MPPIConfig, TaskConfig, goal_of
 from proxexp.control.brakes import BRAKE_CONFIGS, searched_configs
 from proxexp.dynamics.model import MOTOR, HandDynamics, Q
@@ -352,7 +354,7 @@ class HandMPPI:
             initial_action=lambda state: state[MOTOR],
             rollout_costs=self._rollout_costs,
         )
-        # The cost's numbers as the compiled rollout takes them (costs.rollout_costs).
+        # The cost's numbers as the compiled rollout takes them (costs.rollout_costs_part).
         self._cost = np.array(
             [
                 cfg.c_contact,
@@ -365,20 +367,40 @@ class HandMPPI:
 
     def _rollout_costs(self, state: np.ndarray, sequences: np.ndarray, modes: np.ndarray):
         """The paper's cost of each rollout, model and cost compiled together (the same
-        numbers as stepping ``self.model`` and summing :func:`paper_cost`'s)."""
+        numbers as stepping ``self.model`` and summing :func:`paper_cost`'s), the rollouts
+        shared among the run's threads (:mod:`proxexp.parallel`)."""
         model = self.model
         n_sub, h = model.sub_steps(model.dt)
         out = np.empty(len(sequences))
-        costs.rollout_costs(
-            model.constants,
-            np.ascontiguousarray(state, dtype=float),
-            np.ascontiguousarray(sequences, dtype=float),
-            np.ascontiguousarray(modes, dtype=float),
-            n_sub,
-            h,
-            model.dt,
-            self._cost,
-            out,
+        c = model.constants
+        state = np.ascontiguousarray(state, dtype=float)
+        sequences = np.ascontiguousarray(sequences, dtype=float)
+        modes = np.ascontiguousarray(modes, dtype=float)
+        order, shares = costs.rollout_plan(c, state, sequences, modes, n_sub, h)
+        # Each rollout computes the sub-steps it does not share with the one before it; a
+        # part starts best where one shares none.
+        work = sequences.shape[1] * n_sub - shares[:-1]
+        bounds = parallel.cut(work, shares[:-1] == 0, parallel.pieces())
+        parallel.run_parts(
+            [
+                partial(
+                    costs.rollout_costs_part,
+                    c,
+                    state,
+                    sequences,
+                    modes,
+                    order,
+                    shares,
+                    lo,
+                    hi,
+                    n_sub,
+                    h,
+                    model.dt,
+                    self._cost,
+                    out,
+                )  # fmt: skip
+                for lo, hi in itertools.pairwise(bounds)
+            ]
         )
         return out
 

@@ -57,9 +57,13 @@ object out).
 
 from __future__ import annotations
 
+import itertools
+from functools import partial
+
 import numpy as np
 
 import proxexp.dynamics.substep as substep
+from proxexp import parallel
 from proxexp.config import ContactSolve, DynamicsConfig, TaskConfig
 from proxexp.dynamics.layout import (
     A_BRAKES,
@@ -355,15 +359,21 @@ class HandDynamics:
             poses[:, 2] = object_xy[:, 2]
         out = np.empty_like(poses)
         n_sub, h = self.sub_steps(float(dt))
-        substep.predict(
-            self.constants,
+        c = self.constants
+        start = substep.predict_start(
+            c,
             np.asarray(joint_angles, dtype=float).reshape(N_JOINTS).copy(),
             np.asarray(motor_positions, dtype=float).reshape(N_FINGERS).copy(),
             np.asarray(action, dtype=float).reshape(1, NU).copy(),
-            poses,
-            n_sub,
             h,
-            out,
+        )
+        # The hypotheses shared among the run's threads (each is computed alone).
+        bounds = np.linspace(0, len(poses), parallel.pieces() + 1).astype(int)
+        parallel.run_parts(
+            [
+                partial(substep.predict_part, c, start, poses, lo, hi, n_sub, h, out)
+                for lo, hi in itertools.pairwise(bounds)
+            ]
         )
         return out if posed else out[:, :2].copy()
 

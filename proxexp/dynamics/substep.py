@@ -873,10 +873,10 @@ def step(c, state, action, n_sub, h, dt, out):
 
 
 @compiled
-def predict(c, q0, motor0, action, objects, n_sub, h, out):
-    """The filter's motion model: every hypothesis ``objects`` ``(N, 3)`` (x, y, theta) after
-    ``n_sub`` sub-steps from the one hand state ``q0`` ``(6,)`` (hand order), ``motor0``
-    ``(2,)`` under ``action`` ``(1, 8)``, into ``out`` ``(N, 3)``.
+def predict_start(c, q0, motor0, action, h):
+    """The room every hypothesis of the filter's motion model (:func:`predict_part`) starts
+    from: the one hand state ``q0`` ``(6,)`` (hand order), ``motor0`` ``(2,)`` under
+    ``action`` ``(1, 8)``.
 
     The hand's start, its joint points with their links' cosines and sines, is the same for
     every hypothesis: it is computed once and each hypothesis starts from a copy. A finger
@@ -894,8 +894,17 @@ def predict(c, q0, motor0, action, objects, n_sub, h, out):
     clear = start.copy()
     run(c, clear, _OUT_OF_REACH, _OUT_OF_REACH, 0.0, 1, h)
     start[W_HEADING:W_PEN] = clear[W_HEADING:W_PEN]
+    return start
+
+
+@compiled(nogil=True)
+def predict_part(c, start, objects, lo, hi, n_sub, h, out):
+    """The filter's motion model: the hypotheses ``objects[lo:hi]`` of ``(N, 3)`` (x, y,
+    theta) after ``n_sub`` sub-steps of ``h`` from the room ``start`` (:func:`predict_start`),
+    into their rows of ``out`` ``(N, 3)``. Each is computed alone, so parts run at once on
+    their own threads (:mod:`proxexp.parallel`)."""
     w = np.empty(N_ROOM)
-    for i in range(objects.shape[0]):
+    for i in range(lo, hi):
         w[:] = start
         ox, oy, ot, _, _, _ = run(c, w, objects[i, 0], objects[i, 1], objects[i, 2], n_sub, h)
         out[i, 0] = ox
