@@ -176,3 +176,15 @@ def without_baseline(argv: Sequence[str]) -> list[str]:
         elif not arg.startswith("--baseline="):
             kept.append(arg)
     return kept
+
+
+def use_threads(count: int | None) -> int:
+    """Run the imported ``proxexp``'s batches on ``count`` threads (None: every core), and
+    return how many they run on: 1 for a package that has no threads (``proxexp.parallel``
+    came after some baselines)."""
+    try:
+        from proxexp import parallel
+    except ImportError:
+        return 1
+    parallel.set_threads(count)
+    return parallel.threads()

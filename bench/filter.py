@@ -21,11 +21,13 @@ With ``--baseline REF`` it times instead the full update of this tree's code and
 filter_hz=<ours> baseline_hz=<REF's> ratio_vs_baseline=<ours/REF's>`` per shape.
 
     python bench/filter.py [--iterations 100] [--model line|cone]
-        [--accuracy-trials 10] [--object cylinder box] [--baseline REF] [OVERRIDE ...]
+        [--accuracy-trials 10] [--object cylinder box] [--baseline REF] [--threads N]
+        [OVERRIDE ...]
 
-``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=pinning``): the hand, task,
-sensors, filter and dynamics model are those of the run they compose (its object is the one
-``--object`` names). Without any, the default run's (hand=opposed).
+The motion model runs on every core, as a run's does (:mod:`proxexp.parallel`); ``--threads 1``
+times it on one. ``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=pinning``):
+the hand, task, sensors, filter and dynamics model are those of the run they compose (its
+object is the one ``--object`` names). Without any, the default run's (hand=opposed).
 """
 
 from __future__ import annotations
@@ -217,9 +219,13 @@ def main() -> None:
         help="the shapes to time (default: every one)",
     )
     parser.add_argument("--baseline", metavar="REF", help="a commit to time alternately")
+    parser.add_argument(
+        "--threads", type=int, help="threads this tree's batches run on (default: every core)"
+    )
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
+    threads = baseline.use_threads(args.threads)
 
     try:
         run_cfg = compose_run_config(args.overrides)
@@ -235,7 +241,8 @@ def main() -> None:
         to_dataclass(run_cfg.filter, FilterConfig), expected_model=ToFModel(args.model)
     )
     chosen = " ".join(args.overrides)
-    print(f"hand={run_cfg.hand.name} substep={dynamics.substep_s}s {chosen}".rstrip())
+    header = f"hand={run_cfg.hand.name} substep={dynamics.substep_s}s threads={threads}"
+    print(f"{header} {chosen}".rstrip())
     if args.baseline:
         argv = baseline.without_baseline(sys.argv[1:])
         times = baseline.compare(__file__, argv, args.baseline, args.iterations)

@@ -8,9 +8,12 @@ With ``--baseline REF`` it times instead this tree's code and commit ``REF``'s o
 inputs, in turns (:mod:`baseline`), and ends with ``mppi_hz=<ours> baseline_hz=<REF's>
 ratio_vs_baseline=<ours/REF's>``.
 
-    python bench/mppi.py [--steps 30] [--object cylinder|box] [--baseline REF] [OVERRIDE ...]
+    python bench/mppi.py [--steps 30] [--object cylinder|box] [--baseline REF] [--threads N]
+        [OVERRIDE ...]
 
-``OVERRIDE``s are the run's, as ``proxexp run`` takes them (``hand=pinning``,
+The rollouts run on every core, as a run's do (:mod:`proxexp.parallel`); ``--threads 1`` times
+them on one (a baseline older than the threads runs on one either way). ``OVERRIDE``s are the
+run's, as ``proxexp run`` takes them (``hand=pinning``,
 ``dynamics.substep_s=0.025``): the controller, model, hand and task are those of the run
 they compose, from the preset grasp at its start. Without any, the default run's
 (hand=opposed).
@@ -103,9 +106,13 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--object", choices=list(OBJECT_OPTIONS), default=PAPER_OBJECT)
     parser.add_argument("--baseline", metavar="REF", help="a commit to time alternately")
+    parser.add_argument(
+        "--threads", type=int, help="threads this tree's batches run on (default: every core)"
+    )
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("overrides", nargs="*", help="the run's config overrides")
     args = parser.parse_args()
+    threads = baseline.use_threads(args.threads)
     try:
         # MPPI even on the box, whose own controller is the gait (conf/object/box.yaml).
         run_cfg = compose_run_config([f"object={args.object}", "controller=mppi", *args.overrides])
@@ -118,7 +125,7 @@ def main() -> None:
         ours, theirs = baseline.compare(__file__, argv, args.baseline, args.steps)["mppi"]
         print(
             f"hand={run_cfg.hand.name} object={run_cfg.object.name} baseline={args.baseline} "
-            f"{' '.join(args.overrides)}".rstrip()
+            f"threads={threads} {' '.join(args.overrides)}".rstrip()
         )
         print(
             f"mppi_hz={1 / ours:.1f} baseline_hz={1 / theirs:.1f} "
@@ -144,7 +151,7 @@ def main() -> None:
     hz = time_ours(ctrl, state, args.steps)
     print(
         f"hand={run_cfg.hand.name} object={run_cfg.object.name} K={ctrl.mppi.rollouts} "
-        f"T={cfg.horizon} "
+        f"T={cfg.horizon} threads={threads} "
         f"substep={ctrl.model.substep}s {' '.join(args.overrides)}".rstrip()
     )
     peer = time_pytorch_mppi(ctrl, state, args.steps)
