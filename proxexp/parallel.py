@@ -21,6 +21,8 @@ import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+
 # Parts a batch is cut into per thread (pieces).
 PIECES_PER_THREAD = 4
 
@@ -102,21 +104,27 @@ def run_parts(parts: Sequence[Callable[[], None]]) -> None:
 def cut(weights: Sequence[float], allowed: Sequence[bool], pieces: int) -> list[int]:
     """Where to cut a batch into at most ``pieces`` runs of about equal weight, only before
     a member ``allowed`` to start one: the start indices, 0 first, then the cuts, then the
-    batch's length.
+    batch's length. The ``k``-th cut is at the first allowed member after the last cut with
+    at least ``k / pieces`` of the weight before it.
 
     Args:
         weights: each member's work.
         allowed: whether a run may start at each member (the first always may).
         pieces: the runs wanted.
     """
+    weights = np.asarray(weights, dtype=float)
     n = len(weights)
-    total = float(sum(weights))
+    if pieces <= 1 or n == 0:
+        return [0, n]
+    before = np.cumsum(weights) - weights  # the work before each member
+    total = float(weights.sum())
+    starts = np.flatnonzero(np.asarray(allowed, dtype=bool))
     bounds = [0]
-    done = 0.0
-    for i in range(n):
-        goal = total * len(bounds) / pieces
-        if len(bounds) < pieces and i > bounds[-1] and allowed[i] and done >= goal:
-            bounds.append(i)
-        done += weights[i]
+    for k in range(1, pieces):
+        goal = total * k / pieces
+        candidates = starts[(starts > bounds[-1]) & (before[starts] >= goal)]
+        if len(candidates) == 0:
+            break
+        bounds.append(int(candidates[0]))
     bounds.append(n)
     return bounds

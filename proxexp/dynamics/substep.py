@@ -146,7 +146,7 @@ def tip_contact(c, w, f, ox, oy, ct, st):
     return depth, dx / norm, dy / norm
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def push_out_of_rigid(c, w, ox, oy, ct, st):
     """The object pushed out of the deepest of the six links (twice: links meet at joints, and
     two passes settle a corner), then out of the palm: its new ``(x, y)``."""
@@ -267,7 +267,7 @@ def slide_and_turn(c, w, ox, oy, ot, ct, st, fx, fy, resist, palm_load):
     return ox + s * dx, oy + s * dy, ot + s * dt
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def substep(c, w, ox, oy, ot, ct, st, known, h):
     """Advance one rollout, its room ``w`` (:func:`rollout_room`), by ``h`` s: its joints
     and motors in place, the object's pose ``(x, y, theta)``, the cosine and sine of theta
@@ -277,9 +277,10 @@ def substep(c, w, ox, oy, ot, ct, st, known, h):
     joints on return; its contacts are at the entry's joints and pose if ``known`` (an object
     that did not move is where the last sub-step found its contacts).
 
-    It runs for every sub-step of every rollout, so it is compiled into its callers, with
-    :func:`push_out_of_rigid` inlined (:func:`~proxexp.portable.compiled`): those call
-    :func:`substeps`.
+    It runs for every sub-step of every rollout, so it is compiled without reference counts
+    (:func:`~proxexp.portable.compiled`), as are the joint solve's parts: each is compiled
+    once and called, where compiled into each caller they made a first run's compiling take
+    three times as long for no gain in speed. Its callers call :func:`substeps`.
     """
     k_contact = c[K_CONTACT]
     tip_stick = c[TIP_STICK] != 0.0
@@ -425,7 +426,7 @@ def _contact_force(c, w, i, ux, uy, ut):
     return (SLIP_UP if up else SLIP_DOWN), fn, sigma * mu * fn
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def _assemble(c, w):
     """The object's wrench ``(fx, fy, torque)`` with it at rest and its stiffness (the
     wrench's loss per unit motion), from the contacts in their room's regimes."""
@@ -489,7 +490,7 @@ def _relaxed(w, scale, f2, t2):
     return vx, vy, vt, math.sqrt(f2 * (vx * vx + vy * vy) + t2 * vt * vt)
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def _object_motion(w, f_max, t_max):
     """How the object moves ``(ux, uy, ut)`` under the room's wrench ``W`` and stiffness ``K``.
 
@@ -604,7 +605,7 @@ def _finger_motion(c, w, f):
     w[W_CNN + f], w[W_CNT + f], w[W_CTT + f] = cnn, cnt, ctt
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def _prepare(c, w, ox, oy, ct, st, h):
     """Each fingertip's contact with the object at ``(ox, oy)`` and its contact point's free
     motion and compliance over ``h`` (:func:`_finger_motion`), into the room; returns the
@@ -636,7 +637,7 @@ def _prepare(c, w, ox, oy, ct, st, h):
     return travel
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def joint_substep(c, w, ox, oy, ot, ct, st, known, h):
     """:func:`substep` with the fingertips' contacts and the object solved together.
 
@@ -686,7 +687,7 @@ def joint_substep(c, w, ox, oy, ot, ct, st, known, h):
     return ox, oy, ot, ct, st, False
 
 
-@compiled(inline=True)
+@compiled(refcounts=False)
 def _joint_part(c, w, ox, oy, ot, ct, st, h):
     """:func:`joint_substep`'s step of ``h``, its fingertips followed in one."""
     step = c[MOTOR_SPEED] * h
