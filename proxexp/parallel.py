@@ -27,6 +27,7 @@ import numpy as np
 PIECES_PER_THREAD = 4
 
 _pool: ThreadPoolExecutor | None = None
+_pool_size = 0  # the pool's threads (the calling thread is the batch's other one)
 _threads: int | None = None
 
 
@@ -57,7 +58,7 @@ def set_threads(count: int | None) -> None:
     if count is not None and count < 1:
         raise ValueError(f"threads must be >= 1, got {count}")
     _threads = count
-    if _pool is not None and threads() - 1 < _pool._max_workers:
+    if _pool is not None and threads() - 1 < _pool_size:
         _pool.shutdown(wait=True)
         _pool = None
 
@@ -79,9 +80,10 @@ def run_parts(parts: Sequence[Callable[[], None]]) -> None:
         for part in parts:
             part()
         return
-    global _pool
-    if _pool is None or _pool._max_workers < n - 1:
-        _pool = ThreadPoolExecutor(max_workers=threads() - 1, thread_name_prefix="proxexp-batch")
+    global _pool, _pool_size
+    if _pool is None or _pool_size < n - 1:
+        _pool_size = threads() - 1
+        _pool = ThreadPoolExecutor(max_workers=_pool_size, thread_name_prefix="proxexp-batch")
     todo = iter(parts)
     lock = threading.Lock()
 

@@ -1,6 +1,5 @@
 """Batches run on several threads give the bits one call gives (proxexp.parallel)."""
 
-import itertools
 import threading
 from functools import partial
 
@@ -90,22 +89,9 @@ def test_rollouts_costed_in_parts_on_two_threads_cost_what_one_part_does(overrid
     bounds = [0, *inside, len(order)]
     cut_up = np.full(len(sequences), np.nan)
     parallel.run_parts(
-        [
-            partial(
-                costs.rollout_costs_part,
-                *args,
-                order,
-                shares,
-                lo,
-                hi,
-                n_sub,
-                h,
-                model.dt,
-                hand_mppi._cost,
-                cut_up,
-            )  # fmt: skip
-            for lo, hi in itertools.pairwise(bounds)
-        ]
+        costs.rollout_cost_parts(
+            *args, order, shares, bounds, n_sub, h, model.dt, hand_mppi._cost, cut_up
+        )
     )
     np.testing.assert_array_equal(cut_up.view(np.int64), whole.view(np.int64))
     # And the controller's own call, which cuts where rollouts share nothing.

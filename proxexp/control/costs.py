@@ -9,7 +9,10 @@ command instead of a model step, a concatenation and two cost calls per step of 
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 
@@ -229,6 +232,20 @@ def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub,
                 known_after[stop] = known
             i = stop + 1
         out[k] = total + goal_cost(c_goal, goal_x, goal_y, height_scale, ox, oy)
+
+
+def rollout_cost_parts(
+    c, state, sequences, modes, order, shares, bounds: Sequence[int], n_sub, h, dt, cost, out
+) -> list[Callable[[], None]]:
+    """:func:`rollout_costs_part` of each run ``bounds[i]:bounds[i + 1]`` of ``order``, as
+    calls for :func:`proxexp.parallel.run_parts` (the arguments are the part's)."""
+    return [
+        partial(
+            rollout_costs_part,
+            *(c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out),
+        )
+        for lo, hi in itertools.pairwise(bounds)
+    ]
 
 
 @compiled

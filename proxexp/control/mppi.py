@@ -23,11 +23,9 @@ One step of :meth:`HybridMPPI.command`:
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 
@@ -382,25 +380,20 @@ class HandMPPI:
         work = sequences.shape[1] * n_sub - shares[:-1]
         bounds = parallel.cut(work, shares[:-1] == 0, parallel.pieces())
         parallel.run_parts(
-            [
-                partial(
-                    costs.rollout_costs_part,
-                    c,
-                    state,
-                    sequences,
-                    modes,
-                    order,
-                    shares,
-                    lo,
-                    hi,
-                    n_sub,
-                    h,
-                    model.dt,
-                    self._cost,
-                    out,
-                )  # fmt: skip
-                for lo, hi in itertools.pairwise(bounds)
-            ]
+            costs.rollout_cost_parts(
+                c,
+                state,
+                sequences,
+                modes,
+                order,
+                shares,
+                bounds,
+                n_sub,
+                h,
+                model.dt,
+                self._cost,
+                out,
+            )
         )
         return out
 
