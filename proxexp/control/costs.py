@@ -182,11 +182,11 @@ def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub,
         shared = shares[p] if p > lo else 0
         kept = shares[p + 1] if p + 1 < hi else 0
         if shared == 0:
-            w[:] = start
+            substep.copy_slots(w, start, 0, substep.N_ROOM)
             ox, oy, ot, ct, st = ox0, oy0, ot0, ct0, st0
             known = True
         else:
-            w[:] = rooms[shared - 1]
+            substep.copy_slots(w, rooms[shared - 1], 0, substep.N_ROOM)
             ox, oy, ot, ct, st = poses[shared - 1]
             known = known_after[shared - 1]
         done = shared // n_sub
@@ -226,7 +226,7 @@ def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub,
                 )
                 totals[t] = total
             if stop < kept:
-                rooms[stop, :] = w
+                substep.copy_slots(rooms[stop], w, 0, substep.N_ROOM)
                 poses[stop, 0], poses[stop, 1], poses[stop, 2] = ox, oy, ot
                 poses[stop, 3], poses[stop, 4] = ct, st
                 known_after[stop] = known

@@ -329,8 +329,9 @@ def substep(c, w, ox, oy, ot, ct, st, known, h):
     # The fingers have moved: push the object by the force in excess of support friction.
     if turned:
         points(c, w)
-    pen0, nx0, ny0 = tip_contact(c, w, 0, ox, oy, ct, st)
-    pen1, nx1, ny1 = tip_contact(c, w, 1, ox, oy, ct, st)
+    # The fingers as int64, not literals, for which numba would compile tip_contact again.
+    pen0, nx0, ny0 = tip_contact(c, w, np.int64(0), ox, oy, ct, st)
+    pen1, nx1, ny1 = tip_contact(c, w, np.int64(1), ox, oy, ct, st)
     w[W_PEN], w[W_NX], w[W_NY] = pen0, nx0, ny0
     w[W_PEN + 1], w[W_NX + 1], w[W_NY + 1] = pen1, nx1, ny1
     pose_x, pose_y, pose_t = ox, oy, ot
@@ -807,7 +808,8 @@ def run(c, w, ox, oy, ot, n_sub, h):
     returned, its joint points and contacts left at the last sub-step's."""
     # A shape that does not turn is asked nothing of its orientation.
     ct, st = (math.cos(ot), math.sin(ot)) if c[TURNS] != 0.0 else (1.0, 0.0)
-    return substeps(c, w, ox, oy, ot, ct, st, False, h, n_sub)
+    # Not the literal False: numba would compile substeps once more for a literal argument.
+    return substeps(c, w, ox, oy, ot, ct, st, bool(0), h, n_sub)
 
 
 @compiled(refcounts=False)
@@ -815,6 +817,14 @@ def advance(c, w, ox, oy, ot, action, row, n_sub, h):
     """:func:`run` under ``action[row]`` (:func:`hold`)."""
     hold(c, w, action, row)
     return run(c, w, ox, oy, ot, n_sub, h)
+
+
+@compiled(refcounts=False)
+def copy_slots(dst, src, lo, hi):
+    """``dst[lo:hi] = src[lo:hi]``, as a loop: a slice assignment compiles numba's message for
+    arrays of unequal shape, some seconds of a first run's compile."""
+    for i in range(lo, hi):
+        dst[i] = src[i]
 
 
 @compiled
@@ -893,8 +903,8 @@ def predict_start(c, q0, motor0, action, h):
             start[W_Q + 2 * j + f] = q0[3 * f + j]
     hold(c, start, action, 0)
     clear = start.copy()
-    run(c, clear, _OUT_OF_REACH, _OUT_OF_REACH, 0.0, 1, h)
-    start[W_HEADING:W_PEN] = clear[W_HEADING:W_PEN]
+    run(c, clear, _OUT_OF_REACH, _OUT_OF_REACH, 0.0, np.int64(1), h)  # not a literal (run)
+    copy_slots(start, clear, W_HEADING, W_PEN)
     return start
 
 
@@ -906,7 +916,7 @@ def predict_part(c, start, objects, lo, hi, n_sub, h, out):
     their own threads (:mod:`proxexp.parallel`)."""
     w = np.empty(N_ROOM)
     for i in range(lo, hi):
-        w[:] = start
+        copy_slots(w, start, 0, N_ROOM)
         ox, oy, ot, _, _, _ = run(c, w, objects[i, 0], objects[i, 1], objects[i, 2], n_sub, h)
         out[i, 0] = ox
         out[i, 1] = oy
