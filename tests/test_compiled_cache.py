@@ -81,3 +81,36 @@ def test_a_trial_compiles_nothing_its_run_did_not_compile_ahead(name):
     assert result.returncode == 0, result.stderr[-3000:]
     compiled_in_trial = json.loads(result.stdout.strip().splitlines()[-1])
     assert compiled_in_trial == [], f"{name}'s trial compiled {compiled_in_trial}"
+
+
+SOLVES = """
+import sys
+from proxexp import portable
+from proxexp.config import compose_run_config
+from proxexp.trial.build import Components
+Components.from_config(compose_run_config(sys.argv[1:])).compile_ahead()
+kernels = portable.compiled_signatures()
+print(kernels["proxexp.dynamics.substep.joint_substep"], kernels["proxexp.dynamics.substep.substep"])
+"""
+
+
+@pytest.mark.parametrize(
+    ("overrides", "joint", "sequential"),
+    [(["hand=opposed"], 1, 0), (["hand=pinning"], 0, 1)],
+    ids=["opposed-joint", "pinning-sequential"],
+)
+def test_a_run_compiles_only_its_own_contact_solve(tmp_path, overrides, joint, sequential):
+    """A run on an empty cache compiles the model's sub-step of its own contact solve and not
+    the other's: hand=opposed's MPPI solves the fingertips' contacts jointly, the pinning hand
+    one after the other. (From a cache, a kernel's callees are not loaded on their own.)"""
+    result = subprocess.run(
+        [sys.executable, "-c", SOLVES, *overrides],
+        env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    counts = result.stdout.strip().splitlines()[-1]
+    assert counts == f"{joint} {sequential}", f"joint, sequential sub-step signatures: {counts}"

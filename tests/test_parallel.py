@@ -80,9 +80,10 @@ def test_rollouts_costed_in_parts_on_two_threads_cost_what_one_part_does(overrid
     args = (model.constants, state, sequences, modes)
     order, shares = costs.rollout_plan(*args, n_sub, h)
     whole = np.empty(len(sequences))
-    costs.rollout_costs_part(
-        *args, order, shares, 0, len(order), n_sub, h, model.dt, hand_mppi._cost, whole
-    )
+    for part in costs.rollout_cost_parts(
+        *args, order, shares, [0, len(order)], n_sub, h, model.dt, hand_mppi._cost, whole
+    ):
+        part()  # the whole batch in one call
     # Cuts inside runs of rollouts that share their start too, which a part computes again.
     inside = [p for p in range(1, len(order)) if shares[p] > 0][::40]
     assert inside, "no rollout shares a start: the cuts below test nothing"

@@ -1,8 +1,8 @@
 """The paper's cost (3) as scalar compiled functions, and MPPI's rollouts costed in one call.
 
-:func:`proxexp.control.mppi.paper_cost`'s batched callables and :func:`rollout_costs_part` are
+:func:`proxexp.control.mppi.paper_cost`'s batched callables and :func:`_rollout_costs_part` are
 both built from :func:`contact_cost` and :func:`goal_cost`, so the cost is written once.
-:func:`rollout_costs_part` runs each rollout through the horizon with the model's compiled
+:func:`_rollout_costs_part` runs each rollout through the horizon with the model's compiled
 sub-step (:mod:`proxexp.dynamics.substep`) and sums its cost as it goes: one call per MPPI
 command instead of a model step, a concatenation and two cost calls per step of the horizon.
 """
@@ -109,7 +109,7 @@ def sharing_order(modes, paths):
 
 @compiled
 def rollout_plan(c, state, sequences, modes, n_sub, h):
-    """The order :func:`rollout_costs_part` runs the rollouts in (:func:`sharing_order`), and
+    """The order :func:`_rollout_costs_part` runs the rollouts in (:func:`sharing_order`), and
     how many first sub-steps each shares with the one before it in that order (``(K + 1,)``:
     0 for the first, and a 0 after the last)."""
     n_rollouts = sequences.shape[0]
@@ -122,7 +122,9 @@ def rollout_plan(c, state, sequences, modes, n_sub, h):
 
 
 @compiled(nogil=True)
-def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out):
+def _rollout_costs_part(
+    c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out, joint
+):
     """The paper's cost of the rollouts ``order[lo:hi]`` from ``state`` ``(21,)``, into their
     rows of ``out``.
 
@@ -208,7 +210,7 @@ def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub,
             last = (t + 1) * n_sub - 1
             stop = i if i < kept else last
             ox, oy, ot, ct, st, known = substep.substeps(
-                c, w, ox, oy, ot, ct, st, known, h, stop - i + 1
+                c, w, ox, oy, ot, ct, st, known, h, stop - i + 1, joint
             )
             if stop == last:
                 if not known:
@@ -234,15 +236,38 @@ def rollout_costs_part(c, state, sequences, modes, order, shares, lo, hi, n_sub,
         out[k] = total + goal_cost(c_goal, goal_x, goal_y, height_scale, ox, oy)
 
 
+@compiled(nogil=True)
+def _rollout_costs_part_joint(
+    c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out
+):
+    _rollout_costs_part(
+        c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out, True
+    )
+
+
+@compiled(nogil=True)
+def _rollout_costs_part_sequential(
+    c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out
+):
+    _rollout_costs_part(
+        c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out, False
+    )
+
+
+# :func:`_rollout_costs_part` per contact solve (:func:`proxexp.dynamics.substep.joint_solve`).
+ROLLOUT_COSTS_PART = {True: _rollout_costs_part_joint, False: _rollout_costs_part_sequential}
+
+
 def rollout_cost_parts(
     c, state, sequences, modes, order, shares, bounds: Sequence[int], n_sub, h, dt, cost, out
 ) -> list[Callable[[], None]]:
-    """:func:`rollout_costs_part` of each run ``bounds[i]:bounds[i + 1]`` of ``order``, as
-    calls for :func:`proxexp.parallel.run_parts` (the arguments are the part's)."""
+    """:func:`_rollout_costs_part` of each run ``bounds[i]:bounds[i + 1]`` of ``order``, as
+    calls for :func:`proxexp.parallel.run_parts` (the arguments are the part's), compiled for
+    the contact solve of the model ``c`` (:data:`ROLLOUT_COSTS_PART`)."""
+    kernel = ROLLOUT_COSTS_PART[substep.joint_solve(c)]
     return [
         partial(
-            rollout_costs_part,
-            *(c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out),
+            kernel, *(c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out)
         )
         for lo, hi in itertools.pairwise(bounds)
     ]

@@ -352,7 +352,7 @@ class HandMPPI:
             initial_action=lambda state: state[MOTOR],
             rollout_costs=self._rollout_costs,
         )
-        # The cost's numbers as the compiled rollout takes them (costs.rollout_costs_part).
+        # The cost's numbers as the compiled rollout takes them (costs.rollout_cost_parts).
         self._cost = np.array(
             [
                 cfg.c_contact,

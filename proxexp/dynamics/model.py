@@ -304,7 +304,8 @@ class HandDynamics:
             raise ValueError(f"{len(action)} actions for {len(state)} states")
         out = np.empty_like(state)
         n_sub, h = self.sub_steps(dt)
-        substep.step(self.constants, state, action, n_sub, h, dt, out)
+        c = self.constants
+        substep.STEP[substep.joint_solve(c)](c, state, action, n_sub, h, dt, out)
         return out
 
     __call__ = step
@@ -360,7 +361,8 @@ class HandDynamics:
         out = np.empty_like(poses)
         n_sub, h = self.sub_steps(float(dt))
         c = self.constants
-        start = substep.predict_start(
+        joint = substep.joint_solve(c)
+        start = substep.PREDICT_START[joint](
             c,
             np.asarray(joint_angles, dtype=float).reshape(N_JOINTS).copy(),
             np.asarray(motor_positions, dtype=float).reshape(N_FINGERS).copy(),
@@ -371,7 +373,7 @@ class HandDynamics:
         bounds = np.linspace(0, len(poses), parallel.pieces() + 1).astype(int)
         parallel.run_parts(
             [
-                partial(substep.predict_part, c, start, poses, lo, hi, n_sub, h, out)
+                partial(substep.PREDICT_PART[joint], c, start, poses, lo, hi, n_sub, h, out)
                 for lo, hi in itertools.pairwise(bounds)
             ]
         )

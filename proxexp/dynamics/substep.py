@@ -18,6 +18,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import types
+from numba.core.errors import TypingError
+from numba.extending import overload
 
 import proxexp.objects.primitives as primitives
 from proxexp.dynamics.layout import A_BRAKES, A_MOTOR, CONTACT, MOTOR, OBJ_THETA, OBJ_XY, QDOT
@@ -774,17 +777,44 @@ def _joint_part(c, w, ox, oy, ot, ct, st, h):
     return ox, oy, ot, ct, st
 
 
+def contact_substep(c, w, ox, oy, ot, ct, st, known, h, joint):
+    """One sub-step with the contact solve ``joint`` names, a literal of the compiled caller's:
+    :func:`joint_substep` for True, :func:`substep` (the sequential solve) for False.
+
+    The choice is made when the caller is compiled, so a kernel compiles the one solve it
+    runs and a run compiles nothing of the other. Each kernel the run calls from Python
+    comes in two, one per solve (``STEP``, ``PREDICT_START``, ``PREDICT_PART`` and
+    :data:`proxexp.control.costs.ROLLOUT_COSTS_PART`, by :func:`joint_solve`); the functions
+    between pass ``joint`` on.
+    """
+    raise NotImplementedError("contact_substep is called from compiled code only")
+
+
+@overload(contact_substep, inline="always")
+def _contact_substep(c, w, ox, oy, ot, ct, st, known, h, joint):
+    if not isinstance(joint, types.BooleanLiteral):
+        raise TypingError("contact_substep's joint must be the literal True or False")
+    if joint.literal_value:
+        return lambda c, w, ox, oy, ot, ct, st, known, h, joint: joint_substep(
+            c, w, ox, oy, ot, ct, st, known, h
+        )
+    return lambda c, w, ox, oy, ot, ct, st, known, h, joint: substep(
+        c, w, ox, oy, ot, ct, st, known, h
+    )
+
+
+def joint_solve(c: np.ndarray) -> bool:
+    """Does the model of constants ``c`` (:func:`pack`) solve its contacts jointly?"""
+    return bool(c[JOINT_SOLVE] != 0.0)
+
+
 @compiled(refcounts=False)
-def substeps(c, w, ox, oy, ot, ct, st, known, h, n):
-    """:func:`substep` ``n`` times, as it returns: one call for a run of sub-steps, compiled
-    without reference counts (it keeps no array), as a call of a function that counts them
-    costs two atomic counts per array."""
-    if c[JOINT_SOLVE] != 0.0:
-        for _ in range(n):
-            ox, oy, ot, ct, st, known = joint_substep(c, w, ox, oy, ot, ct, st, known, h)
-        return ox, oy, ot, ct, st, known
+def substeps(c, w, ox, oy, ot, ct, st, known, h, n, joint):
+    """:func:`contact_substep` ``n`` times, as it returns: one call for a run of sub-steps,
+    compiled without reference counts (it keeps no array), as a call of a function that
+    counts them costs two atomic counts per array."""
     for _ in range(n):
-        ox, oy, ot, ct, st, known = substep(c, w, ox, oy, ot, ct, st, known, h)
+        ox, oy, ot, ct, st, known = contact_substep(c, w, ox, oy, ot, ct, st, known, h, joint)
     return ox, oy, ot, ct, st, known
 
 
@@ -801,7 +831,7 @@ def hold(c, w, action, row):
 
 
 @compiled(refcounts=False)
-def run(c, w, ox, oy, ot, n_sub, h):
+def run(c, w, ox, oy, ot, n_sub, h, joint):
     """One rollout, its room ``w`` as :func:`hold` left it, through ``n_sub`` sub-steps of
     ``h`` s: its joints and motors in place, the object's pose ``(x, y, theta)`` and the
     cosine and sine of theta and whether the room's contacts are those at that pose
@@ -809,14 +839,14 @@ def run(c, w, ox, oy, ot, n_sub, h):
     # A shape that does not turn is asked nothing of its orientation.
     ct, st = (math.cos(ot), math.sin(ot)) if c[TURNS] != 0.0 else (1.0, 0.0)
     # Not the literal False: numba would compile substeps once more for a literal argument.
-    return substeps(c, w, ox, oy, ot, ct, st, bool(0), h, n_sub)
+    return substeps(c, w, ox, oy, ot, ct, st, bool(0), h, n_sub, joint)
 
 
 @compiled(refcounts=False)
-def advance(c, w, ox, oy, ot, action, row, n_sub, h):
+def advance(c, w, ox, oy, ot, action, row, n_sub, h, joint):
     """:func:`run` under ``action[row]`` (:func:`hold`)."""
     hold(c, w, action, row)
-    return run(c, w, ox, oy, ot, n_sub, h)
+    return run(c, w, ox, oy, ot, n_sub, h, joint)
 
 
 @compiled(refcounts=False)
@@ -839,7 +869,7 @@ def rollout_room():
 
 
 @compiled
-def step_row(c, state, i, action, row, n_sub, h, dt, out, o, w):
+def step_row(c, state, i, action, row, n_sub, h, dt, out, o, w, joint):
     """The model's step of ``state[i]`` ``(21,)`` under ``action[row]`` into ``out[o]``
     (velocities the mean over ``dt``, contacts the fingertips' flags at its end); ``w`` the
     loop's room (:func:`rollout_room`)."""
@@ -858,6 +888,7 @@ def step_row(c, state, i, action, row, n_sub, h, dt, out, o, w):
         row,
         n_sub,
         h,
+        joint,
     )
     for f in range(2):
         for j in range(3):
@@ -874,18 +905,32 @@ def step_row(c, state, i, action, row, n_sub, h, dt, out, o, w):
 
 
 @compiled
-def step(c, state, action, n_sub, h, dt, out):
+def _step(c, state, action, n_sub, h, dt, out, joint):
     """The model's step of every row: ``state`` ``(B, 21)``, ``action`` ``(B, 8)`` or
     ``(1, 8)``, into ``out`` ``(B, 21)``."""
     w = rollout_room()
     shared_action = action.shape[0] == 1
     for i in range(state.shape[0]):
-        step_row(c, state, i, action, 0 if shared_action else i, n_sub, h, dt, out, i, w)
+        step_row(c, state, i, action, 0 if shared_action else i, n_sub, h, dt, out, i, w, joint)
 
 
 @compiled
-def predict_start(c, q0, motor0, action, h):
-    """The room every hypothesis of the filter's motion model (:func:`predict_part`) starts
+def _step_joint(c, state, action, n_sub, h, dt, out):
+    _step(c, state, action, n_sub, h, dt, out, True)
+
+
+@compiled
+def _step_sequential(c, state, action, n_sub, h, dt, out):
+    _step(c, state, action, n_sub, h, dt, out, False)
+
+
+# :func:`_step` per contact solve (:func:`joint_solve`).
+STEP = {True: _step_joint, False: _step_sequential}
+
+
+@compiled
+def _predict_start(c, q0, motor0, action, h, joint):
+    """The room every hypothesis of the filter's motion model (:func:`_predict_part`) starts
     from: the one hand state ``q0`` ``(6,)`` (hand order), ``motor0`` ``(2,)`` under
     ``action`` ``(1, 8)``.
 
@@ -903,24 +948,54 @@ def predict_start(c, q0, motor0, action, h):
             start[W_Q + 2 * j + f] = q0[3 * f + j]
     hold(c, start, action, 0)
     clear = start.copy()
-    run(c, clear, _OUT_OF_REACH, _OUT_OF_REACH, 0.0, np.int64(1), h)  # not a literal (run)
+    run(c, clear, _OUT_OF_REACH, _OUT_OF_REACH, 0.0, np.int64(1), h, joint)  # not a literal
     copy_slots(start, clear, W_HEADING, W_PEN)
     return start
 
 
+@compiled
+def _predict_start_joint(c, q0, motor0, action, h):
+    return _predict_start(c, q0, motor0, action, h, True)
+
+
+@compiled
+def _predict_start_sequential(c, q0, motor0, action, h):
+    return _predict_start(c, q0, motor0, action, h, False)
+
+
+# :func:`_predict_start` per contact solve (:func:`joint_solve`).
+PREDICT_START = {True: _predict_start_joint, False: _predict_start_sequential}
+
+
 @compiled(nogil=True)
-def predict_part(c, start, objects, lo, hi, n_sub, h, out):
+def _predict_part(c, start, objects, lo, hi, n_sub, h, out, joint):
     """The filter's motion model: the hypotheses ``objects[lo:hi]`` of ``(N, 3)`` (x, y,
-    theta) after ``n_sub`` sub-steps of ``h`` from the room ``start`` (:func:`predict_start`),
+    theta) after ``n_sub`` sub-steps of ``h`` from the room ``start`` (:func:`_predict_start`),
     into their rows of ``out`` ``(N, 3)``. Each is computed alone, so parts run at once on
     their own threads (:mod:`proxexp.parallel`)."""
     w = np.empty(N_ROOM)
     for i in range(lo, hi):
         copy_slots(w, start, 0, N_ROOM)
-        ox, oy, ot, _, _, _ = run(c, w, objects[i, 0], objects[i, 1], objects[i, 2], n_sub, h)
+        ox, oy, ot, _, _, _ = run(
+            c, w, objects[i, 0], objects[i, 1], objects[i, 2], n_sub, h, joint
+        )
         out[i, 0] = ox
         out[i, 1] = oy
         out[i, 2] = ot
+
+
+@compiled(nogil=True)
+def _predict_part_joint(c, start, objects, lo, hi, n_sub, h, out):
+    _predict_part(c, start, objects, lo, hi, n_sub, h, out, True)
+
+
+@compiled(nogil=True)
+def _predict_part_sequential(c, start, objects, lo, hi, n_sub, h, out):
+    _predict_part(c, start, objects, lo, hi, n_sub, h, out, False)
+
+
+# :func:`_predict_part` per contact solve (:func:`joint_solve`).
+PREDICT_PART = {True: _predict_part_joint, False: _predict_part_sequential}
 
 
 @compiled
