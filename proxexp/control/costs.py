@@ -121,7 +121,7 @@ def rollout_plan(c, state, sequences, modes, n_sub, h):
     return order, shares
 
 
-@compiled(nogil=True)
+@compiled(inline=True)  # into its two entries, one per contact solve
 def _rollout_costs_part(
     c, state, sequences, modes, order, shares, lo, hi, n_sub, h, dt, cost, out, joint
 ):

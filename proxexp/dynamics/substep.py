@@ -904,7 +904,7 @@ def step_row(c, state, i, action, row, n_sub, h, dt, out, o, w, joint):
     out[o, OBJ_THETA] = ot
 
 
-@compiled
+@compiled(inline=True)  # into its two entries, one per contact solve
 def _step(c, state, action, n_sub, h, dt, out, joint):
     """The model's step of every row: ``state`` ``(B, 21)``, ``action`` ``(B, 8)`` or
     ``(1, 8)``, into ``out`` ``(B, 21)``."""
@@ -928,7 +928,7 @@ def _step_sequential(c, state, action, n_sub, h, dt, out):
 STEP = {True: _step_joint, False: _step_sequential}
 
 
-@compiled
+@compiled(inline=True)  # into its two entries, one per contact solve
 def _predict_start(c, q0, motor0, action, h, joint):
     """The room every hypothesis of the filter's motion model (:func:`_predict_part`) starts
     from: the one hand state ``q0`` ``(6,)`` (hand order), ``motor0`` ``(2,)`` under
@@ -967,7 +967,7 @@ def _predict_start_sequential(c, q0, motor0, action, h):
 PREDICT_START = {True: _predict_start_joint, False: _predict_start_sequential}
 
 
-@compiled(nogil=True)
+@compiled(inline=True)  # into its two entries, one per contact solve
 def _predict_part(c, start, objects, lo, hi, n_sub, h, out, joint):
     """The filter's motion model: the hypotheses ``objects[lo:hi]`` of ``(N, 3)`` (x, y,
     theta) after ``n_sub`` sub-steps of ``h`` from the room ``start`` (:func:`_predict_start`),
