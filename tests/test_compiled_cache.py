@@ -90,7 +90,8 @@ from proxexp.config import compose_run_config
 from proxexp.trial.build import Components
 Components.from_config(compose_run_config(sys.argv[1:])).compile_ahead()
 kernels = portable.compiled_signatures()
-print(kernels["proxexp.dynamics.substep.joint_substep"], kernels["proxexp.dynamics.substep.substep"])
+solves = ("joint_substep", "substep")
+print(*(kernels[f"proxexp.dynamics.substep.{name}"] for name in solves))
 """
 
 
