@@ -134,25 +134,29 @@ class Components:
         return CONTROLLERS[self.cfg.controller.name](self, rng)
 
     def compile_ahead(self) -> None:
-        """Run the trial's compiled paths once, on a made-up tick, before any trial's clock.
+        """Run the trial's compiled paths once, on made-up ticks, before any trial's clock.
 
         numba compiles a kernel on its first call (later processes load it from its cache): a
         first control tick of a fresh install that compiled would stall a real-hand trial for
-        seconds while the bus runs on. This builds a throwaway estimator and controller on a
-        generator of its own (the trials' draws are untouched: each trial's come from its
+        seconds while the bus runs on. This builds a throwaway controller and estimator on
+        generators of their own (the trials' draws are untouched: each trial's come from its
         seed), shows them two ticks with the hand at the approach's pose and the object at its
         nominal start, and lets them go. Once per run; the trials are the same bytes with or
-        without it.
+        without it. The controller comes first: a second process may compile the estimator's
+        and the world's kernels meanwhile (:mod:`proxexp.trial.warmup`).
         """
         if self._compiled_ahead:
             return
-        from proxexp.estimation.cloud import cloud_shape
+        self.compile_controller_ahead()
+        self.compile_estimator_ahead()
+        self.compile_world_ahead()
+        self._compiled_ahead = True
 
-        rng = np.random.default_rng(0)
-        estimator = self.make_estimator(rng)
-        controller = self.make_controller(rng)
+    def _ahead_observations(self) -> tuple[Observation, Observation]:
+        """The two made-up ticks' observations: the hand at the approach's pose, the object
+        at its nominal start; half the beams see it and half nothing (both kinds of reading
+        are weighed), then every beam reads its minimum range."""
         n_ranges = 2 * self.hand.config.sensors_per_finger
-        # Half the beams see the object and half nothing, so both kinds of reading are weighed.
         ranges = np.where(np.arange(n_ranges) % 2 == 0, 0.03, self.hand.tof_max_range)
         obs = Observation(
             t=0.0,
@@ -165,38 +169,55 @@ class Components:
             contacts=np.ones(2, dtype=bool),
             fiducial_theta=0.0 if self.shape.oriented else None,
         )
-        # The second tick reads every beam at its minimum range, which the cloud explains
-        # worse than the first tick's readings: a particle filter then redraws part of it and
-        # resamples, so those kernels are compiled too.
-        touching = replace(obs, ranges=np.full(n_ranges, self.hand.tof_min_range))
+        # The cloud explains the second tick's readings worse than the first's: a particle
+        # filter then redraws part of it and resamples, so those kernels are compiled too.
+        return obs, replace(obs, ranges=np.full(n_ranges, self.hand.tof_min_range))
+
+    def compile_controller_ahead(self) -> None:
+        """:meth:`compile_ahead`'s part for the controller: two commands, the object at its
+        nominal start."""
+        controller = self.make_controller(np.random.default_rng(0))
+        obs, _ = self._ahead_observations()
+        controller.reset(Action(np.zeros(2), np.ones(6, dtype=bool)))
+        for t in (0.0, 0.2):
+            controller.command(
+                ControlState(
+                    t=t,
+                    q=obs.joint_angles,
+                    qdot=np.zeros_like(obs.joint_angles),
+                    motors=obs.motor_positions,
+                    object_xy=self.nominal_start.copy(),
+                    object_vel=np.zeros(2),
+                    object_theta=0.0,
+                )
+            )
+
+    def compile_estimator_ahead(self) -> None:
+        """:meth:`compile_ahead`'s part for the estimator: two ticks and what a logged step
+        reads of it."""
+        from proxexp.estimation.cloud import cloud_shape
+
+        estimator = self.make_estimator(np.random.default_rng(0))
+        obs, touching = self._ahead_observations()
         action = Action(np.zeros(2), np.ones(6, dtype=bool))
         estimator.initialize(obs)
-        controller.reset(action)
-        for t, seen in ((0.0, obs), (0.2, touching)):
-            estimate = estimator.estimate()
-            theta = estimator.orientation()
-            state = ControlState(
-                t=t,
-                q=obs.joint_angles,
-                qdot=np.zeros_like(obs.joint_angles),
-                motors=obs.motor_positions,
-                object_xy=estimate,
-                object_vel=np.zeros(2),
-                object_theta=0.0 if theta is None else float(theta),
-            )
-            action = controller.command(state)
+        for seen in (obs, touching):
+            estimator.estimate()
+            estimator.orientation()
             estimator.step(obs, seen, action)
-        # What a logged step reads of the estimator.
+        estimator.estimate()
         estimator.covariance()
         estimator.ess()
         cloud = estimator.particles()
         if cloud is not None:
             cloud_shape(self.hand, obs.joint_angles, cloud[0][:, :2], cloud[1])
-        if self.cfg.backend.name == "sim":  # the simulated world's own kernel
+
+    def compile_world_ahead(self) -> None:
+        """:meth:`compile_ahead`'s part for the world: the simulated one's own kernel."""
+        if self.cfg.backend.name == "sim":
             from proxexp.world.sim import compile_physics_step
 
             compile_physics_step(self.hand)
-        self._compiled_ahead = True
 
     def motion_model(self):
         """The dynamics model the filter's motion model uses (one per run, stateless)."""

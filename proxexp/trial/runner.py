@@ -27,6 +27,7 @@ from rich.progress import (
 
 from proxexp.config import TrialAbort
 from proxexp.logs import live_console
+from proxexp.trial import warmup
 from proxexp.trial.build import Components
 from proxexp.trial.draws import trial_conditions
 from proxexp.trial.results import RunFolder, TrialRecord
@@ -86,8 +87,9 @@ def run_experiment(
     if done:
         log.info("resuming: %d trials already finished", len(done))
     if len(done) < len(wanted):
-        parts.compile_ahead()
-        # Compiling is the first run's after an install (numba's cache serves the later ones).
+        # Compiling is the first run's after an install (numba's cache serves the later ones),
+        # in two processes where a core is spare.
+        warmup.compile_ahead(parts, overrides)
         log.info("built, numerical kernels ready: %.1f s", time.perf_counter() - built)
     cut_short: RunCutShort | None = None
     with _progress_bar(total=cfg.trials, completed=len(done)) as advance:
