@@ -57,9 +57,10 @@ def _index_path(dispatcher) -> Path | None:
 
 def cache_is_cold(dynamics: DynamicsConfig) -> bool:
     """Has no run with this contact solve been compiled into numba's cache yet? Judged by the
-    index files of the model's two largest kernels, the controller's rollouts and the filter's
-    motion model: a run writes them when it compiles either. A cache of another solve, or of
-    an older source (which numba compiles again), counts as warm, and the run compiles alone.
+    index files of this solve's two largest kernels, the controller's rollouts and the
+    filter's motion model, which a run writes as it compiles them. A cache with either (a
+    fiducial run's rollouts, say), or with an older source's (which numba compiles again),
+    counts as warm, and the run compiles alone.
     """
     from proxexp.control.costs import ROLLOUT_COSTS_PART
     from proxexp.dynamics.substep import PREDICT_PART
