@@ -1,15 +1,16 @@
 """A first run's compile in two processes, one per core.
 
 numba compiles in the process that calls a kernel, on one core, and holds a lock while it
-does: a first run after an install spends about 20 s compiling with the machine's other
-cores idle. :func:`compile_ahead` then starts a second process (this module,
+does: a first run after an install compiles with the machine's other cores idle.
+:func:`compile_ahead` then starts a second process (this module,
 ``python -m proxexp.trial.warmup OVERRIDE...``) that composes the same run and compiles the
 world's and the estimator's kernels, while the run compiles the controller's
 (:meth:`proxexp.trial.build.Components.compile_ahead` does the controller's first). numba
 caches each kernel on disk when it is compiled, so the run, coming to the estimator's
 kernels, loads those the other process has written and compiles only what it has not
 reached yet. The two compile the same model sub-step (the controller's rollouts and the
-filter's motion model both step it), so a first run takes a sixth to a third less, not half.
+filter's motion model both step it), so a first run is shortened by less than half
+(decision 0026 in the docs has the measurements).
 
 Nothing depends on the second process: it writes only numba's cache, which numba writes
 file by file with a rename, and the run stops it once its own compile is done (it would go
